@@ -1,0 +1,165 @@
+//! Fast non-dominated sorting and crowding distance, as pymoo 0.6.2 computes them.
+
+use crate::error::{MooError, Result};
+use crate::matrix::Matrix;
+
+/// Pareto relation of two objective vectors (minimisation, no epsilon).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dominance {
+    /// The first vector dominates the second.
+    First,
+    /// The second vector dominates the first.
+    Second,
+    /// Neither dominates (incomparable or equal).
+    Neither,
+}
+
+/// Pareto relation of `a` and `b`, pymoo's `Dominator.get_relation`: `a` dominates `b` when it
+/// is no worse in every objective and strictly better in at least one.
+pub fn dominance(a: &[f64], b: &[f64]) -> Dominance {
+    let (mut a_better, mut b_better) = (false, false);
+    for (&x, &y) in a.iter().zip(b) {
+        if x < y {
+            a_better = true;
+        } else if y < x {
+            b_better = true;
+        }
+        if a_better && b_better {
+            return Dominance::Neither;
+        }
+    }
+    match (a_better, b_better) {
+        (true, false) => Dominance::First,
+        (false, true) => Dominance::Second,
+        _ => Dominance::Neither,
+    }
+}
+
+/// Fast non-dominated sort (Deb et al. 2002) of the rows of `f`.
+///
+/// Returns the fronts, best first; each front lists row indices in ascending order (pymoo's
+/// observed order, which matters for crowding ties). Sorting stops once at least `n_stop` rows
+/// are ranked (`None` ranks everything). Errors on NaN objectives.
+pub fn non_dominated_sort(f: &Matrix, n_stop: Option<usize>) -> Result<Vec<Vec<usize>>> {
+    f.expect_finite("objectives F", true)?;
+    let idx: Vec<usize> = (0..f.rows()).collect();
+    Ok(fronts_of(f, &idx, n_stop.unwrap_or(usize::MAX)))
+}
+
+/// Rank of every row (0 = first front), pymoo's `rank` attribute. Errors on NaN.
+pub fn ranks(f: &Matrix) -> Result<Vec<usize>> {
+    let fronts = non_dominated_sort(f, None)?;
+    let mut rank = vec![0; f.rows()];
+    for (k, front) in fronts.iter().enumerate() {
+        for &i in front {
+            rank[i] = k;
+        }
+    }
+    Ok(rank)
+}
+
+/// Non-dominated sort of the rows `idx` of `f` (no NaN check). Fronts hold values from `idx`,
+/// ordered by their position in `idx`.
+pub(crate) fn fronts_of(f: &Matrix, idx: &[usize], n_stop: usize) -> Vec<Vec<usize>> {
+    let n = idx.len();
+    let mut dominated_count = vec![0usize; n];
+    let mut dominates: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for a in 0..n {
+        let fa = f.row(idx[a]);
+        for b in (a + 1)..n {
+            match dominance(fa, f.row(idx[b])) {
+                Dominance::First => {
+                    dominates[a].push(b as u32);
+                    dominated_count[b] += 1;
+                }
+                Dominance::Second => {
+                    dominates[b].push(a as u32);
+                    dominated_count[a] += 1;
+                }
+                Dominance::Neither => {}
+            }
+        }
+    }
+    let mut fronts: Vec<Vec<usize>> = Vec::new();
+    let mut current: Vec<usize> = (0..n).filter(|&i| dominated_count[i] == 0).collect();
+    let mut n_ranked = 0;
+    while !current.is_empty() {
+        n_ranked += current.len();
+        let mut next = Vec::new();
+        for &a in &current {
+            for &b in &dominates[a] {
+                let b = b as usize;
+                dominated_count[b] -= 1;
+                if dominated_count[b] == 0 {
+                    next.push(b);
+                }
+            }
+        }
+        next.sort_unstable();
+        fronts.push(current.iter().map(|&i| idx[i]).collect());
+        if n_ranked >= n_stop {
+            break;
+        }
+        current = next;
+    }
+    fronts
+}
+
+/// Crowding distance of every row of `f`, which should be one front; pymoo's
+/// `calc_crowding_distance` ("cd"), without duplicate filtering.
+///
+/// A front of ≤ 2 points gets `+inf` everywhere. Otherwise, per objective, the rows are sorted
+/// stably, the gap to each neighbour is divided by the objective's range and the extremes get
+/// `+inf`; an objective whose range is 0 contributes 0, extremes included. The distance is the
+/// sum over objectives of both gaps divided by the number of objectives. Errors on NaN and on
+/// infinite objectives.
+pub fn crowding_distance(f: &Matrix) -> Result<Vec<f64>> {
+    f.expect_finite("objectives F", false)?;
+    let idx: Vec<usize> = (0..f.rows()).collect();
+    Ok(crowding_of(f, &idx))
+}
+
+/// Crowding distance of the rows `idx` of `f` (no checks); result in the order of `idx`.
+pub(crate) fn crowding_of(f: &Matrix, idx: &[usize]) -> Vec<f64> {
+    let n = idx.len();
+    if n <= 2 {
+        return vec![f64::INFINITY; n];
+    }
+    let m = f.cols();
+    let mut cd = vec![0.0; n];
+    let mut order: Vec<usize> = (0..n).collect();
+    for j in 0..m {
+        let val = |k: usize| f.get(idx[k], j);
+        order.clear();
+        order.extend(0..n);
+        // Stable sort, as numpy's mergesort.
+        order.sort_by(|&a, &b| val(a).total_cmp(&val(b)));
+        let lo = val(order[0]);
+        let hi = val(order[n - 1]);
+        let range = hi - lo;
+        if range == 0.0 {
+            continue;
+        }
+        cd[order[0]] = f64::INFINITY;
+        cd[order[n - 1]] = f64::INFINITY;
+        for w in 1..n - 1 {
+            let (prev, cur, next) = (val(order[w - 1]), val(order[w]), val(order[w + 1]));
+            // Two divisions, as pymoo (dist_to_last / norm + dist_to_next / norm).
+            cd[order[w]] += (cur - prev) / range + (next - cur) / range;
+        }
+    }
+    for v in &mut cd {
+        *v /= m as f64;
+    }
+    cd
+}
+
+/// Checks that `f` has rows and columns; used by the public indicator functions.
+pub(crate) fn expect_nonempty(what: &str, f: &Matrix) -> Result<()> {
+    if f.rows() == 0 || f.cols() == 0 {
+        return Err(MooError::Empty {
+            what: format!("{what} ({} x {})", f.rows(), f.cols()),
+        });
+    }
+    Ok(())
+}
