@@ -1,0 +1,762 @@
+//! The GRU with a linear read-out: forward pass (inference and training), backward through time.
+//!
+//! Equations and layout are PyTorch's `torch.nn.GRU` (one layer, `batch_first=True`, zero initial
+//! state) followed by `torch.nn.Linear(H, 1)` applied at every time step:
+//!
+//! ```text
+//! r  = σ(W_ir x + b_ir + W_hr h + b_hr)
+//! z  = σ(W_iz x + b_iz + W_hz h + b_hz)
+//! n  = tanh(W_in x + b_in + r ⊙ (W_hn h + b_hn))
+//! h' = (1 − z) ⊙ n + z ⊙ h
+//! y  = w · h' + c
+//! ```
+//!
+//! The parameter tensors and their names (see [`TENSOR_NAMES`]) are
+//! `gru.weight_ih_l0` [3H, in], `gru.weight_hh_l0` [3H, H], `gru.bias_ih_l0` [3H],
+//! `gru.bias_hh_l0` [3H] (row blocks r | z | n), `head.weight` [1, H] and `head.bias` [1],
+//! all row-major f32.
+//!
+//! Inputs are `[B, T, in]` row-major and outputs `[B, T]`. The input projection of all time steps
+//! is one GEMM; each step then costs one `[B, H] × [H, 3H]` GEMM plus vectorised gate loops. All
+//! buffers live in a reusable [`GruWorkspace`] (for inference) or [`GruTape`] (for training), so
+//! no allocation happens once they are sized.
+
+use crate::error::{ModelError, Result, check_finite_f32, check_len, invalid};
+use crate::gemm::sgemm;
+use crate::math;
+use rand::{RngExt, SeedableRng};
+
+/// PyTorch names of the six parameter tensors, in the order used by [`Gru::tensors`].
+pub const TENSOR_NAMES: [&str; 6] = [
+    "gru.weight_ih_l0",
+    "gru.weight_hh_l0",
+    "gru.bias_ih_l0",
+    "gru.bias_hh_l0",
+    "head.weight",
+    "head.bias",
+];
+
+/// A one-layer GRU with a scalar linear read-out at every time step.
+///
+/// The same type holds parameter gradients (see [`Gru::zeros`] and [`Gru::backward`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gru {
+    input_size: usize,
+    hidden_size: usize,
+    /// `gru.weight_ih_l0`, [3H, in].
+    w_ih: Vec<f32>,
+    /// `gru.weight_hh_l0`, [3H, H].
+    w_hh: Vec<f32>,
+    /// `gru.bias_ih_l0`, [3H].
+    b_ih: Vec<f32>,
+    /// `gru.bias_hh_l0`, [3H].
+    b_hh: Vec<f32>,
+    /// `head.weight`, [1, H].
+    head_w: Vec<f32>,
+    /// `head.bias`, [1].
+    head_b: Vec<f32>,
+}
+
+fn check_sizes(input_size: usize, hidden_size: usize) -> Result<()> {
+    if input_size == 0 || hidden_size == 0 {
+        return Err(invalid(
+            "input_size/hidden_size",
+            format!("both must be ≥ 1 (got {input_size}, {hidden_size})"),
+        ));
+    }
+    Ok(())
+}
+
+impl Gru {
+    /// All-zero parameters (also the neutral gradient accumulator).
+    pub fn zeros(input_size: usize, hidden_size: usize) -> Result<Self> {
+        check_sizes(input_size, hidden_size)?;
+        let g = 3 * hidden_size;
+        Ok(Self {
+            input_size,
+            hidden_size,
+            w_ih: vec![0.0; g * input_size],
+            w_hh: vec![0.0; g * hidden_size],
+            b_ih: vec![0.0; g],
+            b_hh: vec![0.0; g],
+            head_w: vec![0.0; hidden_size],
+            head_b: vec![0.0; 1],
+        })
+    }
+
+    /// PyTorch's default initialisation: every parameter `U(−1/√H, 1/√H)` (for the GRU this is
+    /// `torch.nn.GRU`'s rule; for `Linear(H, 1)` Kaiming-uniform with a = √5 gives the same bound),
+    /// drawn from a ChaCha8 stream seeded with `seed`, tensor by tensor in [`TENSOR_NAMES`] order.
+    pub fn init(input_size: usize, hidden_size: usize, seed: u64) -> Result<Self> {
+        let mut g = Self::zeros(input_size, hidden_size)?;
+        let k = 1.0 / (hidden_size as f32).sqrt();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        for t in g.tensors_mut() {
+            for v in t.iter_mut() {
+                *v = rng.random_range(-k..k);
+            }
+        }
+        Ok(g)
+    }
+
+    /// Builds a model from the six tensors (row-major, PyTorch layout), checking every length.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_tensors(
+        input_size: usize,
+        hidden_size: usize,
+        weight_ih: Vec<f32>,
+        weight_hh: Vec<f32>,
+        bias_ih: Vec<f32>,
+        bias_hh: Vec<f32>,
+        head_weight: Vec<f32>,
+        head_bias: Vec<f32>,
+    ) -> Result<Self> {
+        check_sizes(input_size, hidden_size)?;
+        let g = Self {
+            input_size,
+            hidden_size,
+            w_ih: weight_ih,
+            w_hh: weight_hh,
+            b_ih: bias_ih,
+            b_hh: bias_hh,
+            head_w: head_weight,
+            head_b: head_bias,
+        };
+        let shapes = g.shapes();
+        for ((name, t), shape) in TENSOR_NAMES.iter().zip(g.tensors()).zip(shapes.iter()) {
+            if t.len() != shape.iter().product::<usize>() {
+                return Err(ModelError::WrongShape {
+                    name: name.to_string(),
+                    expected: shape.clone(),
+                    got: vec![t.len()],
+                });
+            }
+            if let Some(i) = t.iter().position(|v| !v.is_finite()) {
+                return Err(ModelError::NonFiniteData {
+                    what: format!("tensor {name}"),
+                    row: 0,
+                    index: i,
+                    value: f64::from(t[i]),
+                });
+            }
+        }
+        Ok(g)
+    }
+
+    /// Number of input features per time step.
+    pub fn input_size(&self) -> usize {
+        self.input_size
+    }
+
+    /// Hidden size H.
+    pub fn hidden_size(&self) -> usize {
+        self.hidden_size
+    }
+
+    /// Total number of scalar parameters.
+    pub fn num_params(&self) -> usize {
+        self.tensors().iter().map(|t| t.len()).sum()
+    }
+
+    /// PyTorch shapes of the six tensors, in [`TENSOR_NAMES`] order.
+    pub fn shapes(&self) -> [Vec<usize>; 6] {
+        let (i, h) = (self.input_size, self.hidden_size);
+        [
+            vec![3 * h, i],
+            vec![3 * h, h],
+            vec![3 * h],
+            vec![3 * h],
+            vec![1, h],
+            vec![1],
+        ]
+    }
+
+    /// The six tensors, in [`TENSOR_NAMES`] order.
+    pub fn tensors(&self) -> [&[f32]; 6] {
+        [
+            &self.w_ih,
+            &self.w_hh,
+            &self.b_ih,
+            &self.b_hh,
+            &self.head_w,
+            &self.head_b,
+        ]
+    }
+
+    /// The six tensors, mutably, in [`TENSOR_NAMES`] order.
+    pub fn tensors_mut(&mut self) -> [&mut [f32]; 6] {
+        [
+            &mut self.w_ih,
+            &mut self.w_hh,
+            &mut self.b_ih,
+            &mut self.b_hh,
+            &mut self.head_w,
+            &mut self.head_b,
+        ]
+    }
+
+    /// Sets every parameter to zero (keeps the sizes).
+    pub fn fill_zero(&mut self) {
+        for t in self.tensors_mut() {
+            t.fill(0.0);
+        }
+    }
+
+    /// Euclidean norm of all parameters taken together (computed in f64, in a fixed order).
+    pub fn global_norm(&self) -> f64 {
+        self.tensors()
+            .iter()
+            .flat_map(|t| t.iter())
+            .map(|&v| f64::from(v) * f64::from(v))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// True if every parameter is finite.
+    pub fn all_finite(&self) -> bool {
+        self.tensors()
+            .iter()
+            .all(|t| t.iter().all(|v| v.is_finite()))
+    }
+
+    /// Folds an affine input normalisation `x_n = (x − mean)/std` and an output de-normalisation
+    /// `y = y_n·out_std + out_mean` into the weights, so that the returned model maps raw inputs to
+    /// physical outputs at no extra cost per evaluation.
+    pub fn fold_normalisation(
+        &self,
+        in_mean: &[f32],
+        in_std: &[f32],
+        out_mean: f32,
+        out_std: f32,
+    ) -> Result<Self> {
+        check_len("input mean", &[self.input_size], in_mean.len())?;
+        check_len("input std", &[self.input_size], in_std.len())?;
+        if in_std
+            .iter()
+            .chain([&out_std])
+            .any(|s| !(s.is_finite() && *s > 0.0))
+        {
+            return Err(invalid(
+                "std",
+                "every standard deviation must be finite and > 0",
+            ));
+        }
+        let mut g = self.clone();
+        let i = self.input_size;
+        for row in 0..3 * self.hidden_size {
+            let mut shift = 0.0f32;
+            for c in 0..i {
+                let w = self.w_ih[row * i + c] / in_std[c];
+                g.w_ih[row * i + c] = w;
+                shift += w * in_mean[c];
+            }
+            g.b_ih[row] -= shift;
+        }
+        for w in g.head_w.iter_mut() {
+            *w *= out_std;
+        }
+        g.head_b[0] = self.head_b[0] * out_std + out_mean;
+        Ok(g)
+    }
+
+    fn check_input(&self, x: &[f32], batch: usize, steps: usize) -> Result<()> {
+        if batch == 0 || steps == 0 {
+            return Err(invalid("batch/steps", "both must be ≥ 1"));
+        }
+        check_len(
+            "input x [B, T, in]",
+            &[batch, steps, self.input_size],
+            x.len(),
+        )?;
+        check_finite_f32("input x", x, steps * self.input_size)
+    }
+
+    /// Fills `gi` ([B·T, 3H], row b·T+t) with the input projection plus the folded biases
+    /// `[b_ir + b_hr, b_iz + b_hz, b_in]`.
+    fn input_projection(&self, x: &[f32], rows: usize, gi: &mut [f32]) {
+        let (i, g) = (self.input_size, 3 * self.hidden_size);
+        let h = self.hidden_size;
+        for row in gi[..rows * g].chunks_exact_mut(g) {
+            for j in 0..g {
+                row[j] = if j < 2 * h {
+                    self.b_ih[j] + self.b_hh[j]
+                } else {
+                    self.b_ih[j]
+                };
+            }
+        }
+        sgemm(
+            rows,
+            i,
+            g,
+            1.0,
+            x,
+            (i, 1),
+            &self.w_ih,
+            (1, i),
+            1.0,
+            gi,
+            (g, 1),
+        );
+    }
+
+    /// Batched forward pass: `x` is `[batch, steps, in]`, `out` receives `[batch, steps]`.
+    /// No allocation once `ws` has been sized by a first call of the same (or larger) size.
+    pub fn forward(
+        &self,
+        x: &[f32],
+        batch: usize,
+        steps: usize,
+        out: &mut [f32],
+        ws: &mut GruWorkspace,
+    ) -> Result<()> {
+        self.check_input(x, batch, steps)?;
+        check_len("output [B, T]", &[batch, steps], out.len())?;
+        self.forward_unchecked(x, batch, steps, out, None, ws);
+        Ok(())
+    }
+
+    /// Like [`Gru::forward`], also writing the hidden state of every step into `hidden`
+    /// (`[batch, steps, H]`, PyTorch's GRU output).
+    pub fn forward_with_hidden(
+        &self,
+        x: &[f32],
+        batch: usize,
+        steps: usize,
+        out: &mut [f32],
+        hidden: &mut [f32],
+        ws: &mut GruWorkspace,
+    ) -> Result<()> {
+        self.check_input(x, batch, steps)?;
+        check_len("output [B, T]", &[batch, steps], out.len())?;
+        check_len(
+            "hidden [B, T, H]",
+            &[batch, steps, self.hidden_size],
+            hidden.len(),
+        )?;
+        self.forward_unchecked(x, batch, steps, out, Some(hidden), ws);
+        Ok(())
+    }
+
+    /// Batched forward pass spread over `workspaces.len()` threads (scoped std threads; the batch
+    /// is split into contiguous chunks, each run single-threaded). Results are identical to
+    /// [`Gru::forward`] for any number of threads.
+    pub fn forward_parallel(
+        &self,
+        x: &[f32],
+        batch: usize,
+        steps: usize,
+        out: &mut [f32],
+        workspaces: &mut [GruWorkspace],
+    ) -> Result<()> {
+        self.check_input(x, batch, steps)?;
+        check_len("output [B, T]", &[batch, steps], out.len())?;
+        if workspaces.is_empty() {
+            return Err(invalid("workspaces", "at least one GruWorkspace is needed"));
+        }
+        let threads = workspaces.len().min(batch);
+        if threads == 1 {
+            self.forward_unchecked(x, batch, steps, out, None, &mut workspaces[0]);
+            return Ok(());
+        }
+        let chunk = batch.div_ceil(threads);
+        let xs = steps * self.input_size;
+        std::thread::scope(|scope| {
+            for ((xc, oc), ws) in x
+                .chunks(chunk * xs)
+                .zip(out.chunks_mut(chunk * steps))
+                .zip(workspaces.iter_mut())
+            {
+                let b = oc.len() / steps;
+                scope.spawn(move || self.forward_unchecked(xc, b, steps, oc, None, ws));
+            }
+        });
+        Ok(())
+    }
+
+    fn forward_unchecked(
+        &self,
+        x: &[f32],
+        batch: usize,
+        steps: usize,
+        out: &mut [f32],
+        mut hidden: Option<&mut [f32]>,
+        ws: &mut GruWorkspace,
+    ) {
+        let h = self.hidden_size;
+        let g = 3 * h;
+        ws.ensure(batch, steps, h);
+        let GruWorkspace { gi, gh, h: hs, .. } = ws;
+        self.input_projection(x, batch * steps, gi);
+        let hs = &mut hs[..batch * h];
+        hs.fill(0.0);
+        let gh = &mut gh[..batch * g];
+        let b_hn = &self.b_hh[2 * h..];
+        let hb = self.head_b[0];
+        for t in 0..steps {
+            if t == 0 {
+                gh.fill(0.0);
+            } else {
+                sgemm(
+                    batch,
+                    h,
+                    g,
+                    1.0,
+                    hs,
+                    (h, 1),
+                    &self.w_hh,
+                    (1, h),
+                    0.0,
+                    gh,
+                    (g, 1),
+                );
+            }
+            for b in 0..batch {
+                let gir = &gi[(b * steps + t) * g..][..g];
+                let ghr = &gh[b * g..][..g];
+                let hrow = &mut hs[b * h..][..h];
+                gate_step(gir, ghr, b_hn, hrow);
+                out[b * steps + t] = dot(hrow, &self.head_w) + hb;
+                if let Some(hid) = hidden.as_deref_mut() {
+                    hid[(b * steps + t) * h..][..h].copy_from_slice(hrow);
+                }
+            }
+        }
+    }
+
+    /// Training forward pass: like [`Gru::forward`] but records in `tape` what
+    /// [`Gru::backward`] needs.
+    pub fn forward_train(
+        &self,
+        x: &[f32],
+        batch: usize,
+        steps: usize,
+        out: &mut [f32],
+        tape: &mut GruTape,
+    ) -> Result<()> {
+        self.check_input(x, batch, steps)?;
+        check_len("output [B, T]", &[batch, steps], out.len())?;
+        let h = self.hidden_size;
+        let g = 3 * h;
+        tape.ensure(batch, steps, h);
+        tape.batch = batch;
+        tape.steps = steps;
+        tape.hidden = h;
+        self.input_projection(x, batch * steps, &mut tape.gi);
+        let bh = batch * h;
+        tape.hs[..bh].fill(0.0);
+        let b_hn = &self.b_hh[2 * h..];
+        let hb = self.head_b[0];
+        for t in 0..steps {
+            let (prev, next) = tape.hs.split_at_mut((t + 1) * bh);
+            let hprev = &prev[t * bh..];
+            let hnext = &mut next[..bh];
+            let gh = &mut tape.gh[..batch * g];
+            if t == 0 {
+                gh.fill(0.0);
+            } else {
+                sgemm(
+                    batch,
+                    h,
+                    g,
+                    1.0,
+                    hprev,
+                    (h, 1),
+                    &self.w_hh,
+                    (1, h),
+                    0.0,
+                    gh,
+                    (g, 1),
+                );
+            }
+            let off = t * bh;
+            for b in 0..batch {
+                let gir = &tape.gi[(b * steps + t) * g..][..g];
+                let ghr = &gh[b * g..][..g];
+                let hp = &hprev[b * h..][..h];
+                let hn = &mut hnext[b * h..][..h];
+                let r = &mut tape.r[off + b * h..][..h];
+                let z = &mut tape.z[off + b * h..][..h];
+                let n = &mut tape.n[off + b * h..][..h];
+                let ghn = &mut tape.ghn[off + b * h..][..h];
+                for j in 0..h {
+                    let rv = math::sigmoid(gir[j] + ghr[j]);
+                    let zv = math::sigmoid(gir[h + j] + ghr[h + j]);
+                    let hnv = ghr[2 * h + j] + b_hn[j];
+                    let nv = math::tanh(gir[2 * h + j] + rv * hnv);
+                    r[j] = rv;
+                    z[j] = zv;
+                    n[j] = nv;
+                    ghn[j] = hnv;
+                    hn[j] = nv + zv * (hp[j] - nv);
+                }
+                out[b * steps + t] = dot(hn, &self.head_w) + hb;
+            }
+        }
+        Ok(())
+    }
+
+    /// Backward through time. `x` must be the input given to the [`Gru::forward_train`] call that
+    /// filled `tape`, `dy` (`[batch, steps]`) the gradient of the loss with respect to the outputs.
+    /// Writes (overwrites) the parameter gradients into `grads`.
+    pub fn backward(
+        &self,
+        x: &[f32],
+        dy: &[f32],
+        tape: &mut GruTape,
+        grads: &mut Gru,
+    ) -> Result<()> {
+        let (batch, steps, h) = (tape.batch, tape.steps, tape.hidden);
+        if batch == 0 || h != self.hidden_size {
+            return Err(invalid("tape", "run forward_train with this model first"));
+        }
+        check_len(
+            "input x [B, T, in]",
+            &[batch, steps, self.input_size],
+            x.len(),
+        )?;
+        check_len("dy [B, T]", &[batch, steps], dy.len())?;
+        check_finite_f32("dy", dy, steps)?;
+        if grads.input_size != self.input_size || grads.hidden_size != h {
+            return Err(invalid(
+                "grads",
+                format!(
+                    "gradient holder is ({}, {}), model is ({}, {})",
+                    grads.input_size, grads.hidden_size, self.input_size, h
+                ),
+            ));
+        }
+        let g = 3 * h;
+        let bh = batch * h;
+        let i = self.input_size;
+        grads.fill_zero();
+        let GruTape {
+            hs,
+            r,
+            z,
+            n,
+            ghn,
+            dgi,
+            dgh,
+            dh,
+            dh2,
+            ..
+        } = tape;
+        let mut dh: &mut [f32] = &mut dh[..bh];
+        let mut dh2: &mut [f32] = &mut dh2[..bh];
+        dh.fill(0.0);
+        // Head gradients.
+        for t in 0..steps {
+            for b in 0..batch {
+                let d = dy[b * steps + t];
+                grads.head_b[0] += d;
+                let hrow = &hs[(t + 1) * bh + b * h..][..h];
+                for (gw, &hv) in grads.head_w.iter_mut().zip(hrow) {
+                    *gw += d * hv;
+                }
+            }
+        }
+        for t in (0..steps).rev() {
+            let off = t * bh;
+            for b in 0..batch {
+                let d = dy[b * steps + t];
+                let hp = &hs[off + b * h..][..h];
+                let rr = &r[off + b * h..][..h];
+                let zz = &z[off + b * h..][..h];
+                let nn = &n[off + b * h..][..h];
+                let gn = &ghn[off + b * h..][..h];
+                let dhr = &dh[b * h..][..h];
+                let carry = &mut dh2[b * h..][..h];
+                let dgi_row = &mut dgi[(b * steps + t) * g..][..g];
+                let (dgi_r, rest) = dgi_row.split_at_mut(h);
+                let (dgi_z, dgi_n) = rest.split_at_mut(h);
+                let dgh_row = &mut dgh[(t * batch + b) * g..][..g];
+                let (dgh_r, rest) = dgh_row.split_at_mut(h);
+                let (dgh_z, dgh_n) = rest.split_at_mut(h);
+                let hw = &self.head_w[..h];
+                for j in 0..h {
+                    let dhv = dhr[j] + d * hw[j];
+                    let (rv, zv, nv) = (rr[j], zz[j], nn[j]);
+                    let dn = dhv * (1.0 - zv);
+                    let dz = dhv * (hp[j] - nv);
+                    let dan = dn * (1.0 - nv * nv);
+                    let dar = dan * gn[j] * rv * (1.0 - rv);
+                    let daz = dz * zv * (1.0 - zv);
+                    dgi_r[j] = dar;
+                    dgi_z[j] = daz;
+                    dgi_n[j] = dan;
+                    dgh_r[j] = dar;
+                    dgh_z[j] = daz;
+                    dgh_n[j] = dan * rv;
+                    carry[j] = dhv * zv;
+                }
+            }
+            if t > 0 {
+                let dgh_t = &dgh[t * batch * g..][..batch * g];
+                sgemm(
+                    batch,
+                    g,
+                    h,
+                    1.0,
+                    dgh_t,
+                    (g, 1),
+                    &self.w_hh,
+                    (h, 1),
+                    1.0,
+                    &mut *dh2,
+                    (h, 1),
+                );
+            }
+            std::mem::swap(&mut dh, &mut dh2);
+        }
+        let rows = batch * steps;
+        // dW_ih = dGiᵀ X  ([3H, B·T] × [B·T, in]); dW_hh = dGhᵀ H_prev ([3H, T·B] × [T·B, H]).
+        sgemm(
+            g,
+            rows,
+            i,
+            1.0,
+            dgi,
+            (1, g),
+            x,
+            (i, 1),
+            0.0,
+            &mut grads.w_ih,
+            (i, 1),
+        );
+        sgemm(
+            g,
+            rows,
+            h,
+            1.0,
+            dgh,
+            (1, g),
+            hs,
+            (h, 1),
+            0.0,
+            &mut grads.w_hh,
+            (h, 1),
+        );
+        for row in dgi[..rows * g].chunks_exact(g) {
+            for (acc, v) in grads.b_ih.iter_mut().zip(row) {
+                *acc += v;
+            }
+        }
+        for row in dgh[..rows * g].chunks_exact(g) {
+            for (acc, v) in grads.b_hh.iter_mut().zip(row) {
+                *acc += v;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One GRU step for one batch row: updates `h` in place from its input projection `gi` (with
+/// folded biases) and hidden projection `gh` (without biases).
+#[inline(always)]
+fn gate_step(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32]) {
+    let hn = h.len();
+    let (gi_r, gi_z, gi_n) = (&gi[..hn], &gi[hn..2 * hn], &gi[2 * hn..3 * hn]);
+    let (gh_r, gh_z, gh_n) = (&gh[..hn], &gh[hn..2 * hn], &gh[2 * hn..3 * hn]);
+    let b_hn = &b_hn[..hn];
+    for j in 0..hn {
+        let r = math::sigmoid(gi_r[j] + gh_r[j]);
+        let z = math::sigmoid(gi_z[j] + gh_z[j]);
+        let n = math::tanh(gi_n[j] + r * (gh_n[j] + b_hn[j]));
+        h[j] = n + z * (h[j] - n);
+    }
+}
+
+/// Dot product with 8 independent accumulators (vectorisable; fixed order, so deterministic).
+#[inline(always)]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let ca = a.chunks_exact(8);
+    let cb = b.chunks_exact(8);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// Reusable buffers of the inference forward pass (one per thread).
+#[derive(Debug, Clone, Default)]
+pub struct GruWorkspace {
+    gi: Vec<f32>,
+    gh: Vec<f32>,
+    h: Vec<f32>,
+}
+
+impl GruWorkspace {
+    /// An empty workspace; it grows on first use.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A workspace already sized for `batch × steps` at hidden size `hidden`.
+    pub fn with_capacity(batch: usize, steps: usize, hidden: usize) -> Self {
+        let mut ws = Self::default();
+        ws.ensure(batch, steps, hidden);
+        ws
+    }
+
+    fn ensure(&mut self, batch: usize, steps: usize, hidden: usize) {
+        grow(&mut self.gi, batch * steps * 3 * hidden);
+        grow(&mut self.gh, batch * 3 * hidden);
+        grow(&mut self.h, batch * hidden);
+    }
+}
+
+fn grow(v: &mut Vec<f32>, n: usize) {
+    if v.len() < n {
+        v.resize(n, 0.0);
+    }
+}
+
+/// What the training forward pass records for the backward pass, plus the backward's buffers.
+#[derive(Debug, Clone, Default)]
+pub struct GruTape {
+    batch: usize,
+    steps: usize,
+    hidden: usize,
+    gi: Vec<f32>,
+    gh: Vec<f32>,
+    /// Hidden states `[T+1, B, H]`, slot 0 the zero initial state.
+    hs: Vec<f32>,
+    r: Vec<f32>,
+    z: Vec<f32>,
+    n: Vec<f32>,
+    ghn: Vec<f32>,
+    dgi: Vec<f32>,
+    dgh: Vec<f32>,
+    dh: Vec<f32>,
+    dh2: Vec<f32>,
+}
+
+impl GruTape {
+    /// An empty tape; it grows on first use.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn ensure(&mut self, batch: usize, steps: usize, hidden: usize) {
+        let bth = batch * steps * hidden;
+        grow(&mut self.gi, 3 * bth);
+        grow(&mut self.gh, 3 * batch * hidden);
+        grow(&mut self.hs, bth + batch * hidden);
+        for v in [&mut self.r, &mut self.z, &mut self.n, &mut self.ghn] {
+            grow(v, bth);
+        }
+        grow(&mut self.dgi, 3 * bth);
+        grow(&mut self.dgh, 3 * bth);
+        grow(&mut self.dh, batch * hidden);
+        grow(&mut self.dh2, batch * hidden);
+    }
+}
