@@ -141,8 +141,10 @@ impl Adam {
         let bc1 = 1.0 - c.beta1.powi(t);
         let bc2 = 1.0 - c.beta2.powi(t);
         Coeffs {
-            beta1: c.beta1 as f32,
             beta2: c.beta2 as f32,
+            // As torch: `1 − β` is formed in f64 (Python floats), then used as an f32 scalar.
+            one_minus_beta1: (1.0 - c.beta1) as f32,
+            one_minus_beta2: (1.0 - c.beta2) as f32,
             step_size: (c.lr / bc1) as f32,
             bc2_sqrt: bc2.sqrt() as f32,
             eps: c.eps as f32,
@@ -153,8 +155,9 @@ impl Adam {
 
 #[derive(Clone, Copy)]
 struct Coeffs {
-    beta1: f32,
     beta2: f32,
+    one_minus_beta1: f32,
+    one_minus_beta2: f32,
     step_size: f32,
     bc2_sqrt: f32,
     eps: f32,
@@ -165,8 +168,8 @@ fn update(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: Coeffs) {
     for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
         let g = if c.wd != 0.0 { g + c.wd * *p } else { g };
         // torch: exp_avg.lerp_(grad, 1 − β1), i.e. m + (1 − β1)(g − m).
-        *m += (1.0 - c.beta1) * (g - *m);
-        *v = c.beta2 * *v + (1.0 - c.beta2) * g * g;
+        *m += c.one_minus_beta1 * (g - *m);
+        *v = c.beta2 * *v + c.one_minus_beta2 * g * g;
         let denom = v.sqrt() / c.bc2_sqrt + c.eps;
         *p -= c.step_size * (*m / denom);
     }

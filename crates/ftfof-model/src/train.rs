@@ -928,8 +928,9 @@ impl Trainer {
         Ok(loss)
     }
 
-    /// Mean loss of `model` (current weights) over the validation split.
-    fn validation_loss(&mut self) -> Result<f64> {
+    /// Mean loss of the current weights over the validation split (normalised units; the same loss
+    /// as training). Does not change the training state.
+    pub fn validation_loss(&mut self) -> Result<f64> {
         let val = std::mem::take(&mut self.val_idx);
         let mut total = 0.0;
         let bs = self.config.batch_size;
