@@ -1,0 +1,233 @@
+//! Curve-level constraints: the ones that cannot be built into the reparametrisation and stay
+//! as inequality values g ≤ 0 (pymoo's convention) and the equality f_s6 = 0.
+
+use ftfof_core::objectives::bending;
+use ftfof_core::{BezierTrajectory, CoreError, Samples};
+use serde::Serialize;
+
+/// A phase of the foot trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Phase {
+    /// Segment 1, [0, T1].
+    Detachment,
+    /// Segment 2, [T1, T2].
+    Swing,
+    /// Segment 3, [T2, T3].
+    Adhesion,
+}
+
+impl Phase {
+    /// Parses "detachment", "swing", "adhesion".
+    pub fn from_name(s: &str) -> Option<Phase> {
+        match s {
+            "detachment" => Some(Phase::Detachment),
+            "swing" => Some(Phase::Swing),
+            "adhesion" => Some(Phase::Adhesion),
+            _ => None,
+        }
+    }
+}
+
+/// The resolved curve constraints of a profile (all bounds are numbers, SI).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CurveConstraints {
+    /// Position box bounds (x_min, x_max, z_min, z_max), m; `None` = unbounded.
+    pub position_box: Option<[Option<f64>; 4]>,
+    /// Velocity limits (|v_x|, |v_z|), m/s.
+    pub velocity_limit: Option<[f64; 2]>,
+    /// Largest press-in depth below the wall, m.
+    pub press_in_depth_m: Option<f64>,
+    /// f_s6 = 0 on the samples of these phases; `None` = not constrained.
+    pub no_bending_phases: Option<Vec<Phase>>,
+    /// P6..P9 inside the position box (the paper's literal, stricter rule).
+    pub swing_control_point_box: bool,
+}
+
+/// Constraint values of one trajectory: g ≤ 0 feasible, h = 0 feasible.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct ConstraintValues {
+    /// Inequality values, in [`CurveConstraints::inequality_names`] order.
+    pub g: Vec<f64>,
+    /// Equality values, in [`CurveConstraints::equality_names`] order.
+    pub h: Vec<f64>,
+}
+
+impl ConstraintValues {
+    /// True when every g ≤ 0 and every h = 0 exactly.
+    pub fn is_feasible(&self) -> bool {
+        self.g.iter().all(|g| *g <= 0.0) && self.h.iter().all(|h| *h == 0.0)
+    }
+}
+
+const BOX_NAMES: [&str; 4] = ["x_min", "x_max", "z_min", "z_max"];
+
+impl CurveConstraints {
+    /// Names of the inequality constraints, e.g. "position_box.z_max", "velocity_limit.vx".
+    pub fn inequality_names(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if let Some(b) = &self.position_box {
+            for (k, name) in BOX_NAMES.iter().enumerate() {
+                if b[k].is_some() {
+                    v.push(format!("position_box.{name}"));
+                }
+            }
+        }
+        if self.velocity_limit.is_some() {
+            v.push("velocity_limit.vx".into());
+            v.push("velocity_limit.vz".into());
+        }
+        if self.press_in_depth_m.is_some() {
+            v.push("press_in".into());
+        }
+        if let (true, Some(b)) = (self.swing_control_point_box, &self.position_box) {
+            for (k, name) in BOX_NAMES.iter().enumerate() {
+                if b[k].is_some() {
+                    v.push(format!("swing_control_point_box.{name}"));
+                }
+            }
+        }
+        v
+    }
+
+    /// Names of the equality constraints ("no_bending" for f_s6 = 0).
+    pub fn equality_names(&self) -> Vec<String> {
+        if self.no_bending_phases.is_some() {
+            vec!["no_bending".into()]
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// Evaluates every constraint on a trajectory and its samples into `out` (buffers reused).
+    ///
+    /// Each inequality is the worst margin over the samples: e.g. `max_t z(t) − z_max`, so a
+    /// satisfied constraint gives its (negative) clearance and a violated one its excess.
+    pub fn evaluate_into(
+        &self,
+        trajectory: &BezierTrajectory,
+        samples: &Samples,
+        out: &mut ConstraintValues,
+    ) -> Result<(), CoreError> {
+        out.g.clear();
+        out.h.clear();
+        let (mut x_lo, mut x_hi, mut z_lo, mut z_hi) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        let (mut vx, mut vz) = (0.0f64, 0.0f64);
+        for (p, v) in samples.position.iter().zip(&samples.velocity) {
+            x_lo = x_lo.min(p.x);
+            x_hi = x_hi.max(p.x);
+            z_lo = z_lo.min(p.z);
+            z_hi = z_hi.max(p.z);
+            vx = vx.max(v.x.abs());
+            vz = vz.max(v.z.abs());
+        }
+        if !(x_lo.is_finite()
+            && x_hi.is_finite()
+            && z_lo.is_finite()
+            && z_hi.is_finite()
+            && vx.is_finite()
+            && vz.is_finite())
+        {
+            return Err(CoreError::BadSeries {
+                what: "trajectory samples",
+                why: "empty or not finite".into(),
+            });
+        }
+        let box_g =
+            |b: &[Option<f64>; 4], lo_x: f64, hi_x: f64, lo_z: f64, hi_z: f64, g: &mut Vec<f64>| {
+                if let Some(m) = b[0] {
+                    g.push(m - lo_x);
+                }
+                if let Some(m) = b[1] {
+                    g.push(hi_x - m);
+                }
+                if let Some(m) = b[2] {
+                    g.push(m - lo_z);
+                }
+                if let Some(m) = b[3] {
+                    g.push(hi_z - m);
+                }
+            };
+        if let Some(b) = &self.position_box {
+            box_g(b, x_lo, x_hi, z_lo, z_hi, &mut out.g);
+        }
+        if let Some([lx, lz]) = self.velocity_limit {
+            out.g.push(vx - lx);
+            out.g.push(vz - lz);
+        }
+        if let Some(d) = self.press_in_depth_m {
+            out.g.push(-d - z_lo);
+        }
+        if let (true, Some(b)) = (self.swing_control_point_box, &self.position_box) {
+            let cps = &trajectory.control_points().0[6..10];
+            let lo_x = cps.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+            let hi_x = cps.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+            let lo_z = cps.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+            let hi_z = cps.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
+            box_g(b, lo_x, hi_x, lo_z, hi_z, &mut out.g);
+        }
+        if let Some(phases) = &self.no_bending_phases {
+            out.h.push(phase_bending(trajectory, samples, phases)?);
+        }
+        Ok(())
+    }
+
+    /// [`evaluate_into`](Self::evaluate_into) returning fresh buffers.
+    pub fn evaluate(
+        &self,
+        trajectory: &BezierTrajectory,
+        samples: &Samples,
+    ) -> Result<ConstraintValues, CoreError> {
+        let mut out = ConstraintValues::default();
+        self.evaluate_into(trajectory, samples, &mut out)?;
+        Ok(out)
+    }
+}
+
+/// f_s6 over the samples that fall in the given phases (all three = the whole curve).
+fn phase_bending(
+    trajectory: &BezierTrajectory,
+    samples: &Samples,
+    phases: &[Phase],
+) -> Result<f64, CoreError> {
+    let all = [Phase::Detachment, Phase::Swing, Phase::Adhesion]
+        .iter()
+        .all(|p| phases.contains(p));
+    if all {
+        return bending(&samples.position);
+    }
+    let [t1, t2, _] = trajectory.end_times();
+    // Contiguous runs of included samples are scored separately, so excluding a middle phase
+    // does not create a fake corner between its neighbours.
+    let mut total = 0.0;
+    let mut run: Vec<ftfof_core::Point3> = Vec::with_capacity(samples.len());
+    let included = |t: f64| {
+        let phase = if t <= t1 {
+            Phase::Detachment
+        } else if t <= t2 {
+            Phase::Swing
+        } else {
+            Phase::Adhesion
+        };
+        phases.contains(&phase)
+    };
+    for (t, p) in samples.t.iter().zip(&samples.position) {
+        if included(*t) {
+            run.push(*p);
+        } else {
+            if run.len() >= 3 {
+                total += bending(&run)?;
+            }
+            run.clear();
+        }
+    }
+    if run.len() >= 3 {
+        total += bending(&run)?;
+    }
+    Ok(total)
+}

@@ -1,0 +1,141 @@
+//! Errors of profile loading, decoding and sampling.
+
+use std::ops::Range;
+use thiserror::Error;
+
+/// A problem with a robot profile, with the byte span in the profile text it refers to (when
+/// known) so that a front end can show file, line and column.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("{message}")]
+pub struct ProfileError {
+    /// What is wrong, naming the rule and the numbers that clash.
+    pub message: String,
+    /// Byte range in the profile source text.
+    pub span: Option<Range<usize>>,
+    /// A hint on how to fix it, when there is one.
+    pub help: Option<String>,
+}
+
+impl ProfileError {
+    /// An error without a location.
+    pub fn new(message: impl Into<String>) -> Self {
+        ProfileError {
+            message: message.into(),
+            span: None,
+            help: None,
+        }
+    }
+
+    /// An error located at `span`.
+    pub fn at(message: impl Into<String>, span: Option<Range<usize>>) -> Self {
+        ProfileError {
+            message: message.into(),
+            span,
+            help: None,
+        }
+    }
+
+    /// Adds a hint.
+    pub fn with_help(mut self, help: impl Into<String>) -> Self {
+        self.help = Some(help.into());
+        self
+    }
+}
+
+/// Why a unit-cube vector could not be decoded, or a decision vector encoded.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DecodeError {
+    /// The unit-cube vector has the wrong length or a coordinate outside [0, 1] / not finite.
+    #[error("unit-cube coordinate {index} ({name}) = {value} is not in [0, 1]")]
+    OutOfUnitCube {
+        /// Coordinate index.
+        index: usize,
+        /// Decision variable name.
+        name: &'static str,
+        /// Offending value.
+        value: f64,
+    },
+    /// A variable's interval is empty or not finite for the values decoded before it.
+    #[error(
+        "{name}: interval is empty — lower bound `{lower_expr}` = {lower} exceeds upper bound `{upper_expr}` = {upper}{context}"
+    )]
+    EmptyInterval {
+        /// Decision variable name.
+        name: &'static str,
+        /// Lower bound expression.
+        lower_expr: String,
+        /// Its value, m.
+        lower: f64,
+        /// Upper bound expression.
+        upper_expr: String,
+        /// Its value, m.
+        upper: f64,
+        /// The values the bounds read, formatted as " (with P5x = …, …)".
+        context: String,
+    },
+    /// A bound or fixed value evaluated to NaN or infinity.
+    #[error("{name}: `{expr}` evaluates to {value}{context}")]
+    NonFinite {
+        /// Decision variable name.
+        name: &'static str,
+        /// The expression.
+        expr: String,
+        /// Its value.
+        value: f64,
+        /// The values it read.
+        context: String,
+    },
+    /// A decision vector breaks a bound, order or shape rule (when encoding).
+    #[error("{name} = {value} m is outside its interval [{lower}, {upper}] m (rule: {rule})")]
+    OutsideInterval {
+        /// Decision variable name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// Lower bound.
+        lower: f64,
+        /// Upper bound.
+        upper: f64,
+        /// The rule text of the profile.
+        rule: String,
+    },
+    /// A fixed or tied variable does not have its prescribed value (when encoding).
+    #[error("{name} = {value} m but the profile fixes it to `{expr}` = {expected} m")]
+    NotFixedValue {
+        /// Decision variable name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The fixing expression.
+        expr: String,
+        /// The prescribed value.
+        expected: f64,
+    },
+    /// The trajectory could not be built.
+    #[error(transparent)]
+    Core(#[from] ftfof_core::CoreError),
+}
+
+/// Why the climbable set could not be drawn.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SampleError {
+    /// Too few draws passed every constraint within the draw budget.
+    #[error(
+        "only {kept} of {wanted} climbable trajectories found in {draws} draws; most frequent rejection: {top_rule} ({top_count} draws)"
+    )]
+    Exhausted {
+        /// Kept so far.
+        kept: usize,
+        /// Requested.
+        wanted: usize,
+        /// Draws made.
+        draws: usize,
+        /// Most frequently violated rule.
+        top_rule: String,
+        /// How many draws broke it.
+        top_count: usize,
+    },
+    /// Decoding failed.
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+}
