@@ -58,51 +58,72 @@ pub fn ranks(f: &Matrix) -> Result<Vec<usize>> {
     Ok(rank)
 }
 
+/// `true` if `a` Pareto-dominates `b` (no worse everywhere, better somewhere).
+#[inline]
+fn dominates(a: &[f64], b: &[f64]) -> bool {
+    let mut better = false;
+    for (&x, &y) in a.iter().zip(b) {
+        if x > y {
+            return false;
+        }
+        better |= x < y;
+    }
+    better
+}
+
 /// Non-dominated sort of the rows `idx` of `f` (no NaN check). Fronts hold values from `idx`,
 /// ordered by their position in `idx`.
+///
+/// The fronts are those of Deb's fast non-dominated sort (they are unique); they are computed
+/// with the efficient non-dominated sort with sequential search (ENS-SS, Zhang et al. 2015):
+/// rows are visited in lexicographic order of their objectives, so a row can only be dominated
+/// by rows visited before it, and each row joins the first front none of whose members
+/// dominates it. Fronts are then cut once `n_stop` rows are ranked.
 pub(crate) fn fronts_of(f: &Matrix, idx: &[usize], n_stop: usize) -> Vec<Vec<usize>> {
     let n = idx.len();
-    let mut dominated_count = vec![0usize; n];
-    let mut dominates: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for a in 0..n {
-        let fa = f.row(idx[a]);
-        for b in (a + 1)..n {
-            match dominance(fa, f.row(idx[b])) {
-                Dominance::First => {
-                    dominates[a].push(b as u32);
-                    dominated_count[b] += 1;
-                }
-                Dominance::Second => {
-                    dominates[b].push(a as u32);
-                    dominated_count[a] += 1;
-                }
-                Dominance::Neither => {}
-            }
+    let m = f.cols();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        f.row(idx[a])
+            .iter()
+            .zip(f.row(idx[b]))
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    // The rows in visiting order, contiguous.
+    let mut buf = Vec::with_capacity(n * m);
+    for &p in &order {
+        buf.extend_from_slice(f.row(idx[p]));
+    }
+    let row = |s: usize| &buf[s * m..(s + 1) * m];
+    // Fronts of sorted positions.
+    let mut fronts: Vec<Vec<usize>> = Vec::new();
+    for s in 0..n {
+        let r = row(s);
+        let k = fronts
+            .iter()
+            .position(|front| !front.iter().rev().any(|&q| dominates(row(q), r)));
+        match k {
+            Some(k) => fronts[k].push(s),
+            None => fronts.push(vec![s]),
         }
     }
-    let mut fronts: Vec<Vec<usize>> = Vec::new();
-    let mut current: Vec<usize> = (0..n).filter(|&i| dominated_count[i] == 0).collect();
+    let fronts: Vec<Vec<usize>> = fronts
+        .into_iter()
+        .map(|fr| fr.into_iter().map(|s| order[s]).collect())
+        .collect();
     let mut n_ranked = 0;
-    while !current.is_empty() {
-        n_ranked += current.len();
-        let mut next = Vec::new();
-        for &a in &current {
-            for &b in &dominates[a] {
-                let b = b as usize;
-                dominated_count[b] -= 1;
-                if dominated_count[b] == 0 {
-                    next.push(b);
-                }
-            }
-        }
-        next.sort_unstable();
-        fronts.push(current.iter().map(|&i| idx[i]).collect());
+    let mut out = Vec::with_capacity(fronts.len());
+    for mut front in fronts {
+        front.sort_unstable();
+        n_ranked += front.len();
+        out.push(front.into_iter().map(|p| idx[p]).collect());
         if n_ranked >= n_stop {
             break;
         }
-        current = next;
     }
-    fronts
+    out
 }
 
 /// Crowding distance of every row of `f`, which should be one front; pymoo's

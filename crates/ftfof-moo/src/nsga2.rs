@@ -87,7 +87,7 @@ impl Nsga2Params {
         if self.n_max_mating_iterations == 0 {
             return Err(param_err("n_max_mating_iterations", 0, "must be >= 1"));
         }
-        if !(self.dedup_epsilon >= 0.0) {
+        if self.dedup_epsilon.is_nan() || self.dedup_epsilon < 0.0 {
             return Err(param_err(
                 "dedup_epsilon",
                 self.dedup_epsilon,
@@ -785,8 +785,9 @@ fn pick_smaller<R: Rng>(a: usize, va: f64, b: usize, vb: f64, rng: &mut R) -> us
 /// remaining slots go to the infeasible ones in ascending CV order.
 fn survive<R: Rng>(pop: Population, n_survive: usize, rng: &mut R) -> Population {
     let n_survive = n_survive.min(pop.len());
-    let feas: Vec<usize> = (0..pop.len()).filter(|&i| pop.cv[i] <= 0.0).collect();
-    let mut infeas: Vec<usize> = (0..pop.len()).filter(|&i| !(pop.cv[i] <= 0.0)).collect();
+    // CV is never NaN here (invalid rows get +inf), so `> 0` is the complement of `<= 0`.
+    let (feas, mut infeas): (Vec<usize>, Vec<usize>) =
+        (0..pop.len()).partition(|&i| pop.cv[i] <= 0.0);
     infeas.sort_by(|&a, &b| pop.cv[a].total_cmp(&pop.cv[b]));
     let mut survivors = Vec::with_capacity(n_survive);
     let mut rank = Vec::with_capacity(n_survive);

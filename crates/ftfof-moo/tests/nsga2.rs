@@ -505,7 +505,8 @@ fn population_rank_and_crowding_follow_survival() {
 #[test]
 #[ignore]
 fn hypervolume_medians_match_pymoo() {
-    let cases: Vec<(&str, Box<dyn Problem>, Vec<f64>, f64)> = vec![
+    type Case = (&'static str, Box<dyn Problem>, Vec<f64>, f64);
+    let cases: Vec<Case> = vec![
         ("ZDT1", Box::new(Zdt1::new(30)), vec![1.1, 1.1], 0.86967),
         (
             "ZDT2",

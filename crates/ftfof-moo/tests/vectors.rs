@@ -100,13 +100,58 @@ fn star_coordinates_match_pymoo() {
     let p = star_coordinates(&f).unwrap();
     assert_eq!(p.len(), 30);
     for (i, xy) in p.iter().enumerate() {
-        for k in 0..2 {
+        for (k, &v) in xy.iter().enumerate() {
             assert!(
-                (xy[k] - expected.get(i, k)).abs() < 1e-9,
-                "row {i} coord {k}: {} vs {}",
-                xy[k],
+                (v - expected.get(i, k)).abs() < 1e-9,
+                "row {i} coord {k}: {v} vs {}",
                 expected.get(i, k)
             );
         }
     }
+}
+
+/// Ranks by repeatedly peeling off the non-dominated rows (the definition), for comparison.
+fn peeled_ranks(f: &Matrix) -> Vec<usize> {
+    let dominates = |a: &[f64], b: &[f64]| {
+        a.iter().zip(b).all(|(x, y)| x <= y) && a.iter().zip(b).any(|(x, y)| x < y)
+    };
+    let mut rank = vec![usize::MAX; f.rows()];
+    let mut k = 0;
+    while rank.contains(&usize::MAX) {
+        let left: Vec<usize> = (0..f.rows()).filter(|&i| rank[i] == usize::MAX).collect();
+        let front: Vec<usize> = left
+            .iter()
+            .copied()
+            .filter(|&i| !left.iter().any(|&j| dominates(f.row(j), f.row(i))))
+            .collect();
+        for i in front {
+            rank[i] = k;
+        }
+        k += 1;
+    }
+    rank
+}
+
+#[test]
+fn non_dominated_sort_matches_the_definition_on_random_fronts_with_ties() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    for _ in 0..200 {
+        let n = rng.random_range(1..80usize);
+        let m = rng.random_range(1..6usize);
+        let data = (0..n * m)
+            .map(|_| rng.random_range(0..5u32) as f64)
+            .collect();
+        let f = Matrix::new(n, m, data).unwrap();
+        assert_eq!(ranks(&f).unwrap(), peeled_ranks(&f));
+        for front in non_dominated_sort(&f, None).unwrap() {
+            assert!(front.windows(2).all(|w| w[0] < w[1]));
+        }
+    }
+    assert!(non_dominated_sort(&Matrix::from_rows(&[[1.0, f64::NAN]]).unwrap(), None).is_err());
+    assert!(
+        non_dominated_sort(&Matrix::zeros(0, 2), None)
+            .unwrap()
+            .is_empty()
+    );
 }
