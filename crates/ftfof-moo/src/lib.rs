@@ -37,6 +37,9 @@
 //! assert!(res.f.rows() > 0);
 //! ```
 
+#![deny(missing_docs)]
+#![deny(rustdoc::broken_intra_doc_links)]
+
 mod error;
 pub mod indicators;
 mod lossless;

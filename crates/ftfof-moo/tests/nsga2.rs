@@ -576,3 +576,60 @@ fn hypervolume_quick_subset_matches_pymoo() {
     let b = median_hv(&Bnh, &[149.6, 54.6], 0..3);
     assert!((b - 6380.05).abs() / 6380.05 < 0.005, "BNH {b}");
 }
+
+/// ZDT1 evaluated on two threads inside the one batched call.
+struct ParallelZdt1(Zdt1);
+impl Problem for ParallelZdt1 {
+    fn n_var(&self) -> usize {
+        self.0.n_var()
+    }
+    fn n_obj(&self) -> usize {
+        2
+    }
+    fn xl(&self) -> Vec<f64> {
+        self.0.xl()
+    }
+    fn xu(&self) -> Vec<f64> {
+        self.0.xu()
+    }
+    fn evaluate(&self, x: &Matrix, out: &mut Evaluation) -> Result<(), EvalError> {
+        let n = x.rows();
+        let half = n / 2;
+        let rows = |r: std::ops::Range<usize>| x.select_rows(&r.collect::<Vec<_>>());
+        let (a, b) = (rows(0..half), rows(half..n));
+        let (fa, fb) = std::thread::scope(|s| {
+            let ha = s.spawn(|| {
+                let mut o = Evaluation::for_problem(&self.0, a.rows());
+                self.0.evaluate(&a, &mut o).map(|_| o.f)
+            });
+            let hb = s.spawn(|| {
+                let mut o = Evaluation::for_problem(&self.0, b.rows());
+                self.0.evaluate(&b, &mut o).map(|_| o.f)
+            });
+            (ha.join().unwrap(), hb.join().unwrap())
+        });
+        let mut f = fa?;
+        f.append_rows(&fb?)?;
+        out.f = f;
+        Ok(())
+    }
+}
+
+#[test]
+fn sync_problem_evaluated_in_parallel_gives_the_serial_result() {
+    fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<Nsga2>();
+    assert_send_sync::<Nsga2State>();
+    assert_send_sync::<ParallelZdt1>();
+    let alg = Nsga2::new().with_pop_size(40);
+    let serial = minimize(&Zdt1::new(8), &alg, Termination::NGen(15), 6, NoCallback).unwrap();
+    let parallel = minimize(
+        &ParallelZdt1(Zdt1::new(8)),
+        &alg,
+        Termination::NGen(15),
+        6,
+        NoCallback,
+    )
+    .unwrap();
+    assert_eq!(json(&serial), json(&parallel));
+}
