@@ -2,7 +2,7 @@
 //! as inequality values g ≤ 0 (pymoo's convention) and the equality f_s6 = 0.
 
 use ftfof_core::objectives::bending;
-use ftfof_core::{BezierTrajectory, CoreError, Samples};
+use ftfof_core::{BezierTrajectory, ControlPoints, CoreError, Samples};
 use serde::Serialize;
 
 /// A phase of the foot trajectory.
@@ -42,6 +42,9 @@ pub struct CurveConstraints {
     pub no_bending_phases: Option<Vec<Phase>>,
     /// P6..P9 inside the position box (the paper's literal, stricter rule).
     pub swing_control_point_box: bool,
+    /// Detachment corridor (height, max x), m: until the curve first reaches `height`, x may not
+    /// exceed `max x` (a vertical detachment when max x = 0).
+    pub detachment_corridor: Option<[f64; 2]>,
 }
 
 /// Constraint values of one trajectory: g ≤ 0 feasible, h = 0 feasible.
@@ -80,6 +83,10 @@ impl CurveConstraints {
         if self.press_in_depth_m.is_some() {
             v.push("press_in".into());
         }
+        if self.detachment_corridor.is_some() {
+            v.push("detachment_corridor.x".into());
+            v.push("detachment_corridor.height".into());
+        }
         if let (true, Some(b)) = (self.swing_control_point_box, &self.position_box) {
             for (k, name) in BOX_NAMES.iter().enumerate() {
                 if b[k].is_some() {
@@ -107,6 +114,19 @@ impl CurveConstraints {
         &self,
         trajectory: &BezierTrajectory,
         samples: &Samples,
+        out: &mut ConstraintValues,
+    ) -> Result<(), CoreError> {
+        self.evaluate_samples_into(samples, Some(trajectory.control_points()), out)
+    }
+
+    /// Evaluates the constraints on the samples of any foot curve (e.g. a baseline).
+    ///
+    /// Without control points the swing control-point box does not apply and its values are
+    /// −∞; without phase end times in the samples, `no_bending` covers the whole curve.
+    pub fn evaluate_samples_into(
+        &self,
+        samples: &Samples,
+        control_points: Option<&ControlPoints>,
         out: &mut ConstraintValues,
     ) -> Result<(), CoreError> {
         out.g.clear();
@@ -163,16 +183,37 @@ impl CurveConstraints {
         if let Some(d) = self.press_in_depth_m {
             out.g.push(-d - z_lo);
         }
-        if let (true, Some(b)) = (self.swing_control_point_box, &self.position_box) {
-            let cps = &trajectory.control_points().0[6..10];
-            let lo_x = cps.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
-            let hi_x = cps.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
-            let lo_z = cps.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
-            let hi_z = cps.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
-            box_g(b, lo_x, hi_x, lo_z, hi_z, &mut out.g);
+        if let Some([height, max_x]) = self.detachment_corridor {
+            // The start sample lies below `height` (checked at load), so `worst_x` is finite.
+            let worst_x = samples
+                .position
+                .iter()
+                .take_while(|p| p.z < height)
+                .map(|p| p.x)
+                .fold(f64::NEG_INFINITY, f64::max);
+            out.g.push(worst_x - max_x);
+            out.g.push(height - z_hi);
+        }
+        match (
+            self.swing_control_point_box,
+            &self.position_box,
+            control_points,
+        ) {
+            (true, Some(b), None) => {
+                out.g.extend(b.iter().flatten().map(|_| f64::NEG_INFINITY));
+            }
+            (true, Some(b), Some(cps)) => {
+                let cps = &cps.0[6..10];
+                let lo_x = cps.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+                let hi_x = cps.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+                let lo_z = cps.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+                let hi_z = cps.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
+                box_g(b, lo_x, hi_x, lo_z, hi_z, &mut out.g);
+            }
+            _ => {}
         }
         if let Some(phases) = &self.no_bending_phases {
-            out.h.push(phase_bending(trajectory, samples, phases)?);
+            out.h.push(phase_bending(samples, phases)?);
         }
         Ok(())
     }
@@ -190,18 +231,13 @@ impl CurveConstraints {
 }
 
 /// f_s6 over the samples that fall in the given phases (all three = the whole curve).
-fn phase_bending(
-    trajectory: &BezierTrajectory,
-    samples: &Samples,
-    phases: &[Phase],
-) -> Result<f64, CoreError> {
+fn phase_bending(samples: &Samples, phases: &[Phase]) -> Result<f64, CoreError> {
     let all = [Phase::Detachment, Phase::Swing, Phase::Adhesion]
         .iter()
         .all(|p| phases.contains(p));
-    if all {
+    let Some([t1, t2, _]) = samples.phase_end_times.filter(|_| !all) else {
         return bending(&samples.position);
-    }
-    let [t1, t2, _] = trajectory.end_times();
+    };
     // Contiguous runs of included samples are scored separately, so excluding a middle phase
     // does not create a fake corner between its neighbours.
     let mut total = 0.0;

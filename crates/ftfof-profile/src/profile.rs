@@ -798,7 +798,30 @@ fn resolve_constraints(
             Some(out)
         }
     };
+    let detachment_corridor = match &c.detachment_corridor {
+        None => None,
+        Some(d) => {
+            let h = const_expr(
+                text,
+                sym,
+                "constraints.detachment_corridor.height",
+                &d.height,
+            )?;
+            let x = const_expr(text, sym, "constraints.detachment_corridor.max_x", &d.max_x)?;
+            let z0 = sym.values[2];
+            if h <= z0 {
+                return Err(ProfileError::at(
+                    format!(
+                        "constraints.detachment_corridor.height = {h} m must be above the start point z = {z0} m"
+                    ),
+                    span_of(&d.height),
+                ));
+            }
+            Some([h, x])
+        }
+    };
     Ok(CurveConstraints {
+        detachment_corridor,
         position_box,
         velocity_limit,
         press_in_depth_m,

@@ -196,6 +196,20 @@ pub struct ConstraintsSection {
     /// `swing_control_point_box`: the stricter rule that P6..P9 lie in the position box.
     #[serde(default)]
     pub swing_control_point_box: bool,
+    /// `detachment_corridor`: until the curve first reaches `height`, x stays ≤ `max_x`.
+    #[serde(default)]
+    pub detachment_corridor: Option<DetachmentCorridor>,
+}
+
+/// `detachment_corridor = { height = "h_d", max_x = "l_d" }`: a vertical (or nearly vertical)
+/// detachment — the foot must rise to `height` before moving more than `max_x` forward.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetachmentCorridor {
+    /// Height to reach first, m.
+    pub height: Spanned<ExprValue>,
+    /// Largest forward travel below that height, m.
+    pub max_x: Spanned<ExprValue>,
 }
 
 /// `position_box = { x_min = …, x_max = …, z_min = …, z_max = … }`.

@@ -430,3 +430,32 @@ fn exhausted_budget_is_an_error_naming_the_top_rule() {
     let e = sample_climbable(&p, 5, 1, 200).unwrap_err();
     assert!(e.to_string().contains("velocity_limit"), "{e}");
 }
+
+#[test]
+fn analytic_baselines_break_mstq_vertical_detachment_but_not_m3f_box() {
+    use ftfof_core::{Baseline, BaselineKind};
+    let q = mstq();
+    let m = m3f();
+    for kind in BaselineKind::ALL {
+        let b = Baseline::new(kind, q.start, q.landing, 0.03, 1.0).unwrap();
+        let s = b.sample(q.samples).unwrap();
+        let mut cv = ConstraintValues::default();
+        q.constraints
+            .evaluate_samples_into(&s, None, &mut cv)
+            .unwrap();
+        let names = q.constraints.inequality_names();
+        let k = names
+            .iter()
+            .position(|n| n == "detachment_corridor.x")
+            .unwrap();
+        assert!(cv.g[k] > 0.0, "{kind:?} should move forward below h_d");
+        assert!(!cv.is_feasible());
+
+        let b = Baseline::new(kind, m.start, m.landing, 0.05, 1.0).unwrap();
+        let s = b.sample(m.samples).unwrap();
+        m.constraints
+            .evaluate_samples_into(&s, None, &mut cv)
+            .unwrap();
+        assert!(cv.is_feasible(), "{kind:?} on MST-M3F: {:?}", cv);
+    }
+}
