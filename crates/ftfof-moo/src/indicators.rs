@@ -24,10 +24,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Result, param_err, shape_err};
 use crate::matrix::Matrix;
-use crate::nds::expect_nonempty;
 
 fn check_front_ref(front: &Matrix, reference: &[f64]) -> Result<()> {
-    expect_nonempty("hypervolume front", front)?;
+    front.expect_nonempty("hypervolume front")?;
     if reference.len() != front.cols() {
         return Err(shape_err(
             "hypervolume reference point",
@@ -200,8 +199,8 @@ pub fn hypervolume_monte_carlo(
 ///
 /// Errors on empty inputs, different numbers of columns or non-finite values.
 pub fn igd(front: &Matrix, reference_front: &Matrix) -> Result<f64> {
-    expect_nonempty("IGD front", front)?;
-    expect_nonempty("IGD reference front", reference_front)?;
+    front.expect_nonempty("IGD front")?;
+    reference_front.expect_nonempty("IGD reference front")?;
     if front.cols() != reference_front.cols() {
         return Err(shape_err(
             "IGD front",

@@ -205,6 +205,16 @@ impl Matrix {
         Ok(())
     }
 
+    /// Fails with [`MooError::Empty`] unless the matrix has at least one row and one column.
+    pub(crate) fn expect_nonempty(&self, what: &str) -> Result<()> {
+        if self.rows == 0 || self.cols == 0 {
+            return Err(MooError::Empty {
+                what: format!("{what} ({} x {})", self.rows, self.cols),
+            });
+        }
+        Ok(())
+    }
+
     /// Fails with [`MooError::NonFinite`] on the first NaN (and, if `allow_inf` is false, the
     /// first infinity).
     pub(crate) fn expect_finite(&self, what: &str, allow_inf: bool) -> Result<()> {

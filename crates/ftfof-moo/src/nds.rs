@@ -1,6 +1,6 @@
 //! Fast non-dominated sorting and crowding distance, as pymoo 0.6.2 computes them.
 
-use crate::error::{MooError, Result};
+use crate::error::Result;
 use crate::matrix::Matrix;
 
 /// Pareto relation of two objective vectors (minimisation, no epsilon).
@@ -58,6 +58,15 @@ pub fn ranks(f: &Matrix) -> Result<Vec<usize>> {
     Ok(rank)
 }
 
+/// Lexicographic order of two objective vectors (`total_cmp` per component).
+pub(crate) fn lex_cmp(a: &[f64], b: &[f64]) -> std::cmp::Ordering {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.total_cmp(y))
+        .find(|o| o.is_ne())
+        .unwrap_or(std::cmp::Ordering::Equal)
+}
+
 /// `true` if `a` Pareto-dominates `b` (no worse everywhere, better somewhere).
 #[inline]
 fn dominates(a: &[f64], b: &[f64]) -> bool {
@@ -83,14 +92,7 @@ pub(crate) fn fronts_of(f: &Matrix, idx: &[usize], n_stop: usize) -> Vec<Vec<usi
     let n = idx.len();
     let m = f.cols();
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| {
-        f.row(idx[a])
-            .iter()
-            .zip(f.row(idx[b]))
-            .map(|(x, y)| x.total_cmp(y))
-            .find(|o| o.is_ne())
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
+    order.sort_by(|&a, &b| lex_cmp(f.row(idx[a]), f.row(idx[b])));
     // The rows in visiting order, contiguous.
     let mut buf = Vec::with_capacity(n * m);
     for &p in &order {
@@ -173,14 +175,4 @@ pub(crate) fn crowding_of(f: &Matrix, idx: &[usize]) -> Vec<f64> {
         *v /= m as f64;
     }
     cd
-}
-
-/// Checks that `f` has rows and columns; used by the public indicator functions.
-pub(crate) fn expect_nonempty(what: &str, f: &Matrix) -> Result<()> {
-    if f.rows() == 0 || f.cols() == 0 {
-        return Err(MooError::Empty {
-            what: format!("{what} ({} x {})", f.rows(), f.cols()),
-        });
-    }
-    Ok(())
 }

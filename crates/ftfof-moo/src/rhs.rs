@@ -13,8 +13,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{MooError, Result, param_err};
+use crate::error::{Result, param_err};
 use crate::matrix::Matrix;
+use crate::nds::lex_cmp;
 
 /// The paper's default redundancy factor α.
 pub const DEFAULT_ALPHA: f64 = 0.9;
@@ -90,11 +91,7 @@ pub fn redundancy_hierarchical_strategy(
             "must lie in the open interval (0, 1)",
         ));
     }
-    if front.rows() == 0 || front.cols() == 0 {
-        return Err(MooError::Empty {
-            what: format!("RHS front ({} x {})", front.rows(), front.cols()),
-        });
-    }
+    front.expect_nonempty("RHS front")?;
     front.expect_finite("RHS front", false)?;
     let n_c = front.cols();
     let mut m: Vec<usize> = (0..front.rows()).collect();
@@ -113,15 +110,7 @@ pub fn redundancy_hierarchical_strategy(
         if idle >= n_c {
             let best = *m
                 .iter()
-                .min_by(|&&a, &&b| {
-                    front
-                        .row(a)
-                        .iter()
-                        .zip(front.row(b))
-                        .map(|(x, y)| x.total_cmp(y))
-                        .find(|o| o.is_ne())
-                        .unwrap_or(a.cmp(&b))
-                })
+                .min_by(|&&a, &&b| lex_cmp(front.row(a), front.row(b)).then(a.cmp(&b)))
                 .expect("M is never empty");
             return Ok(RhsOutcome {
                 chosen: best,

@@ -2,7 +2,6 @@
 
 use crate::error::{MooError, Result};
 use crate::matrix::Matrix;
-use crate::nds::expect_nonempty;
 
 /// Projects every row of `f` (`n × M`) to a point `(x, y)` of pymoo's star-coordinate plot.
 ///
@@ -20,7 +19,7 @@ pub fn star_coordinates_with_bounds(
     f: &Matrix,
     bounds: Option<(&[f64], &[f64])>,
 ) -> Result<Vec<[f64; 2]>> {
-    expect_nonempty("star-coordinate input", f)?;
+    f.expect_nonempty("star-coordinate input")?;
     f.expect_finite("star-coordinate input", false)?;
     let m = f.cols();
     let (lo, hi) = match bounds {

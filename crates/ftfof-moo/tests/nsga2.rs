@@ -633,3 +633,35 @@ fn sync_problem_evaluated_in_parallel_gives_the_serial_result() {
     .unwrap();
     assert_eq!(json(&serial), json(&parallel));
 }
+
+#[test]
+fn exhausted_mating_stops_with_a_warning() {
+    // Every variable is fixed (xl == xu): all offspring duplicate the single individual.
+    struct Fixed;
+    impl Problem for Fixed {
+        fn n_var(&self) -> usize {
+            2
+        }
+        fn n_obj(&self) -> usize {
+            2
+        }
+        fn xl(&self) -> Vec<f64> {
+            vec![0.5, 0.25]
+        }
+        fn xu(&self) -> Vec<f64> {
+            vec![0.5, 0.25]
+        }
+        fn evaluate(&self, x: &Matrix, out: &mut Evaluation) -> Result<(), EvalError> {
+            for i in 0..x.rows() {
+                out.f.set(i, 0, x.get(i, 0));
+                out.f.set(i, 1, x.get(i, 1));
+            }
+            Ok(())
+        }
+    }
+    let alg = Nsga2::new().with_pop_size(10);
+    let res = minimize(&Fixed, &alg, Termination::NGen(5), 0, NoCallback).unwrap();
+    assert_eq!((res.n_gen, res.n_evals, res.pop.len()), (1, 1, 1));
+    assert_eq!(res.warnings, vec![Warning::NoOffspring { n_gen: 2 }]);
+    assert_eq!(res.x.row(0), &[0.5, 0.25]);
+}
