@@ -10,11 +10,28 @@ use crate::error::{MooError, Result, shape_err};
 /// may have zero columns (e.g. the inequality constraints of an unconstrained problem) and keeps
 /// its row count in that case.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawMatrix")]
 pub struct Matrix {
     rows: usize,
     cols: usize,
     #[serde(with = "crate::lossless::vec")]
     data: Vec<f64>,
+}
+
+/// The serialised form, checked by [`Matrix::new`] when read back.
+#[derive(Deserialize)]
+struct RawMatrix {
+    rows: usize,
+    cols: usize,
+    #[serde(with = "crate::lossless::vec")]
+    data: Vec<f64>,
+}
+
+impl TryFrom<RawMatrix> for Matrix {
+    type Error = MooError;
+    fn try_from(raw: RawMatrix) -> Result<Self> {
+        Matrix::new(raw.rows, raw.cols, raw.data)
+    }
 }
 
 impl Matrix {

@@ -272,6 +272,35 @@ impl Population {
         self.cv.iter().filter(|&&c| c <= 0.0).count()
     }
 
+    /// Checks that all parts describe the same individuals with the given sizes (used on
+    /// deserialised checkpoints).
+    fn validate(&self, dims: (usize, usize, usize, usize)) -> Result<()> {
+        let n = self.x.rows();
+        self.x.expect_shape("checkpoint population X", n, dims.0)?;
+        self.f.expect_shape("checkpoint population F", n, dims.1)?;
+        self.g.expect_shape("checkpoint population G", n, dims.2)?;
+        self.h.expect_shape("checkpoint population H", n, dims.3)?;
+        for (what, len) in [
+            ("checkpoint population CV", self.cv.len()),
+            ("checkpoint population rank", self.rank.len()),
+            ("checkpoint population crowding", self.crowding.len()),
+        ] {
+            if len != n {
+                return Err(crate::error::shape_err(
+                    what,
+                    format!("{n} values"),
+                    format!("{len} values"),
+                ));
+            }
+        }
+        if n == 0 {
+            return Err(MooError::Empty {
+                what: "checkpoint population".into(),
+            });
+        }
+        Ok(())
+    }
+
     fn select(&self, idx: &[usize]) -> Population {
         Population {
             x: self.x.select_rows(idx),
@@ -560,7 +589,7 @@ impl Nsga2 {
                 "state has (n_var, n_obj, n_ieq_constr, n_eq_constr) = {sdims:?}, problem has {dims:?}"
             )));
         }
-        Ok(())
+        state.pop.validate(dims)
     }
 
     /// Runs one generation: mating (tournament, SBX, PM, repair, duplicate elimination, up to

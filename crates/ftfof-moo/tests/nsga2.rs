@@ -665,3 +665,33 @@ fn exhausted_mating_stops_with_a_warning() {
     assert_eq!(res.warnings, vec![Warning::NoOffspring { n_gen: 2 }]);
     assert_eq!(res.x.row(0), &[0.5, 0.25]);
 }
+
+#[test]
+fn corrupt_checkpoints_are_rejected() {
+    let p = Zdt1::new(4);
+    let alg = Nsga2::new().with_pop_size(10);
+    let state = alg.initialize(&p, 1).unwrap();
+    let text = json(&state);
+    // A matrix whose data does not fit its shape fails to deserialise.
+    let broken = text.replacen("\"rows\":10", "\"rows\":11", 1);
+    assert_ne!(broken, text);
+    let err = serde_json::from_str::<Nsga2State>(&broken).unwrap_err();
+    assert!(err.to_string().contains("matrix data"), "{err}");
+    // A population whose parts disagree is refused by `run`.
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["pop"]["cv"].as_array_mut().unwrap().pop();
+    let mut bad: Nsga2State = serde_json::from_value(v).unwrap();
+    let err = alg
+        .run(&p, &mut bad, Termination::NGen(3), NoCallback)
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("checkpoint population CV"),
+        "{err}"
+    );
+    // Resuming with a different problem is refused.
+    let mut ok: Nsga2State = serde_json::from_str(&text).unwrap();
+    let err = alg
+        .run(&Zdt1::new(5), &mut ok, Termination::NGen(3), NoCallback)
+        .unwrap_err();
+    assert!(matches!(err, MooError::StateMismatch(_)), "{err}");
+}
