@@ -669,7 +669,7 @@ impl Nsga2 {
         }
         let off = evaluate(problem, off_x, next_gen, &mut state.warnings)?;
         state.n_evals += off.len();
-        let mut merged = std::mem::replace(&mut state.pop, empty_population());
+        let mut merged = state.pop.clone();
         merged.merge(off)?;
         state.pop = survive(merged, self.params.pop_size, &mut state.rng);
         state.n_gen = next_gen;
@@ -715,18 +715,6 @@ pub fn minimize<P: Problem + ?Sized, C: Callback>(
         return Ok(state.result());
     }
     algorithm.run(problem, &mut state, termination, callback)
-}
-
-fn empty_population() -> Population {
-    Population {
-        x: Matrix::zeros(0, 0),
-        f: Matrix::zeros(0, 0),
-        g: Matrix::zeros(0, 0),
-        h: Matrix::zeros(0, 0),
-        cv: Vec::new(),
-        rank: Vec::new(),
-        crowding: Vec::new(),
-    }
 }
 
 /// Evaluates `x` in one batch and computes CV; invalid rows get `CV = +inf`.
