@@ -687,7 +687,7 @@ impl Nsga2 {
         mut callback: C,
     ) -> Result<MinimizeResult> {
         termination.validate()?;
-        self.check_state(problem, state)?;
+        // `step` checks that the state fits this algorithm and problem.
         while !termination.is_met(state) {
             if !self.step(problem, state)? {
                 break;
