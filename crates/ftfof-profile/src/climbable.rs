@@ -139,13 +139,13 @@ pub fn sample_climbable(
             .max_by_key(|(_, c)| *c)
             .cloned()
             .unwrap_or(("none".into(), 0));
-        return Err(SampleError::Exhausted {
+        return Err(SampleError::Exhausted(Box::new(crate::error::Exhausted {
             kept: kept.len(),
             wanted: n,
             draws,
             top_rule,
             top_count,
-        });
+        })));
     }
     Ok(ClimbableSet {
         profile: profile.name.clone(),

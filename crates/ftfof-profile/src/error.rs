@@ -42,9 +42,34 @@ impl ProfileError {
     }
 }
 
-/// Why a unit-cube vector could not be decoded, or a decision vector encoded.
+/// Why a unit-cube vector could not be decoded, or a decision vector encoded (boxed, so the
+/// hot decode path returns a small `Result`).
 #[derive(Debug, Clone, PartialEq, Error)]
-pub enum DecodeError {
+#[error(transparent)]
+pub struct DecodeError(Box<DecodeErrorKind>);
+
+impl DecodeError {
+    /// What went wrong.
+    pub fn kind(&self) -> &DecodeErrorKind {
+        &self.0
+    }
+}
+
+impl From<DecodeErrorKind> for DecodeError {
+    fn from(k: DecodeErrorKind) -> Self {
+        DecodeError(Box::new(k))
+    }
+}
+
+impl From<ftfof_core::CoreError> for DecodeError {
+    fn from(e: ftfof_core::CoreError) -> Self {
+        DecodeErrorKind::Core(e).into()
+    }
+}
+
+/// The kinds of [`DecodeError`].
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DecodeErrorKind {
     /// The unit-cube vector has the wrong length or a coordinate outside [0, 1] / not finite.
     #[error("unit-cube coordinate {index} ({name}) = {value} is not in [0, 1]")]
     OutOfUnitCube {
@@ -57,9 +82,11 @@ pub enum DecodeError {
     },
     /// A variable's interval is empty or not finite for the values decoded before it.
     #[error(
-        "{name}: interval is empty — lower bound `{lower_expr}` = {lower} exceeds upper bound `{upper_expr}` = {upper}{context}"
+        "{name}: interval is empty — lower bound `{lower_expr}` = {lower} m exceeds upper bound `{upper_expr}` = {upper} m{context} (rule: {rule})"
     )]
     EmptyInterval {
+        /// The rule text of the profile.
+        rule: String,
         /// Decision variable name.
         name: &'static str,
         /// Lower bound expression.
@@ -113,29 +140,34 @@ pub enum DecodeError {
     },
     /// The trajectory could not be built.
     #[error(transparent)]
-    Core(#[from] ftfof_core::CoreError),
+    Core(ftfof_core::CoreError),
 }
 
 /// Why the climbable set could not be drawn.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SampleError {
-    /// Too few draws passed every constraint within the draw budget.
-    #[error(
-        "only {kept} of {wanted} climbable trajectories found in {draws} draws; most frequent rejection: {top_rule} ({top_count} draws)"
-    )]
-    Exhausted {
-        /// Kept so far.
-        kept: usize,
-        /// Requested.
-        wanted: usize,
-        /// Draws made.
-        draws: usize,
-        /// Most frequently violated rule.
-        top_rule: String,
-        /// How many draws broke it.
-        top_count: usize,
-    },
+    /// Too few draws passed every constraint within the draw budget (boxed: see [`Exhausted`]).
+    #[error(transparent)]
+    Exhausted(Box<Exhausted>),
     /// Decoding failed.
     #[error(transparent)]
     Decode(#[from] DecodeError),
+}
+
+/// Too few draws passed every constraint within the draw budget.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error(
+    "only {kept} of {wanted} climbable trajectories found in {draws} draws; most frequent rejection: {top_rule} ({top_count} draws)"
+)]
+pub struct Exhausted {
+    /// Kept so far.
+    pub kept: usize,
+    /// Requested.
+    pub wanted: usize,
+    /// Draws made.
+    pub draws: usize,
+    /// Most frequently violated rule.
+    pub top_rule: String,
+    /// How many draws broke it.
+    pub top_count: usize,
 }

@@ -28,7 +28,7 @@ pub use climbable::{
     ClimbableSet, ClimbableTrajectory, Evaluator, random_feasible_bezier, sample_climbable,
 };
 pub use constraints::{ConstraintValues, CurveConstraints, Phase};
-pub use error::{DecodeError, ProfileError, SampleError};
+pub use error::{DecodeError, DecodeErrorKind, ProfileError, SampleError};
 pub use policy::{ConstraintPolicy, VariableKind, VariableSpec};
 pub use profile::{FootConstants, FootLimits, OptimizerSettings, Profile, ProfileOrigin};
 

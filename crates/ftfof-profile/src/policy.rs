@@ -7,7 +7,7 @@
 //! shape rule by construction. The decode order is the dependency order of the expressions
 //! (ties broken by the paper's variable order), computed once at load.
 
-use crate::error::DecodeError;
+use crate::error::{DecodeError, DecodeErrorKind};
 use crate::expr::Expr;
 use ftfof_core::{DECISION_VARIABLE_NAMES, DecisionVector, N_DECISION};
 use std::ops::Range;
@@ -157,12 +157,13 @@ impl ConstraintPolicy {
                 VariableKind::Fixed(e) => {
                     let v = e.eval(env);
                     if !v.is_finite() {
-                        return Err(DecodeError::NonFinite {
+                        return Err(DecodeErrorKind::NonFinite {
                             name: spec.name(),
                             expr: e.source().to_string(),
                             value: v,
                             context: self.context(env, e.slots()),
-                        });
+                        }
+                        .into());
                     }
                     if let Some(b) = bounds.as_deref_mut() {
                         b.lower[i] = v;
@@ -173,11 +174,12 @@ impl ConstraintPolicy {
                 VariableKind::Interval { lower, upper } => {
                     let ui = u[i];
                     if !(0.0..=1.0).contains(&ui) {
-                        return Err(DecodeError::OutOfUnitCube {
+                        return Err(DecodeErrorKind::OutOfUnitCube {
                             index: i,
                             name: spec.name(),
                             value: ui,
-                        });
+                        }
+                        .into());
                     }
                     let (lo, hi) = self.interval(spec, lower, upper, env)?;
                     if let Some(b) = bounds.as_deref_mut() {
@@ -206,12 +208,13 @@ impl ConstraintPolicy {
         let hi = upper.eval(env);
         for (e, v) in [(lower, lo), (upper, hi)] {
             if !v.is_finite() {
-                return Err(DecodeError::NonFinite {
+                return Err(DecodeErrorKind::NonFinite {
                     name: spec.name(),
                     expr: e.source().to_string(),
                     value: v,
                     context: self.context(env, e.slots()),
-                });
+                }
+                .into());
             }
         }
         if lo > hi + EMPTY_INTERVAL_TOLERANCE {
@@ -219,14 +222,16 @@ impl ConstraintPolicy {
                 lower.slots().iter().chain(upper.slots()).copied().collect();
             slots.sort_unstable();
             slots.dedup();
-            return Err(DecodeError::EmptyInterval {
+            return Err(DecodeErrorKind::EmptyInterval {
+                rule: spec.rule.clone(),
                 name: spec.name(),
                 lower_expr: lower.source().to_string(),
                 lower: lo,
                 upper_expr: upper.source().to_string(),
                 upper: hi,
                 context: self.context(env, &slots),
-            });
+            }
+            .into());
         }
         Ok((lo, hi.max(lo)))
     }
@@ -250,24 +255,26 @@ impl ConstraintPolicy {
                 VariableKind::Fixed(e) => {
                     let v = e.eval(&env);
                     if (x - v).abs() > tolerance.max(1e-12) {
-                        return Err(DecodeError::NotFixedValue {
+                        return Err(DecodeErrorKind::NotFixedValue {
                             name: spec.name(),
                             value: x,
                             expr: e.source().to_string(),
                             expected: v,
-                        });
+                        }
+                        .into());
                     }
                 }
                 VariableKind::Interval { lower, upper } => {
                     let (lo, hi) = self.interval(spec, lower, upper, &env)?;
                     if !(x.is_finite() && x >= lo - tolerance && x <= hi + tolerance) {
-                        return Err(DecodeError::OutsideInterval {
+                        return Err(DecodeErrorKind::OutsideInterval {
                             name: spec.name(),
                             value: x,
                             lower: lo,
                             upper: hi,
                             rule: spec.rule.clone(),
-                        });
+                        }
+                        .into());
                     }
                     u[i] = if hi > lo {
                         ((x - lo) / (hi - lo)).clamp(0.0, 1.0)

@@ -2,7 +2,7 @@
 //! validated and its constraint set probed for feasibility.
 
 use crate::constraints::{ConstraintValues, CurveConstraints, Phase};
-use crate::error::{DecodeError, ProfileError};
+use crate::error::{DecodeError, DecodeErrorKind, ProfileError};
 use crate::expr::{Expr, ExprError};
 use crate::policy::{ConstraintPolicy, VariableKind, VariableSpec};
 use crate::schema::{ExprValue, LimitsSource, NoBending, ProfileFile};
@@ -841,8 +841,9 @@ fn probe_feasibility(profile: &Profile, file: &ProfileFile) -> Result<(), Profil
     }
     for u in &probes {
         if let Err(e) = profile.policy.decode(u) {
-            let span = match &e {
-                DecodeError::EmptyInterval { name, .. } | DecodeError::NonFinite { name, .. } => {
+            let span = match e.kind() {
+                DecodeErrorKind::EmptyInterval { name, .. }
+                | DecodeErrorKind::NonFinite { name, .. } => {
                     file.variables.get_ref().get(*name).and_then(span_of)
                 }
                 _ => None,

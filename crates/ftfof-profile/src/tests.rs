@@ -264,7 +264,7 @@ fn unit_cube_corners_hit_the_bounds() {
     nan[3] = f64::NAN;
     assert!(matches!(
         p.policy.decode(&nan),
-        Err(DecodeError::OutOfUnitCube { name: "P10x", .. })
+        Err(e) if matches!(e.kind(), DecodeErrorKind::OutOfUnitCube { name: "P10x", .. })
     ));
 }
 

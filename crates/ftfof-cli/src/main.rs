@@ -1,0 +1,69 @@
+//! `ftfof`: the command-line front end of the FTFOF pipeline. This crate is the only one that
+//! knows about flags, terminals and diagnostics; the work is done by the library crates.
+
+mod commands;
+mod diagnostics;
+mod output;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// FTFOF: foot trajectory and force optimisation for dry-adhesion legged wall-climbing robots.
+#[derive(Debug, Parser)]
+#[command(name = "ftfof", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the whole pipeline on a profile (default: the built-in MST-M3F).
+    Run(commands::RunArgs),
+    /// Draw the climbable trajectory set of a profile.
+    Sample(commands::SampleArgs),
+    /// Check one trajectory (a decision vector) against a profile and sample it.
+    Evaluate(commands::EvaluateArgs),
+    /// Sample the baseline trajectories and check them against a profile's constraints.
+    Baselines(commands::BaselinesArgs),
+    /// List, show or check robot profiles.
+    #[command(subcommand)]
+    Profile(ProfileCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum ProfileCommand {
+    /// List the built-in profiles.
+    List,
+    /// Print a built-in profile's TOML (a starting point for your own robot).
+    Show {
+        /// Built-in profile name.
+        name: String,
+    },
+    /// Validate a profile (built-in name or file) and print what it resolves to.
+    Check {
+        /// Built-in profile name or path to a TOML file.
+        profile: String,
+    },
+}
+
+/// Where outputs go when the user gives no directory.
+pub(crate) fn default_out(kind: &str, profile: &str, seed: u64) -> PathBuf {
+    PathBuf::from("runs").join(format!(
+        "{}-{kind}-seed{seed}",
+        profile.to_ascii_lowercase()
+    ))
+}
+
+fn main() -> miette::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run(a) => commands::run(a),
+        Command::Sample(a) => commands::sample(a),
+        Command::Evaluate(a) => commands::evaluate(a),
+        Command::Baselines(a) => commands::baselines(a),
+        Command::Profile(ProfileCommand::List) => commands::profile_list(),
+        Command::Profile(ProfileCommand::Show { name }) => commands::profile_show(&name),
+        Command::Profile(ProfileCommand::Check { profile }) => commands::profile_check(&profile),
+    }
+}
