@@ -16,8 +16,9 @@
 //! `gru.bias_hh_l0` [3H] (row blocks r | z | n), `head.weight` [1, H] and `head.bias` [1],
 //! all row-major f32.
 //!
-//! Inputs are `[B, T, in]` row-major and outputs `[B, T]`. The input projection of all time steps
-//! is one GEMM; each step then costs one `[B, H] × [H, 3H]` GEMM plus vectorised gate loops. All
+//! Inputs are `[B, T, in]` row-major and outputs `[B, T]`. Each time step costs one small input
+//! projection GEMM `[B, in] × [in, 3H]`, one recurrent GEMM `[B, H] × [H, 3H]` and vectorised gate
+//! loops. All
 //! buffers live in a reusable [`GruWorkspace`] (for inference) or [`GruTape`] (for training), so
 //! no allocation happens once they are sized.
 
@@ -271,27 +272,46 @@ impl Gru {
         check_finite_f32("input x", x, steps * self.input_size)
     }
 
-    /// Fills `gi` ([B·T, 3H], row b·T+t) with the input projection plus the folded biases
-    /// `[b_ir + b_hr, b_iz + b_hz, b_in]`.
-    fn input_projection(&self, x: &[f32], rows: usize, gi: &mut [f32]) {
-        let (i, g) = (self.input_size, 3 * self.hidden_size);
+    /// Writes the folded biases `[b_ir + b_hr, b_iz + b_hz, b_in]` into `bias` (length 3H).
+    fn folded_bias(&self, bias: &mut [f32]) {
         let h = self.hidden_size;
-        for row in gi[..rows * g].chunks_exact_mut(g) {
-            for j in 0..g {
-                row[j] = if j < 2 * h {
-                    self.b_ih[j] + self.b_hh[j]
-                } else {
-                    self.b_ih[j]
-                };
-            }
+        for (j, v) in bias.iter_mut().enumerate() {
+            *v = if j < 2 * h {
+                self.b_ih[j] + self.b_hh[j]
+            } else {
+                self.b_ih[j]
+            };
+        }
+    }
+
+    /// Fills `gi` ([B, 3H]) with the input projection of time step `t` plus the folded biases:
+    /// one `[B, in] × [in, 3H]` GEMM reading `x` with row stride `T·in`.
+    ///
+    /// The projection is done step by step rather than for all steps in one GEMM: the all-steps
+    /// buffer is `B·T·3H` floats (15 MB at B = 200, T = 100, H = 64), and reading it back step by
+    /// step from memory made the forward pass about 2× slower than keeping one step's projection
+    /// in L2 (measured 30 ms against 18 ms, and 9 ms after vectorising the gates). Fusing the
+    /// projection into the gate loop instead was measured slower again (13 ms against 9 ms).
+    fn step_projection(
+        &self,
+        x: &[f32],
+        steps: usize,
+        t: usize,
+        batch: usize,
+        bias: &[f32],
+        gi: &mut [f32],
+    ) {
+        let (i, g) = (self.input_size, 3 * self.hidden_size);
+        for row in gi[..batch * g].chunks_exact_mut(g) {
+            row.copy_from_slice(bias);
         }
         sgemm(
-            rows,
+            batch,
             i,
             g,
             1.0,
-            x,
-            (i, 1),
+            &x[t * i..],
+            (steps * i, 1),
             &self.w_ih,
             (1, i),
             1.0,
@@ -385,14 +405,20 @@ impl Gru {
     ) {
         let h = self.hidden_size;
         let g = 3 * h;
-        ws.ensure(batch, steps, h);
-        let GruWorkspace { gi, gh, h: hs, .. } = ws;
-        self.input_projection(x, batch * steps, gi);
+        ws.ensure(batch, steps, h, self.input_size);
+        let GruWorkspace {
+            gi,
+            gh,
+            h: hs,
+            bias,
+        } = ws;
+        self.folded_bias(bias);
         let hs = &mut hs[..batch * h];
         hs.fill(0.0);
         let gh = &mut gh[..batch * g];
         let b_hn = &self.b_hh[2 * h..];
         let hb = self.head_b[0];
+        let gate = gate_fn();
         for t in 0..steps {
             if t == 0 {
                 gh.fill(0.0);
@@ -411,11 +437,11 @@ impl Gru {
                     (g, 1),
                 );
             }
+            self.step_projection(x, steps, t, batch, bias, gi);
             for b in 0..batch {
-                let gir = &gi[(b * steps + t) * g..][..g];
                 let ghr = &gh[b * g..][..g];
                 let hrow = &mut hs[b * h..][..h];
-                gate_step(gir, ghr, b_hn, hrow);
+                gate(&gi[b * g..][..g], ghr, b_hn, hrow);
                 out[b * steps + t] = dot(hrow, &self.head_w) + hb;
                 if let Some(hid) = hidden.as_deref_mut() {
                     hid[(b * steps + t) * h..][..h].copy_from_slice(hrow);
@@ -438,11 +464,12 @@ impl Gru {
         check_len("output [B, T]", &[batch, steps], out.len())?;
         let h = self.hidden_size;
         let g = 3 * h;
-        tape.ensure(batch, steps, h);
+        tape.ensure(batch, steps, h, self.input_size);
         tape.batch = batch;
         tape.steps = steps;
         tape.hidden = h;
-        self.input_projection(x, batch * steps, &mut tape.gi);
+        self.folded_bias(&mut tape.bias);
+        let kernel = train_fn();
         let bh = batch * h;
         tape.hs[..bh].fill(0.0);
         let b_hn = &self.b_hh[2 * h..];
@@ -470,26 +497,20 @@ impl Gru {
                 );
             }
             let off = t * bh;
+            self.step_projection(x, steps, t, batch, &tape.bias, &mut tape.gi);
             for b in 0..batch {
-                let gir = &tape.gi[(b * steps + t) * g..][..g];
-                let ghr = &gh[b * g..][..g];
-                let hp = &hprev[b * h..][..h];
                 let hn = &mut hnext[b * h..][..h];
-                let r = &mut tape.r[off + b * h..][..h];
-                let z = &mut tape.z[off + b * h..][..h];
-                let n = &mut tape.n[off + b * h..][..h];
-                let ghn = &mut tape.ghn[off + b * h..][..h];
-                for j in 0..h {
-                    let rv = math::sigmoid(gir[j] + ghr[j]);
-                    let zv = math::sigmoid(gir[h + j] + ghr[h + j]);
-                    let hnv = ghr[2 * h + j] + b_hn[j];
-                    let nv = math::tanh(gir[2 * h + j] + rv * hnv);
-                    r[j] = rv;
-                    z[j] = zv;
-                    n[j] = nv;
-                    ghn[j] = hnv;
-                    hn[j] = nv + zv * (hp[j] - nv);
-                }
+                kernel(&mut TrainRow {
+                    gi: &tape.gi[b * g..][..g],
+                    gh: &gh[b * g..][..g],
+                    b_hn,
+                    hp: &hprev[b * h..][..h],
+                    hn: &mut *hn,
+                    r: &mut tape.r[off + b * h..][..h],
+                    z: &mut tape.z[off + b * h..][..h],
+                    n: &mut tape.n[off + b * h..][..h],
+                    ghn: &mut tape.ghn[off + b * h..][..h],
+                });
                 out[b * steps + t] = dot(hn, &self.head_w) + hb;
             }
         }
@@ -556,40 +577,23 @@ impl Gru {
                 }
             }
         }
+        let kernel = back_fn();
         for t in (0..steps).rev() {
             let off = t * bh;
             for b in 0..batch {
-                let d = dy[b * steps + t];
-                let hp = &hs[off + b * h..][..h];
-                let rr = &r[off + b * h..][..h];
-                let zz = &z[off + b * h..][..h];
-                let nn = &n[off + b * h..][..h];
-                let gn = &ghn[off + b * h..][..h];
-                let dhr = &dh[b * h..][..h];
-                let carry = &mut dh2[b * h..][..h];
-                let dgi_row = &mut dgi[(b * steps + t) * g..][..g];
-                let (dgi_r, rest) = dgi_row.split_at_mut(h);
-                let (dgi_z, dgi_n) = rest.split_at_mut(h);
-                let dgh_row = &mut dgh[(t * batch + b) * g..][..g];
-                let (dgh_r, rest) = dgh_row.split_at_mut(h);
-                let (dgh_z, dgh_n) = rest.split_at_mut(h);
-                let hw = &self.head_w[..h];
-                for j in 0..h {
-                    let dhv = dhr[j] + d * hw[j];
-                    let (rv, zv, nv) = (rr[j], zz[j], nn[j]);
-                    let dn = dhv * (1.0 - zv);
-                    let dz = dhv * (hp[j] - nv);
-                    let dan = dn * (1.0 - nv * nv);
-                    let dar = dan * gn[j] * rv * (1.0 - rv);
-                    let daz = dz * zv * (1.0 - zv);
-                    dgi_r[j] = dar;
-                    dgi_z[j] = daz;
-                    dgi_n[j] = dan;
-                    dgh_r[j] = dar;
-                    dgh_z[j] = daz;
-                    dgh_n[j] = dan * rv;
-                    carry[j] = dhv * zv;
-                }
+                kernel(&mut BackRow {
+                    dh: &dh[b * h..][..h],
+                    dy: dy[b * steps + t],
+                    head_w: &self.head_w,
+                    hp: &hs[off + b * h..][..h],
+                    r: &r[off + b * h..][..h],
+                    z: &z[off + b * h..][..h],
+                    n: &n[off + b * h..][..h],
+                    ghn: &ghn[off + b * h..][..h],
+                    carry: &mut dh2[b * h..][..h],
+                    dgi: &mut dgi[(b * steps + t) * g..][..g],
+                    dgh: &mut dgh[(t * batch + b) * g..][..g],
+                });
             }
             if t > 0 {
                 let dgh_t = &dgh[t * batch * g..][..batch * g];
@@ -651,10 +655,57 @@ impl Gru {
     }
 }
 
-/// One GRU step for one batch row: updates `h` in place from its input projection `gi` (with
-/// folded biases) and hidden projection `gh` (without biases).
+/// Builds, for an `#[inline(always)]` kernel, a selector that returns the widest available
+/// build of it: AVX-512F or AVX2 + FMA (runtime detection) or the baseline. Every build performs
+/// the same IEEE operations in the same order (Rust never contracts `a * b + c` into an FMA), so
+/// the results are bit-identical whatever the CPU.
+macro_rules! multiversion {
+    ($select:ident, $kernel:ident, fn($($arg:ident: $ty:ty),* $(,)?) $(,)?) => {
+        fn $select() -> fn($($ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f")]
+                fn avx512($($arg: $ty),*) {
+                    $kernel($($arg),*)
+                }
+                #[target_feature(enable = "avx2,fma")]
+                fn avx2($($arg: $ty),*) {
+                    $kernel($($arg),*)
+                }
+                fn avx512_entry($($arg: $ty),*) {
+                    // SAFETY: only returned after AVX-512F was detected at run time.
+                    unsafe { avx512($($arg),*) }
+                }
+                fn avx2_entry($($arg: $ty),*) {
+                    // SAFETY: only returned after AVX2 and FMA were detected at run time.
+                    unsafe { avx2($($arg),*) }
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    return avx512_entry;
+                }
+                if std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
+                    return avx2_entry;
+                }
+            }
+            $kernel
+        }
+    };
+}
+
+multiversion!(
+    gate_fn,
+    infer_row,
+    fn(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32])
+);
+multiversion!(train_fn, train_row, fn(a: &mut TrainRow<'_>));
+multiversion!(back_fn, back_row, fn(a: &mut BackRow<'_>));
+
+/// One GRU step of one batch row for inference: updates `h` in place from the input projection
+/// `gi` (with folded biases) and the hidden projection `gh` (without biases).
 #[inline(always)]
-fn gate_step(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32]) {
+fn infer_row(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32]) {
     let hn = h.len();
     let (gi_r, gi_z, gi_n) = (&gi[..hn], &gi[hn..2 * hn], &gi[2 * hn..3 * hn]);
     let (gh_r, gh_z, gh_n) = (&gh[..hn], &gh[hn..2 * hn], &gh[2 * hn..3 * hn]);
@@ -664,6 +715,87 @@ fn gate_step(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32]) {
         let z = math::sigmoid(gi_z[j] + gh_z[j]);
         let n = math::tanh(gi_n[j] + r * (gh_n[j] + b_hn[j]));
         h[j] = n + z * (h[j] - n);
+    }
+}
+
+/// Arguments of [`train_row`]: one batch row of one training step.
+struct TrainRow<'a> {
+    gi: &'a [f32],
+    gh: &'a [f32],
+    b_hn: &'a [f32],
+    hp: &'a [f32],
+    hn: &'a mut [f32],
+    r: &'a mut [f32],
+    z: &'a mut [f32],
+    n: &'a mut [f32],
+    ghn: &'a mut [f32],
+}
+
+/// Training version of [`infer_row`] (same arithmetic), recording r, z, n and `W_hn h + b_hn`.
+#[inline(always)]
+fn train_row(a: &mut TrainRow<'_>) {
+    let h = a.hn.len();
+    let (gi, gh) = (&a.gi[..3 * h], &a.gh[..3 * h]);
+    let (hp, b_hn) = (&a.hp[..h], &a.b_hn[..h]);
+    let (r, z, n, ghn) = (&mut a.r[..h], &mut a.z[..h], &mut a.n[..h], &mut a.ghn[..h]);
+    for j in 0..h {
+        let rv = math::sigmoid(gi[j] + gh[j]);
+        let zv = math::sigmoid(gi[h + j] + gh[h + j]);
+        let hnv = gh[2 * h + j] + b_hn[j];
+        let nv = math::tanh(gi[2 * h + j] + rv * hnv);
+        r[j] = rv;
+        z[j] = zv;
+        n[j] = nv;
+        ghn[j] = hnv;
+        a.hn[j] = nv + zv * (hp[j] - nv);
+    }
+}
+
+/// Arguments of [`back_row`]: one batch row of one backward step.
+struct BackRow<'a> {
+    /// Incoming ∂L/∂h_t from later steps.
+    dh: &'a [f32],
+    /// ∂L/∂y_t of this row.
+    dy: f32,
+    head_w: &'a [f32],
+    hp: &'a [f32],
+    r: &'a [f32],
+    z: &'a [f32],
+    n: &'a [f32],
+    ghn: &'a [f32],
+    /// Out: the direct part of ∂L/∂h_{t−1}, `dh ⊙ z`.
+    carry: &'a mut [f32],
+    /// Out: gradients of the input-side pre-activations [r | z | n].
+    dgi: &'a mut [f32],
+    /// Out: gradients of the hidden-side pre-activations [r | z | W_hn h + b_hn].
+    dgh: &'a mut [f32],
+}
+
+#[inline(always)]
+fn back_row(a: &mut BackRow<'_>) {
+    let h = a.carry.len();
+    let (dh, hw, hp) = (&a.dh[..h], &a.head_w[..h], &a.hp[..h]);
+    let (rr, zz, nn, gn) = (&a.r[..h], &a.z[..h], &a.n[..h], &a.ghn[..h]);
+    let (dgi_r, rest) = a.dgi[..3 * h].split_at_mut(h);
+    let (dgi_z, dgi_n) = rest.split_at_mut(h);
+    let (dgh_r, rest) = a.dgh[..3 * h].split_at_mut(h);
+    let (dgh_z, dgh_n) = rest.split_at_mut(h);
+    let d = a.dy;
+    for j in 0..h {
+        let dhv = dh[j] + d * hw[j];
+        let (rv, zv, nv) = (rr[j], zz[j], nn[j]);
+        let dn = dhv * (1.0 - zv);
+        let dz = dhv * (hp[j] - nv);
+        let dan = dn * (1.0 - nv * nv);
+        let dar = dan * gn[j] * rv * (1.0 - rv);
+        let daz = dz * zv * (1.0 - zv);
+        dgi_r[j] = dar;
+        dgi_z[j] = daz;
+        dgi_n[j] = dan;
+        dgh_r[j] = dar;
+        dgh_z[j] = daz;
+        dgh_n[j] = dan * rv;
+        a.carry[j] = dhv * zv;
     }
 }
 
@@ -692,6 +824,7 @@ pub struct GruWorkspace {
     gi: Vec<f32>,
     gh: Vec<f32>,
     h: Vec<f32>,
+    bias: Vec<f32>,
 }
 
 impl GruWorkspace {
@@ -700,17 +833,19 @@ impl GruWorkspace {
         Self::default()
     }
 
-    /// A workspace already sized for `batch × steps` at hidden size `hidden`.
-    pub fn with_capacity(batch: usize, steps: usize, hidden: usize) -> Self {
+    /// A workspace already sized for `batch × steps` at hidden size `hidden` and `input` features.
+    pub fn with_capacity(batch: usize, steps: usize, hidden: usize, input: usize) -> Self {
         let mut ws = Self::default();
-        ws.ensure(batch, steps, hidden);
+        ws.ensure(batch, steps, hidden, input);
         ws
     }
 
-    fn ensure(&mut self, batch: usize, steps: usize, hidden: usize) {
-        grow(&mut self.gi, batch * steps * 3 * hidden);
+    fn ensure(&mut self, batch: usize, steps: usize, hidden: usize, input: usize) {
+        let _ = (steps, input);
+        grow(&mut self.gi, batch * 3 * hidden);
         grow(&mut self.gh, batch * 3 * hidden);
         grow(&mut self.h, batch * hidden);
+        self.bias.resize(3 * hidden, 0.0);
     }
 }
 
@@ -728,6 +863,7 @@ pub struct GruTape {
     hidden: usize,
     gi: Vec<f32>,
     gh: Vec<f32>,
+    bias: Vec<f32>,
     /// Hidden states `[T+1, B, H]`, slot 0 the zero initial state.
     hs: Vec<f32>,
     r: Vec<f32>,
@@ -746,10 +882,12 @@ impl GruTape {
         Self::default()
     }
 
-    fn ensure(&mut self, batch: usize, steps: usize, hidden: usize) {
+    fn ensure(&mut self, batch: usize, steps: usize, hidden: usize, input: usize) {
         let bth = batch * steps * hidden;
-        grow(&mut self.gi, 3 * bth);
+        let _ = input;
+        grow(&mut self.gi, 3 * batch * hidden);
         grow(&mut self.gh, 3 * batch * hidden);
+        self.bias.resize(3 * hidden, 0.0);
         grow(&mut self.hs, bth + batch * hidden);
         for v in [&mut self.r, &mut self.z, &mut self.n, &mut self.ghn] {
             grow(v, bth);
