@@ -116,6 +116,8 @@ pub struct Profile {
     pub rhs_beta: f64,
     /// NSGA-II settings.
     pub optimizer: OptimizerSettings,
+    /// The raw `[platform]` table (virtual platform parameters), if the profile has one.
+    pub platform: Option<toml::Table>,
 }
 
 fn span_of<T>(s: &Spanned<T>) -> Option<Range<usize>> {
@@ -521,6 +523,7 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             pm_eta: opt.pm_eta,
             eliminate_duplicates: opt.eliminate_duplicates,
         },
+        platform: file.platform.clone(),
     };
     debug_assert_eq!(profile.policy.n_constants(), k);
     probe_feasibility(&profile, &file)?;

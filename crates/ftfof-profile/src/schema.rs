@@ -52,6 +52,10 @@ pub struct ProfileFile {
     /// `[optimizer]`: NSGA-II settings.
     #[serde(default)]
     pub optimizer: OptimizerSection,
+    /// `[platform]`: virtual acquisition platform parameters (foot, surface, sensor), checked
+    /// by the platform crate, which owns their meaning.
+    #[serde(default)]
+    pub platform: Option<toml::Table>,
 }
 
 /// `[robot]`.
