@@ -175,23 +175,17 @@ impl DilateWorkspace {
                 let a = [self.r[k - 1], self.r[k - w - 1], self.r[k - w]];
                 let u = [-a[0] * inv_g, -a[1] * inv_g, -a[2] * inv_g];
                 let m = u[0].max(u[1]).max(u[2]);
-                let ex = [
-                    if a[0].is_finite() {
-                        (u[0] - m).exp()
-                    } else {
+                // e^(u − m), skipping `exp` for +∞ neighbours (0) and for the maximum (exactly 1).
+                let w = |ul: f64, al: f64| {
+                    if !al.is_finite() {
                         0.0
-                    },
-                    if a[1].is_finite() {
-                        (u[1] - m).exp()
+                    } else if ul == m {
+                        1.0
                     } else {
-                        0.0
-                    },
-                    if a[2].is_finite() {
-                        (u[2] - m).exp()
-                    } else {
-                        0.0
-                    },
-                ];
+                        (ul - m).exp()
+                    }
+                };
+                let ex = [w(u[0], a[0]), w(u[1], a[1]), w(u[2], a[2])];
                 let s = ex[0] + ex[1] + ex[2];
                 let softmin = -gamma * (m + s.ln());
                 self.r[k] = self.delta[(i - 1) * n + (j - 1)] + softmin;

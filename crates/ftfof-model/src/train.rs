@@ -374,11 +374,14 @@ pub struct EpochRecord {
     /// Epoch number, 1-based.
     pub epoch: usize,
     /// Mean training loss over the epoch's mini-batches (weighted by batch size); NaN if the epoch
-    /// was rolled back.
+    /// was rolled back (serialised as JSON `null`).
+    #[serde(with = "non_finite_as_null")]
     pub train_loss: f64,
     /// Validation loss after the epoch.
+    #[serde(with = "non_finite_as_null")]
     pub val_loss: f64,
-    /// Best validation loss so far.
+    /// Best validation loss so far (+∞ until an epoch improves; serialised as `null`).
+    #[serde(with = "non_finite_as_null")]
     pub best_val_loss: f64,
     /// Learning rate used in the epoch.
     pub lr: f64,
@@ -408,6 +411,24 @@ impl EpochRecord {
             u8::from(self.improved),
             u8::from(self.rolled_back)
         )
+    }
+}
+
+/// JSON has no NaN or ∞: they are written as `null` and read back as NaN
+/// ([`Checkpoint::from_bytes`] maps a `null` best validation loss back to +∞).
+mod non_finite_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
     }
 }
 
@@ -584,7 +605,16 @@ impl Checkpoint {
                 .parse()
                 .map_err(|_| parse_err("rng_word_pos"))?,
             rollbacks: meta.rollbacks,
-            records: meta.records,
+            records: meta
+                .records
+                .into_iter()
+                .map(|mut r| {
+                    if r.best_val_loss.is_nan() {
+                        r.best_val_loss = f64::INFINITY;
+                    }
+                    r
+                })
+                .collect(),
             config: meta.config,
         })
     }

@@ -221,6 +221,13 @@ fn nan_guard_stops_or_rolls_back() {
     let r2 = t.run_epoch(&mut ()).unwrap();
     assert!(r2.rolled_back);
     assert_eq!(r2.lr, 0.5e38);
+    // Records with NaN / +∞ survive a checkpoint round trip.
+    let ck = Checkpoint::from_bytes(&t.checkpoint().to_bytes().unwrap()).unwrap();
+    assert_eq!(ck.rollbacks, 2);
+    assert!(ck.records[1].train_loss.is_nan());
+    assert_eq!(ck.records[1].best_val_loss, f64::INFINITY);
+    assert_eq!(ck.best_val_loss, f64::INFINITY);
+    assert_eq!(&ck.model, t.model());
     match t.run_epoch(&mut ()) {
         Err(ModelError::Diverged { epoch, .. }) => assert_eq!(epoch, 3),
         other => panic!("expected divergence, got {other:?}"),
