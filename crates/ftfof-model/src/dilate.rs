@@ -153,9 +153,9 @@ impl DilateWorkspace {
     }
 
     /// The expected alignment `E[i,j]` (i: target index, j: prediction index, both 0-based) of the
-    /// last sample evaluated.
-    pub fn alignment(&self, i: usize, j: usize) -> f64 {
-        self.e[(i + 1) * (self.n + 2) + j + 1]
+    /// last sample evaluated; `None` outside `0..N`.
+    pub fn alignment(&self, i: usize, j: usize) -> Option<f64> {
+        (i < self.n && j < self.n).then(|| self.e[(i + 1) * (self.n + 2) + j + 1])
     }
 
     /// Soft-DTW forward and expected alignment for one sample; returns `(sdtw, tdi)`.

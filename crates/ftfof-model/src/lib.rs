@@ -29,6 +29,22 @@
 //! * DILATE's gradient is the true gradient of the batch-mean loss; the reference code's autograd
 //!   is `B` times larger ([`dilate::GradientForm::Reference`]).
 //!
+//! ## Example
+//!
+//! ```
+//! use ftfof_model::{Gru, GruWorkspace};
+//! // 5 features per step, H = 16, a batch of 2 trajectories of 10 steps.
+//! let model = Gru::init(5, 16, 42)?;
+//! let x = vec![0.1f32; 2 * 10 * 5];
+//! let mut y = vec![0.0f32; 2 * 10];
+//! let mut ws = GruWorkspace::new(); // reuse it: no allocation on later calls
+//! model.forward(&x, 2, 10, &mut y, &mut ws)?;
+//! assert!(y.iter().all(|v| v.is_finite()));
+//! // Wrong shapes are errors, not panics.
+//! assert!(model.forward(&x[1..], 2, 10, &mut y, &mut ws).is_err());
+//! # Ok::<(), ftfof_model::ModelError>(())
+//! ```
+//!
 //! ## Loading a saved model in PyTorch
 //!
 //! `io::save_model` writes `NAME.safetensors` and `NAME.json`. In Python:

@@ -87,19 +87,25 @@ impl Normalisation {
         if rows.is_empty() {
             return Err(invalid("rows", "cannot fit a normalisation on no samples"));
         }
+        if let Some(&r) = rows.iter().find(|&&r| r >= data.n_samples) {
+            return Err(invalid(
+                "rows",
+                format!("sample {r} is out of range (N = {})", data.n_samples),
+            ));
+        }
         let (t, f) = (data.n_steps, data.n_features);
         let mut sum = vec![0.0f64; f];
         let mut sq = vec![0.0f64; f];
         let (mut ys, mut ysq) = (0.0f64, 0.0f64);
         for &r in rows {
-            for v in data.input(r).chunks_exact(f) {
+            for v in data.input_unchecked(r).chunks_exact(f) {
                 for c in 0..f {
                     let x = f64::from(v[c]);
                     sum[c] += x;
                     sq[c] += x * x;
                 }
             }
-            for &y in data.target(r) {
+            for &y in data.target_unchecked(r) {
                 let y = f64::from(y);
                 ys += y;
                 ysq += y * y;
@@ -164,14 +170,23 @@ impl Normalisation {
         Ok(())
     }
 
-    /// Normalises `[.., n_features]` rows in place.
-    pub fn normalise_inputs(&self, x: &mut [f32]) {
+    /// Normalises `[.., n_features]` rows in place (`x.len()` must be a multiple of the number
+    /// of features, and the constants must be valid: see [`Normalisation::validate`]).
+    pub fn normalise_inputs(&self, x: &mut [f32]) -> Result<()> {
         let f = self.input_mean.len();
+        self.validate(f)?;
+        if f == 0 || !x.len().is_multiple_of(f) {
+            return Err(invalid(
+                "x",
+                format!("length {} is not a multiple of {f} features", x.len()),
+            ));
+        }
         for row in x.chunks_exact_mut(f) {
             for c in 0..f {
                 row[c] = (row[c] - self.input_mean[c]) / self.input_std[c];
             }
         }
+        Ok(())
     }
 
     /// Normalises target values in place.
@@ -248,14 +263,22 @@ impl Dataset {
         self.n_features
     }
 
-    /// Input sequence of sample `r`, `[T, F]`.
-    pub fn input(&self, r: usize) -> &[f32] {
+    /// Input sequence of sample `r`, `[T, F]`; `None` if `r ≥ N`.
+    pub fn input(&self, r: usize) -> Option<&[f32]> {
+        (r < self.n_samples).then(|| self.input_unchecked(r))
+    }
+
+    /// Target series of sample `r`, `[T]`; `None` if `r ≥ N`.
+    pub fn target(&self, r: usize) -> Option<&[f32]> {
+        (r < self.n_samples).then(|| self.target_unchecked(r))
+    }
+
+    fn input_unchecked(&self, r: usize) -> &[f32] {
         let len = self.n_steps * self.n_features;
         &self.inputs[r * len..(r + 1) * len]
     }
 
-    /// Target series of sample `r`, `[T]`.
-    pub fn target(&self, r: usize) -> &[f32] {
+    fn target_unchecked(&self, r: usize) -> &[f32] {
         &self.targets[r * self.n_steps..(r + 1) * self.n_steps]
     }
 
@@ -343,6 +366,12 @@ impl TrainConfig {
     pub fn validate(&self) -> Result<()> {
         if self.hidden_size == 0 || self.batch_size == 0 || self.threads == 0 {
             return Err(invalid("hidden_size/batch_size/threads", "must all be ≥ 1"));
+        }
+        if self.threads > 256 {
+            return Err(invalid(
+                "threads",
+                format!("{} is more than 256", self.threads),
+            ));
         }
         if !(self.val_fraction > 0.0 && self.val_fraction < 1.0) {
             return Err(invalid(
@@ -766,7 +795,7 @@ impl Trainer {
         let norm = Normalisation::fit(data, &train_idx)?;
         let mut x = data.inputs.clone();
         let mut y = data.targets.clone();
-        norm.normalise_inputs(&mut x);
+        norm.normalise_inputs(&mut x)?;
         norm.normalise_targets(&mut y);
         let mut rng = stream(config.seed, 2);
         rng.set_word_pos(ck.rng_word_pos);

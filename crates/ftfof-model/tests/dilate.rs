@@ -149,17 +149,18 @@ fn alignment_properties_and_symmetry() {
     let b = rng.vec(n);
     let mut ws = DilateWorkspace::new(n);
     let (s_ab, t_ab) = soft_dtw_and_tdi(&a, &b, 0.05, &mut ws).unwrap();
-    assert!((ws.alignment(n - 1, n - 1) - 1.0).abs() < 1e-15);
-    assert!((ws.alignment(0, 0) - 1.0).abs() < 1e-12);
+    assert!((ws.alignment(n - 1, n - 1).unwrap() - 1.0).abs() < 1e-15);
+    assert!((ws.alignment(0, 0).unwrap() - 1.0).abs() < 1e-12);
     for i in 0..n {
         let mut row_max: f64 = 0.0;
         for j in 0..n {
-            let e = ws.alignment(i, j);
+            let e = ws.alignment(i, j).unwrap();
             assert!((-1e-15..=1.0 + 1e-12).contains(&e), "E[{i},{j}] = {e}");
             row_max = row_max.max(e);
         }
         assert!(row_max > 0.0);
     }
+    assert_eq!(ws.alignment(n, 0), None);
     let (s_ba, t_ba) = soft_dtw_and_tdi(&b, &a, 0.05, &mut ws).unwrap();
     assert!((s_ab - s_ba).abs() < 1e-12 * s_ab.abs().max(1.0));
     assert!((t_ab - t_ba).abs() < 1e-12);

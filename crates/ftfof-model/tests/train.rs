@@ -63,6 +63,7 @@ fn dilate_floor(t: &Trainer, data: &Dataset, cfg: DilateConfig) -> f64 {
     for &r in val {
         y.extend(
             data.target(r)
+                .unwrap()
                 .iter()
                 .map(|&v| f64::from((v - norm.output_mean) / norm.output_std)),
         );
@@ -258,6 +259,7 @@ fn split_and_normalisation() {
         .iter()
         .flat_map(|&r| {
             data.input(r)
+                .unwrap()
                 .chunks(F)
                 .map(|c| f64::from(c[0]))
                 .collect::<Vec<_>>()
@@ -320,7 +322,9 @@ fn model_files_sidecar_and_surrogate() {
     // Surrogate: raw features → physical units, equal to normalise → forward → denormalise.
     let s = Surrogate::load(&path).unwrap();
     let (b, norm) = (4, t.normalisation().clone());
-    let mut raw: Vec<f32> = (0..b).flat_map(|r| data.input(r).to_vec()).collect();
+    let mut raw: Vec<f32> = (0..b)
+        .flat_map(|r| data.input(r).unwrap().to_vec())
+        .collect();
     let mut out = vec![0.0; b * T];
     s.predict(
         &raw,
@@ -330,7 +334,10 @@ fn model_files_sidecar_and_surrogate() {
         &mut [GruWorkspace::new(), GruWorkspace::new()],
     )
     .unwrap();
-    norm.normalise_inputs(&mut raw);
+    norm.normalise_inputs(&mut raw).unwrap();
+    assert!(norm.normalise_inputs(&mut [0.0; 3]).is_err());
+    assert!(data.input(N).is_none());
+    assert!(Normalisation::fit(&data, &[N]).is_err());
     let mut want = vec![0.0; b * T];
     model
         .forward(&raw, b, T, &mut want, &mut GruWorkspace::new())
@@ -339,7 +346,9 @@ fn model_files_sidecar_and_surrogate() {
     for (o, w) in out.iter().zip(&want) {
         assert!((o - w).abs() < 1e-5 * w.abs().max(1.0), "{o} vs {w}");
     }
-    let target: Vec<f32> = (0..b).flat_map(|r| data.target(r).to_vec()).collect();
+    let target: Vec<f32> = (0..b)
+        .flat_map(|r| data.target(r).unwrap().to_vec())
+        .collect();
     let m = series_metrics(&out, &target, b, T, 0.01, 0.01).unwrap();
     assert!(m.mse > 0.0 && m.dtw >= 0.0 && m.dtw <= m.mse * T as f64 + 1e-9);
 
