@@ -18,9 +18,16 @@
 //!
 //! Inputs are `[B, T, in]` row-major and outputs `[B, T]`. Each time step costs one small input
 //! projection GEMM `[B, in] × [in, 3H]`, one recurrent GEMM `[B, H] × [H, 3H]` and vectorised gate
-//! loops. All
-//! buffers live in a reusable [`GruWorkspace`] (for inference) or [`GruTape`] (for training), so
-//! no allocation happens once they are sized.
+//! loops. All buffers live in a reusable [`GruWorkspace`] (for inference) or [`GruTape`] (for
+//! training): once they are sized this crate allocates nothing per call. The one allocation left
+//! is inside `matrixmultiply`, which takes a packing buffer (≈ 100 KB at B = 200, H = 64, served
+//! from the heap, not mmap) for every GEMM call, i.e. two per time step regardless of the batch
+//! size; the `no_alloc` test pins this down.
+//!
+//! The gate kernels are compiled three times (baseline, AVX2 + FMA, AVX-512F) and chosen at run
+//! time; all three give bit-identical results. Multi-threading is the caller's choice:
+//! [`Gru::forward_parallel`] splits the batch over scoped std threads (spawned per call, ~tens of
+//! µs), or a caller with its own pool calls [`Gru::forward`] on batch chunks.
 
 use crate::error::{ModelError, Result, check_finite_f32, check_len, invalid};
 use crate::gemm::sgemm;
@@ -321,7 +328,8 @@ impl Gru {
     }
 
     /// Batched forward pass: `x` is `[batch, steps, in]`, `out` receives `[batch, steps]`.
-    /// No allocation once `ws` has been sized by a first call of the same (or larger) size.
+    /// No allocation by this crate once `ws` has been sized by a first call of the same (or larger)
+    /// size (see the module doc for `matrixmultiply`'s packing buffers).
     pub fn forward(
         &self,
         x: &[f32],

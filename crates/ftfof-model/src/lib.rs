@@ -37,7 +37,7 @@
 //! let model = Gru::init(5, 16, 42)?;
 //! let x = vec![0.1f32; 2 * 10 * 5];
 //! let mut y = vec![0.0f32; 2 * 10];
-//! let mut ws = GruWorkspace::new(); // reuse it: no allocation on later calls
+//! let mut ws = GruWorkspace::new(); // reuse it: buffers are kept between calls
 //! model.forward(&x, 2, 10, &mut y, &mut ws)?;
 //! assert!(y.iter().all(|v| v.is_finite()));
 //! // Wrong shapes are errors, not panics.

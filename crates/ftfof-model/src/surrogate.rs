@@ -1,8 +1,8 @@
 //! A trained model ready for the optimiser: raw features in, physical force series out.
 //!
 //! [`Surrogate`] folds the sidecar's normalisation into the weights once
-//! ([`Gru::fold_normalisation`]), so a prediction costs exactly one GRU forward pass and no
-//! per-call allocation once the workspaces are warm. Threading is the caller's choice: pass one
+//! ([`Gru::fold_normalisation`]), so a prediction costs exactly one GRU forward pass, with no
+//! per-call buffers once the workspaces are warm. Threading is the caller's choice: pass one
 //! [`GruWorkspace`] per thread.
 
 use crate::dilate::{DilateWorkspace, dtw, soft_dtw_and_tdi};
