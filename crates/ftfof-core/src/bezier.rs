@@ -5,7 +5,7 @@
 //! P6..P9 are derived so that position, velocity and acceleration are continuous **in time** at
 //! both joins, whatever the segment durations.
 
-use crate::curve::{FootCurve, KinematicState};
+use crate::curve::{FootCurve, KinematicState, Samples};
 use crate::error::CoreError;
 use crate::point::Point3;
 use serde::{Deserialize, Serialize};
@@ -218,24 +218,40 @@ impl PowerQuintic {
         }
         PowerQuintic { c }
     }
+}
 
-    /// Position, first and second derivative with respect to u.
+/// A quintic segment ready for evaluation in time: position, velocity (already divided by the
+/// duration d) and acceleration (divided by d²) polynomials in u, each evaluated by Horner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TimedQuintic {
+    pos: [Point3; 6],
+    vel: [Point3; 5],
+    acc: [Point3; 4],
+}
+
+impl TimedQuintic {
+    fn new(q: &[Point3; 6], d: f64) -> Self {
+        let c = PowerQuintic::from_bernstein(q).c;
+        let vel = std::array::from_fn(|k| c[k + 1] * ((k + 1) as f64 / d));
+        let acc = std::array::from_fn(|k| c[k + 2] * (((k + 2) * (k + 1)) as f64 / (d * d)));
+        TimedQuintic { pos: c, vel, acc }
+    }
+
     #[inline]
-    fn eval(&self, u: f64) -> (Point3, Point3, Point3) {
-        let c = &self.c;
-        let mut p = c[5];
-        for k in (0..5).rev() {
-            p = p * u + c[k];
+    fn eval(&self, u: f64) -> KinematicState {
+        #[inline(always)]
+        fn horner<const N: usize>(c: &[Point3; N], u: f64) -> Point3 {
+            let mut p = c[N - 1];
+            for k in (0..N - 1).rev() {
+                p = Point3::new(p.x * u + c[k].x, p.y * u + c[k].y, p.z * u + c[k].z);
+            }
+            p
         }
-        let mut d = c[5] * 5.0;
-        for k in (1..5).rev() {
-            d = d * u + c[k] * k as f64;
+        KinematicState {
+            position: horner(&self.pos, u),
+            velocity: horner(&self.vel, u),
+            acceleration: horner(&self.acc, u),
         }
-        let mut dd = c[5] * 20.0;
-        for k in (2..5).rev() {
-            dd = dd * u + c[k] * (k * (k - 1)) as f64;
-        }
-        (p, d, dd)
     }
 }
 
@@ -245,7 +261,7 @@ pub struct BezierTrajectory {
     control_points: ControlPoints,
     durations: SegmentDurations,
     end_times: [f64; 3],
-    segments: [PowerQuintic; 3],
+    segments: [TimedQuintic; 3],
 }
 
 impl BezierTrajectory {
@@ -258,8 +274,8 @@ impl BezierTrajectory {
         if let Some(i) = control_points.0.iter().position(|p| !p.is_finite()) {
             return Err(CoreError::NonFiniteControlPoint { index: i });
         }
-        let segments =
-            std::array::from_fn(|k| PowerQuintic::from_bernstein(&control_points.segment(k)));
+        let d = durations.as_array();
+        let segments = std::array::from_fn(|k| TimedQuintic::new(&control_points.segment(k), d[k]));
         Ok(BezierTrajectory {
             control_points,
             durations,
@@ -315,13 +331,7 @@ impl BezierTrajectory {
 
     /// State on segment `k` at local parameter u ∈ [0, 1] (used for one-sided continuity checks).
     pub fn segment_state(&self, k: usize, u: f64) -> KinematicState {
-        let d = self.durations.as_array()[k];
-        let (p, dp, ddp) = self.segments[k].eval(u);
-        KinematicState {
-            position: p,
-            velocity: dp * (1.0 / d),
-            acceleration: ddp * (1.0 / (d * d)),
-        }
+        self.segments[k].eval(u)
     }
 }
 
@@ -337,6 +347,37 @@ impl FootCurve for BezierTrajectory {
         let d = self.durations.as_array()[k];
         let u = ((t - start) / d).clamp(0.0, 1.0);
         self.segment_state(k, u)
+    }
+
+    /// Same instants and values as the default implementation, without a segment search per
+    /// sample (the instants are increasing).
+    fn sample_into(&self, n: usize, out: &mut Samples) -> Result<(), CoreError> {
+        if n < 2 {
+            return Err(CoreError::TooFewSamples { n });
+        }
+        out.t.clear();
+        out.position.clear();
+        out.velocity.clear();
+        out.acceleration.clear();
+        let dur = self.end_times[2];
+        let step = dur / (n - 1) as f64;
+        let d = self.durations.as_array();
+        let mut k = 0;
+        let mut start = 0.0;
+        for i in 0..n {
+            let t = if i == n - 1 { dur } else { i as f64 * step };
+            while k < 2 && t > self.end_times[k] {
+                start = self.end_times[k];
+                k += 1;
+            }
+            let s = self.segments[k].eval(((t - start) / d[k]).clamp(0.0, 1.0));
+            out.t.push(t);
+            out.position.push(s.position);
+            out.velocity.push(s.velocity);
+            out.acceleration.push(s.acceleration);
+        }
+        out.phase_end_times = Some(self.end_times);
+        Ok(())
     }
 
     fn phase_end_times(&self) -> Option<[f64; 3]> {
@@ -484,6 +525,28 @@ mod tests {
             let fd_a = (tr.state(t + h).velocity - tr.state(t - h).velocity) * (0.5 / h);
             assert!(s.velocity.max_abs_diff(fd_v) < 1e-6, "v at {t}");
             assert!(s.acceleration.max_abs_diff(fd_a) < 1e-4, "a at {t}");
+        }
+    }
+
+    #[test]
+    fn fast_sampling_matches_pointwise_state() {
+        let tr = BezierTrajectory::from_decision(
+            &DecisionVector::from_mm(M3F_OPT_MM),
+            Point3::ZERO,
+            Point3::xz(0.12, 0.0),
+            SegmentDurations {
+                detachment_s: 0.21,
+                swing_s: 0.5,
+                adhesion_s: 0.37,
+            },
+        )
+        .unwrap();
+        let s = tr.sample(137).unwrap();
+        for i in 0..s.len() {
+            let st = tr.state(s.t[i]);
+            assert_eq!(st.position, s.position[i], "sample {i}");
+            assert_eq!(st.velocity, s.velocity[i], "sample {i}");
+            assert_eq!(st.acceleration, s.acceleration[i], "sample {i}");
         }
     }
 

@@ -224,7 +224,10 @@ pub fn bending(positions: &[Point3]) -> Result<f64, CoreError> {
     for w in positions.windows(3) {
         let d0 = w[1] - w[0];
         let d1 = w[2] - w[1];
-        if let Some(theta) = angle_between(d0, d1) {
+        // The angle exceeds 90° only when the dot product is negative: skip atan2 otherwise.
+        if d0.dot(d1) < 0.0
+            && let Some(theta) = angle_between(d0, d1)
+        {
             sum += (theta - std::f64::consts::FRAC_PI_2).max(0.0);
         }
     }

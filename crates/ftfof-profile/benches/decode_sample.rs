@@ -26,6 +26,24 @@ fn bench(c: &mut Criterion) {
                 black_box(&samples);
             })
         });
+        c.bench_function(&format!("{name}/decode only"), |b| {
+            b.iter(|| {
+                k = (k + 1) % us.len();
+                black_box(
+                    p.policy
+                        .decode_with(black_box(&us[k]), &mut env, None)
+                        .unwrap(),
+                );
+            })
+        });
+        let dv = p.policy.decode(&us[0]).unwrap();
+        let tr = p.trajectory(&dv).unwrap();
+        c.bench_function(&format!("{name}/sample only n=100"), |b| {
+            b.iter(|| {
+                black_box(&tr).sample_into(100, &mut samples).unwrap();
+                black_box(&samples);
+            })
+        });
         let mut ev = Evaluator::default();
         c.bench_function(&format!("{name}/decode+sample+constraints n=100"), |b| {
             b.iter(|| {
