@@ -12,8 +12,8 @@
 //! ```
 //!
 //! The parameter tensors and their names (see [`TENSOR_NAMES`]) are
-//! `gru.weight_ih_l0` [3H, in], `gru.weight_hh_l0` [3H, H], `gru.bias_ih_l0` [3H],
-//! `gru.bias_hh_l0` [3H] (row blocks r | z | n), `head.weight` [1, H] and `head.bias` [1],
+//! `gru.weight_ih_l0` `[3H, in]`, `gru.weight_hh_l0` `[3H, H]`, `gru.bias_ih_l0` `[3H]`,
+//! `gru.bias_hh_l0` `[3H]` (row blocks r | z | n), `head.weight` `[1, H]` and `head.bias` `[1]`,
 //! all row-major f32.
 //!
 //! Inputs are `[B, T, in]` row-major and outputs `[B, T]`. Each time step costs one small input

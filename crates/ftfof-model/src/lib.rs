@@ -22,8 +22,8 @@
 //! ## Conventions
 //!
 //! * Inputs `[B, T, F]` and outputs `[B, T]`, row-major, batch first, zero initial state.
-//! * Tensor names: `gru.weight_ih_l0` [3H, F], `gru.weight_hh_l0` [3H, H], `gru.bias_ih_l0` [3H],
-//!   `gru.bias_hh_l0` [3H] (row blocks r | z | n), `head.weight` [1, H], `head.bias` [1].
+//! * Tensor names: `gru.weight_ih_l0` `[3H, F]`, `gru.weight_hh_l0` `[3H, H]`, `gru.bias_ih_l0` `[3H]`,
+//!   `gru.bias_hh_l0` `[3H]` (row blocks r | z | n), `head.weight` `[1, H]`, `head.bias` `[1]`.
 //! * The model works on normalised data: inputs `(x − mean)/std` per feature, output
 //!   `(y − mean)/std`, constants fitted on the training split and stored in the sidecar.
 //! * DILATE's gradient is the true gradient of the batch-mean loss; the reference code's autograd
