@@ -76,6 +76,23 @@ pub struct SeriesMetrics {
     pub peak_time_error: f64,
 }
 
+impl SeriesMetrics {
+    /// Adds the metrics to a manifest's metric map under the names `mse`, `dtw`, `tdi`,
+    /// `peak_error`, `peak_error_pct` and `peak_time_error`.
+    pub fn insert_into(&self, metrics: &mut std::collections::BTreeMap<String, f64>) {
+        for (k, v) in [
+            ("mse", self.mse),
+            ("dtw", self.dtw),
+            ("tdi", self.tdi),
+            ("peak_error", self.peak_error),
+            ("peak_error_pct", self.peak_error_pct),
+            ("peak_time_error", self.peak_time_error),
+        ] {
+            metrics.insert(k.to_string(), v);
+        }
+    }
+}
+
 /// Computes [`SeriesMetrics`] of `pred` against `target` (`[batch, steps]`), with sample spacing
 /// `dt` seconds and soft-DTW smoothing `gamma` for the TDI.
 pub fn series_metrics(

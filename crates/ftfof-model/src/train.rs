@@ -26,6 +26,7 @@ use crate::dilate::{DilateConfig, DilateWorkspace, GradientForm, dilate_loss, ms
 use crate::error::{ModelError, Result, check_finite_f32, check_len, invalid};
 use crate::gru::{Gru, GruTape, GruWorkspace, TENSOR_NAMES};
 use crate::io::{ModelManifest, atomic_write, read_f32_tensor};
+use crate::surrogate::{SeriesMetrics, series_metrics};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use safetensors::{Dtype, SafeTensors, tensor::TensorView};
@@ -912,8 +913,28 @@ impl Trainer {
         (&self.train_idx, &self.val_idx)
     }
 
+    /// Validation metrics of the best model in physical units (outputs de-normalised, compared
+    /// with the de-normalised validation targets); `dt` is the sample spacing in s and `gamma` the
+    /// soft-DTW smoothing used for the TDI.
+    pub fn validation_metrics(&self, dt: f64, gamma: f64) -> Result<SeriesMetrics> {
+        let (t, f) = (self.n_steps, self.n_features);
+        let b = self.val_idx.len();
+        let mut x = Vec::with_capacity(b * t * f);
+        let mut y = Vec::with_capacity(b * t);
+        for &r in &self.val_idx {
+            x.extend_from_slice(&self.x[r * t * f..(r + 1) * t * f]);
+            y.extend_from_slice(&self.y[r * t..(r + 1) * t]);
+        }
+        let mut pred = vec![0.0; b * t];
+        self.best_model
+            .forward(&x, b, t, &mut pred, &mut GruWorkspace::new())?;
+        self.norm.denormalise_outputs(&mut pred);
+        self.norm.denormalise_outputs(&mut y);
+        series_metrics(&pred, &y, b, t, dt, gamma)
+    }
+
     /// A sidecar for the best model, with `val_loss` (and `epochs`) as metrics; the caller may add
-    /// more metrics and the data-set hash.
+    /// more metrics (e.g. [`SeriesMetrics::insert_into`]) and the data-set hash.
     pub fn manifest(&self, target: &str, input_features: &[&str]) -> ModelManifest {
         let mut metrics = BTreeMap::new();
         if self.best_val.is_finite() {

@@ -304,6 +304,10 @@ fn model_files_sidecar_and_surrogate() {
     let mut t = Trainer::new(&data, config(LossKind::Mse, 2)).unwrap();
     t.run(&mut ()).unwrap();
     let mut manifest: ModelManifest = t.manifest("detachment", &["s", "c"]);
+    let vm = t.validation_metrics(0.01, 0.01).unwrap();
+    vm.insert_into(&mut manifest.metrics);
+    assert!(vm.mse > 0.0 && vm.peak_error >= 0.0 && vm.peak_time_error >= 0.0);
+    assert_eq!(manifest.metrics["mse"], vm.mse);
     manifest.dataset_hash = Some(format!("{:016x}", data.fingerprint()));
     let dir = std::env::temp_dir().join(format!("ftfof-model-io-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -375,4 +379,27 @@ fn model_files_sidecar_and_surrogate() {
     // Saving refuses a manifest that does not match the model.
     assert!(save_model(&path, t.best_model(), &bad).is_err());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn series_metrics_hand_case() {
+    // pred [0, 1, 3, 1] vs target [0, 2, 2, 0], dt = 0.5 s.
+    let m = series_metrics(
+        &[0.0, 1.0, 3.0, 1.0],
+        &[0.0, 2.0, 2.0, 0.0],
+        1,
+        4,
+        0.5,
+        0.01,
+    )
+    .unwrap();
+    assert!((m.mse - 0.75).abs() < 1e-12);
+    assert!((m.peak_error - 1.0).abs() < 1e-12);
+    assert!((m.peak_error_pct - 50.0).abs() < 1e-9);
+    assert!((m.peak_time_error - 0.5).abs() < 1e-12);
+    // Best warping: 0↔0, 1↔2, 3↔2, 1↔0 costs 0 + 1 + 1 + 1 = 3; no path does better.
+    assert!((m.dtw - 3.0).abs() < 1e-12, "{}", m.dtw);
+    assert!(m.tdi >= 0.0);
+    assert!(series_metrics(&[0.0; 3], &[0.0; 4], 1, 4, 0.5, 0.01).is_err());
+    assert!(series_metrics(&[0.0; 4], &[0.0; 4], 1, 4, 0.0, 0.01).is_err());
 }
