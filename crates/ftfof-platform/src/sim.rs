@@ -1,0 +1,895 @@
+//! The virtual platform: physics-model.md §3, phases A–D, the body/IMU mode and the sensor chain.
+//!
+//! One call of [`simulate`] runs one trial: the commanded foot trajectory (any [`FootCurve`],
+//! evaluated analytically at the sensor's sample instants) goes through
+//!
+//! * **Phase A** (quasi-static): unloading the pre-pressure, F_z = −k_ser·(δ_off − z_cmd) while
+//!   the hinge is below the plate top;
+//! * **Phase B** (quasi-static, one solve per sample): the hinged-strip peel through the leg's
+//!   compliance, Kendall's elastic peel energy plus a stiff-film (cantilever) term against a
+//!   rate-, preload- and position-dependent adhesion energy, with the peel front found by
+//!   bisection;
+//! * **Phase C**: snap-off when the bonded length left is shorter than the process zone, the
+//!   photo switch, and the linear module carrying the plate to the landing point;
+//! * **Phase D** (dynamic, sub-stepped): the landing on the moved plate, a servo spring-damper
+//!   leg with reflected mass on a Kelvin–Voigt contact, which gives the pre-pressure;
+//! * the body/IMU mode driven by the foot force, and the sensor chain (low-pass, bias, drift,
+//!   noise, quantisation, cross-talk, a per-recording delay).
+//!
+//! Established physics (physics-model.md §3.12): Kendall's energy balance, the rate law's form,
+//! preload-then-saturate, the elastica tip curvature and small-slope cantilever formulas, the
+//! peak acceleration of a force step, Kelvin–Voigt contact, the sensor models. Every other
+//! ingredient is a **modelling choice** and is marked so where it is implemented.
+
+use crate::error::PlatformError;
+use crate::params::PlatformParams;
+use ftfof_core::{FootCurve, KinematicState, Point3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Version of the simulator written into virtual recordings.
+pub const SIMULATOR_VERSION: &str =
+    concat!("ftfof-platform ", env!("CARGO_PKG_VERSION"), " model 1");
+
+/// Flags of one trial (physics-model.md §3.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct TrialFlags {
+    /// The peel front never reached l_f − l_pz: the pad did not detach completely.
+    pub no_complete_detachment: bool,
+    /// The commanded foot was already below δ_off + 0.1 mm when the plate arrived at the
+    /// landing point (the real platform would mis-measure the pre-pressure).
+    pub foot_low_when_plate_arrived: bool,
+    /// A fold-back peel (θ > 90°) left a turn radius R_geo = z_h/(1 − cos θ) below the film's
+    /// minimum bend radius f_c (permanent deformation of the PET film).
+    pub pet_overbend: bool,
+    /// The commanded velocity exceeded V_pl in x or z.
+    pub velocity_limit_exceeded: bool,
+    /// The pad detached but the photo switch never fired (the pad never rose 2 mm above the
+    /// plate), so the plate was never moved and no pre-pressure was measured.
+    pub photo_switch_not_fired: bool,
+}
+
+impl TrialFlags {
+    /// True when the recording cannot serve as a training sample: no complete detachment, no
+    /// photo switch, or a foot that was already low when the plate arrived.
+    pub fn invalidates_measurement(&self) -> bool {
+        self.no_complete_detachment
+            || self.foot_low_when_plate_arrived
+            || self.photo_switch_not_fired
+    }
+
+    /// Names of the flags that are set.
+    pub fn names(&self) -> Vec<&'static str> {
+        let mut v = Vec::new();
+        if self.no_complete_detachment {
+            v.push("no_complete_detachment");
+        }
+        if self.foot_low_when_plate_arrived {
+            v.push("foot_low_when_plate_arrived");
+        }
+        if self.pet_overbend {
+            v.push("pet_overbend");
+        }
+        if self.velocity_limit_exceeded {
+            v.push("velocity_limit_exceeded");
+        }
+        if self.photo_switch_not_fired {
+            v.push("photo_switch_not_fired");
+        }
+        v
+    }
+}
+
+/// Event times of one trial, s (None when the event did not happen).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrialEvents {
+    /// Start of the detachment motion (t = 0).
+    pub t_detach_start: Option<f64>,
+    /// First advance of the peel front.
+    pub t_peel_start: Option<f64>,
+    /// Snap-off (complete detachment).
+    pub t_detach: Option<f64>,
+    /// Photo switch 0 → 1.
+    pub t_switch: Option<f64>,
+    /// The linear module starts moving.
+    pub t_plate_move_start: Option<f64>,
+    /// The plate is at the landing point.
+    pub t_plate_ready: Option<f64>,
+    /// First contact of the foot with the moved plate.
+    pub t_touchdown: Option<f64>,
+    /// End of the recording (T + dwell).
+    pub t_end: Option<f64>,
+}
+
+/// Diagnostics of one trial (physics-model.md §3.1).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Diagnostics {
+    /// Normal force carried at the moment of final release, N.
+    pub release_tension_n: Option<f64>,
+    /// Adhesion quality Q = φ(max F_p)·exp(−s_slide/s0) for the next stance (a modelling
+    /// choice).
+    pub adhesion_quality: Option<f64>,
+    /// Distance slid under load at landing, m.
+    pub slide_distance_m: f64,
+    /// Smallest fold-back turn radius R_geo seen during a fold-back peel, m.
+    pub min_fold_back_radius_m: Option<f64>,
+    /// Smallest elastica tip radius R_tip = sqrt(D/(2G_c)) during the peel, m (diagnostic
+    /// only: it is below f_c for most surfaces, physics-model.md §3.10 "flag bug to avoid").
+    pub min_tip_radius_m: Option<f64>,
+    /// Plate-top offset δ_off, m.
+    pub plate_offset_m: f64,
+    /// Peel front at the end of the trial, m.
+    pub final_peel_front_m: f64,
+    /// Largest true normal pull before complete detachment, N.
+    pub max_fd_true_n: f64,
+    /// Largest true pre-pressure on the moved plate, N.
+    pub max_fp_true_n: f64,
+    /// Largest |a_body| of the IMU mode after the IMU low-pass, without noise, m/s².
+    pub max_body_accel_mps2: f64,
+}
+
+/// The random draws of one recording (the simulator's ground truth for tests).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct SensorDraws {
+    /// Transport delay τ of the force channels, s.
+    pub delay_s: f64,
+    /// Bias of fx, fy, fz, N.
+    pub bias_n: [f64; 3],
+    /// Bias drift of fx, fy, fz, N/s.
+    pub drift_nps: [f64; 3],
+    /// Cross-talk of F_x into F_z.
+    pub crosstalk: f64,
+    /// Tare reading of fx, fy, fz taken on the unloaded plate before the trial, N.
+    pub tare_n: [f64; 3],
+}
+
+/// One simulated trial: true and sensed series on the sensor's 1 kHz grid, events, flags,
+/// diagnostics and the recording's random draws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Simulation {
+    /// The trial's seed.
+    pub seed: u64,
+    /// Duration T of the commanded trajectory, s.
+    pub duration_s: f64,
+    /// Sample period, s.
+    pub dt_s: f64,
+    /// Sample instants, s (0 … T + dwell).
+    pub t_s: Vec<f64>,
+    /// Commanded foot x, m.
+    pub x_cmd_m: Vec<f64>,
+    /// Commanded foot z, m.
+    pub z_cmd_m: Vec<f64>,
+    /// Commanded foot velocity x, m/s.
+    pub vx_cmd_mps: Vec<f64>,
+    /// Commanded foot velocity z, m/s.
+    pub vz_cmd_mps: Vec<f64>,
+    /// Phase label: 0 detachment, 1 swing, 2 adhesion (and the dwell).
+    pub phase: Vec<u8>,
+    /// True tangential force on the plate, N.
+    pub fx_true_n: Vec<f64>,
+    /// True normal force on the plate (pull positive), N.
+    pub fz_true_n: Vec<f64>,
+    /// Sensed fx, N.
+    pub fx_n: Vec<f64>,
+    /// Sensed fy, N.
+    pub fy_n: Vec<f64>,
+    /// Sensed fz, N.
+    pub fz_n: Vec<f64>,
+    /// Photo switch (0/1).
+    pub photo_switch: Vec<u8>,
+    /// Position of the linear module along its travel, m.
+    pub module_pos_m: Vec<f64>,
+    /// True body acceleration after the IMU low-pass (no noise), m/s².
+    pub accel_true_mps2: Vec<f64>,
+    /// Sensed IMU acceleration x, y, z, m/s² (the body mode acts along z).
+    pub accel_mps2: [Vec<f64>; 3],
+    /// Peel front a(t), m.
+    pub peel_front_m: Vec<f64>,
+    /// Peel angle θ(t), rad (NaN when the hinge is on the plate or the pad is detached).
+    pub peel_angle_rad: Vec<f64>,
+    /// Events.
+    pub events: TrialEvents,
+    /// Flags.
+    pub flags: TrialFlags,
+    /// Diagnostics.
+    pub diagnostics: Diagnostics,
+    /// Random draws of the recording.
+    pub draws: SensorDraws,
+}
+
+/// Derives the seed of trial `index` from the master seed (SplitMix64 finaliser of both), so a
+/// trial's draws never depend on which thread runs it or in what order.
+pub fn trial_seed(master: u64, index: u64) -> u64 {
+    let mut z = master ^ index.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A standard normal deviate (Box–Muller; one of the pair is used, so the stream stays simple).
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    let u1 = 1.0 - u1; // (0, 1]
+    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+}
+
+/// The surface heterogeneity g(a) = max(0.05, 1 + σ_G·ξ(a)), tabulated at 25 µm and read by
+/// linear interpolation. ξ is a sum of K sinusoids of random wavelength (0.8–5 mm) and random
+/// phase, scaled to unit variance, seeded per recording. **Modelling choice** (physics-model.md
+/// §3.4, §3.12); the floor at 0.05 only matters for custom σ_G above ≈ 0.25.
+#[derive(Debug, Clone)]
+struct Heterogeneity {
+    table: Vec<f64>,
+    inv_step: f64,
+}
+
+impl Heterogeneity {
+    const STEP_M: f64 = 25e-6;
+
+    fn new(rng: &mut ChaCha8Rng, p: &PlatformParams) -> Self {
+        let k = p.heterogeneity_modes;
+        let [lmin, lmax] = p.heterogeneity_wavelength_m;
+        let modes: Vec<(f64, f64)> = (0..k)
+            .map(|_| {
+                let lambda = lmin + (lmax - lmin) * rng.random::<f64>();
+                let phase = 2.0 * PI * rng.random::<f64>();
+                (lambda, phase)
+            })
+            .collect();
+        let n = (p.foot.pad_length_m / Self::STEP_M).ceil() as usize + 2;
+        let mut table = vec![0.0; n];
+        let amp = (2.0 / k as f64).sqrt() * p.surface.heterogeneity;
+        for (lambda, phase) in modes {
+            // sin(phase + j·w) by rotation: no trigonometric call per table entry.
+            let w = 2.0 * PI * Self::STEP_M / lambda;
+            let (sw, cw) = w.sin_cos();
+            let (mut s, mut c) = phase.sin_cos();
+            for v in table.iter_mut() {
+                *v += amp * s;
+                let s2 = s * cw + c * sw;
+                c = c * cw - s * sw;
+                s = s2;
+            }
+        }
+        for v in table.iter_mut() {
+            *v = (1.0 + *v).max(0.05);
+        }
+        Heterogeneity {
+            table,
+            inv_step: 1.0 / Self::STEP_M,
+        }
+    }
+
+    #[inline]
+    fn at(&self, a: f64) -> f64 {
+        let u = (a.max(0.0)) * self.inv_step;
+        let i = (u as usize).min(self.table.len() - 2);
+        let f = (u - i as f64).min(1.0);
+        self.table[i] + f * (self.table[i + 1] - self.table[i])
+    }
+}
+
+/// The state of the free arm for one peel-front position.
+#[derive(Debug, Clone, Copy)]
+struct Arm {
+    /// Kendall energy release rate G_K, N/m.
+    gk: f64,
+    /// Stiff-film energy release rate G_B, N/m.
+    gb: f64,
+    /// cos θ.
+    cos_t: f64,
+    /// Normal force on the plate, N.
+    fz: f64,
+    /// Tangential force on the plate, N.
+    fx: f64,
+}
+
+/// Constants of the peel solve.
+struct Peel<'a> {
+    pad_dir: f64,
+    l_f: f64,
+    b: f64,
+    ea: f64,
+    d: f64,
+    db: f64,
+    k: f64,
+    g0: f64,
+    v_star: f64,
+    n: f64,
+    beta: f64,
+    field: &'a Heterogeneity,
+}
+
+impl Peel<'_> {
+    /// The hinged strip (a **modelling choice** that reproduces the paper's P10 circle and l_d):
+    /// the foot hinge holds the rear end of the pad, the free arm of unstretched length s = a
+    /// runs to the peel front q = (pad_dir·a, 0), and an isotropic leg spring k (**modelling
+    /// choice**) is in series with the strip's tensile stiffness EA.
+    #[inline]
+    fn arm(&self, a: f64, xh: f64, zh: f64) -> Arm {
+        let dx = xh - self.pad_dir * a;
+        let dist = (dx * dx + zh * zh).sqrt();
+        let cos_t = -self.pad_dir * dx / dist;
+        let sin_e = zh / dist;
+        let s = a;
+        let t = if zh <= 0.0 || dist <= s {
+            0.0
+        } else {
+            let l = (self.k * dist + self.ea) / (self.k + self.ea / s);
+            self.k * (dist - l)
+        };
+        // Kendall (1975), established: G_K = (T/b)(1 − cos θ) + (T/b)²/(2EA/b).
+        let tb = t / self.b;
+        let gk = tb * (1.0 - cos_t) + tb * tb * self.b / (2.0 * self.ea);
+        // Stiff-film (small-slope cantilever, established) in series with the leg; adding G_B to
+        // G_K is a **modelling choice** (valid in its two limits).
+        let ell = (self.pad_dir * a - xh).abs().max(1e-4);
+        let h = zh.min(0.5 * ell).max(0.0);
+        let fb = 3.0 * self.db * h / (ell * ell * ell + 3.0 * self.db / self.k);
+        let kappa_tip = fb * ell / self.db;
+        let gb = 0.5 * self.d * kappa_tip * kappa_tip;
+        Arm {
+            gk,
+            gb,
+            cos_t,
+            fz: t * sin_e + fb,
+            fx: -self.pad_dir * t * cos_t,
+        }
+    }
+
+    /// The resistance G_c(a, v) = G0·φ(F_pre)·g(a)·(1 + (v/v*)^n)·(1 + β_θ(1 − cos θ)/2).
+    /// The rate law's form is established (physics-model.md R1); β_θ bending dissipation and
+    /// the heterogeneity g(a) are **modelling choices**.
+    #[inline]
+    fn resistance(&self, a: f64, v: f64, cos_t: f64) -> f64 {
+        let rate = if v > 0.0 {
+            1.0 + (v / self.v_star).powf(self.n)
+        } else {
+            1.0
+        };
+        self.g0 * self.field.at(a) * rate * (1.0 + 0.5 * self.beta * (1.0 - cos_t))
+    }
+
+    /// Advances the peel front from `a` for a step of `dt`: the root a' ∈ (a, l_f] of
+    /// G_K(a') + G_B(a') = G_c(a', (a' − a)/dt), or l_f when the drive still wins there
+    /// (catastrophic). Bisection with `iters` iterations.
+    fn advance(&self, a: f64, xh: f64, zh: f64, dt: f64, iters: usize) -> f64 {
+        let f = |ap: f64| {
+            let s = self.arm(ap, xh, zh);
+            s.gk + s.gb - self.resistance(ap, (ap - a) / dt, s.cos_t)
+        };
+        let (mut lo, mut hi) = (a, self.l_f);
+        if f(hi) > 0.0 {
+            return self.l_f;
+        }
+        for _ in 0..iters {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo < 1e-13 {
+                break;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+}
+
+/// First-order low-pass coefficient for a corner `hz` at step `dt`.
+fn lowpass_alpha(hz: f64, dt: f64) -> f64 {
+    1.0 - (-2.0 * PI * hz * dt).exp()
+}
+
+/// Rounds to the quantisation step `q` so that the result is the double nearest to a short
+/// decimal (k·q written with a few digits reads back bit-identically).
+pub(crate) fn quantise(v: f64, q: f64) -> f64 {
+    let k = (v / q).round();
+    for d in 0..=9 {
+        let scale = 10f64.powi(d);
+        let m = q * scale;
+        if (m - m.round()).abs() < 1e-9 * m.max(1.0) {
+            return (k * m.round()) / scale;
+        }
+    }
+    k * q
+}
+
+/// The sensor chain of physics-model.md §3.8 on one channel: first-order low-pass (starting in
+/// steady state), a constant transport delay (fractional, by linear interpolation), bias,
+/// linear drift, white noise and quantisation.
+#[allow(clippy::too_many_arguments)]
+fn sensor_channel(
+    x: &[f64],
+    dt: f64,
+    lowpass_hz: f64,
+    delay_s: f64,
+    bias: f64,
+    drift: f64,
+    noise_sd: f64,
+    q: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
+    let alpha = lowpass_alpha(lowpass_hz, dt);
+    let mut y = Vec::with_capacity(x.len());
+    let mut state = x.first().copied().unwrap_or(0.0);
+    for &v in x {
+        state += alpha * (v - state);
+        y.push(state);
+    }
+    let d = delay_s / dt;
+    (0..x.len())
+        .map(|i| {
+            let src = i as f64 - d;
+            let delayed = if src <= 0.0 {
+                y[0]
+            } else {
+                let j = src.floor() as usize;
+                let f = src - j as f64;
+                if j + 1 < y.len() {
+                    y[j] + f * (y[j + 1] - y[j])
+                } else {
+                    y[y.len() - 1]
+                }
+            };
+            let t = i as f64 * dt;
+            quantise(delayed + bias + drift * t + noise_sd * normal(rng), q)
+        })
+        .collect()
+}
+
+/// Cubic Hermite interpolation of position and velocity between two samples, τ ∈ [0, 1].
+#[inline]
+fn hermite(p0: f64, v0: f64, p1: f64, v1: f64, dt: f64, tau: f64) -> (f64, f64) {
+    let t2 = tau * tau;
+    let t3 = t2 * tau;
+    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
+    let h10 = t3 - 2.0 * t2 + tau;
+    let h01 = -2.0 * t3 + 3.0 * t2;
+    let h11 = t3 - t2;
+    let p = h00 * p0 + h10 * dt * v0 + h01 * p1 + h11 * dt * v1;
+    let dh00 = 6.0 * t2 - 6.0 * tau;
+    let dh10 = 3.0 * t2 - 4.0 * tau + 1.0;
+    let dh01 = -6.0 * t2 + 6.0 * tau;
+    let dh11 = 3.0 * t2 - 2.0 * tau;
+    let v = (dh00 * p0 + dh01 * p1) / dt + dh10 * v0 + dh11 * v1;
+    (p, v)
+}
+
+/// Runs one trial of the virtual platform for the commanded trajectory `curve` with the
+/// parameters `p` and the recording's `seed` (surface field, delay, bias, drift, cross-talk and
+/// noise all come from it, in a fixed order).
+pub fn simulate(
+    curve: &dyn FootCurve,
+    p: &PlatformParams,
+    seed: u64,
+) -> Result<Simulation, PlatformError> {
+    p.validate()?;
+    let duration = curve.duration();
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(PlatformError::Trajectory(format!(
+            "duration must be finite and > 0 s, got {duration}"
+        )));
+    }
+    let fs = p.sensor.sample_rate_hz;
+    let n = (duration * fs).round() as usize;
+    if n < 10 {
+        return Err(PlatformError::Trajectory(format!(
+            "duration {duration} s gives only {n} samples at {fs} Hz (need at least 10)"
+        )));
+    }
+    let fs_eff = n as f64 / duration;
+    let dt = 1.0 / fs_eff;
+    let n_dwell = (p.dwell_s * fs_eff).round() as usize;
+    let len = n + 1 + n_dwell;
+    let foot = &p.foot;
+    let k_ser = p.series_stiffness_npm();
+    let delta_off = p.plate_offset_m();
+    let phi = p.preload_factor(p.preload_n);
+
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let field = Heterogeneity::new(&mut rng, p);
+    let [dmin, dmax] = p.sensor.delay_range_s;
+    let delay_s = dmin + (dmax - dmin) * rng.random::<f64>();
+    let bias_n: [f64; 3] = std::array::from_fn(|_| p.sensor.bias_sd_n * normal(&mut rng));
+    let drift_nps: [f64; 3] =
+        std::array::from_fn(|_| p.sensor.drift_max_nps * (2.0 * rng.random::<f64>() - 1.0));
+    let [cmin, cmax] = p.sensor.crosstalk_range;
+    let crosstalk = cmin + (cmax - cmin) * rng.random::<f64>();
+    // The tare: the mean of 100 readings of the unloaded plate before the trial.
+    let tare_n: [f64; 3] = std::array::from_fn(|c| {
+        quantise(
+            bias_n[c] + p.sensor.noise_n / 10.0 * normal(&mut rng),
+            p.sensor.quantisation_n,
+        )
+    });
+
+    // Commanded kinematics at the sample instants (analytic; held at the landing point during
+    // the dwell).
+    let end = curve.state(duration);
+    let hold = KinematicState {
+        position: end.position,
+        velocity: Point3::ZERO,
+        acceleration: Point3::ZERO,
+    };
+    let mut t_s = Vec::with_capacity(len);
+    let mut kin = Vec::with_capacity(len);
+    for i in 0..len {
+        let t = i as f64 / fs_eff;
+        let st = if i <= n {
+            curve.state(t.min(duration))
+        } else {
+            hold
+        };
+        if !(st.position.is_finite() && st.velocity.is_finite() && st.acceleration.is_finite()) {
+            return Err(PlatformError::Trajectory(format!(
+                "the curve's state at t = {t} s is not finite"
+            )));
+        }
+        t_s.push(t);
+        kin.push(st);
+    }
+    let phase_times = curve.phase_end_times();
+
+    let mut flags = TrialFlags::default();
+    if let Some([vxl, vzl]) = p.velocity_limit_mps {
+        flags.velocity_limit_exceeded = kin.iter().any(|s| {
+            s.velocity.x.abs() > vxl * (1.0 + 1e-9) || s.velocity.z.abs() > vzl * (1.0 + 1e-9)
+        });
+    }
+
+    let peel = Peel {
+        pad_dir: foot.pad_dir,
+        l_f: foot.pad_length_m,
+        b: foot.pad_width_m,
+        ea: foot.ea_n,
+        d: foot.bending_stiffness_nm,
+        db: foot.bending_stiffness_nm * foot.pad_width_m,
+        k: foot.k_leg_npm,
+        g0: p.surface.g0_npm * phi,
+        v_star: foot.rate_v_star_mps,
+        n: foot.rate_exponent,
+        beta: foot.beta_theta,
+        field: &field,
+    };
+    let snap_at = foot.pad_length_m - foot.process_zone_m;
+
+    let mut fz = vec![0.0; len];
+    let mut fx = vec![0.0; len];
+    let mut accel_true = vec![0.0; len];
+    let mut photo = vec![0u8; len];
+    let mut module = vec![0.0; len];
+    let mut front = vec![0.0; len];
+    let mut angle = vec![f64::NAN; len];
+
+    let mut events = TrialEvents {
+        t_detach_start: Some(0.0),
+        t_end: Some(t_s[len - 1]),
+        ..Default::default()
+    };
+    let mut diag = Diagnostics {
+        plate_offset_m: delta_off,
+        ..Default::default()
+    };
+    let mut a = foot.a0_m;
+    let mut attached = true;
+    let t_plate = p.plate_transfer_s();
+
+    // Landing / IMU state.
+    let m_leg = foot.m_leg_kg;
+    let k_s = foot.k_leg_npm;
+    let c_s = 2.0 * foot.servo_damping_ratio * (k_s * m_leg).sqrt();
+    let k_ce = match foot.k_foot_npm {
+        Some(kf) => 1.0 / (1.0 / p.surface.contact_stiffness_npm + 1.0 / kf),
+        None => p.surface.contact_stiffness_npm,
+    };
+    let c_c = p.contact_damping_factor * 2.0 * (p.surface.contact_stiffness_npm * m_leg).sqrt();
+    let mu = p.surface.friction;
+    let mut leg: Option<(f64, f64)> = None; // (z, ż) of the landing dynamics
+    let mut plate_ready_idx: Option<usize> = None;
+
+    let m_b = p.body.modal_mass_kg;
+    let w_b = 2.0 * PI * p.body.natural_frequency_hz;
+    let k_b = m_b * w_b * w_b;
+    let c_b = 2.0 * p.body.damping_ratio * w_b * m_b;
+    let sub = p.substeps;
+    let h = dt / sub as f64;
+    let imu_alpha = lowpass_alpha(p.sensor.imu_lowpass_hz, h);
+    let body_force = |f: f64, az: f64| f - p.body.inertial_fraction * m_leg * az;
+
+    // Initial state: the pre-pressure applied, quasi-static.
+    let z_init = kin[0].position.z;
+    fz[0] = if z_init < delta_off {
+        -k_ser * (delta_off - z_init)
+    } else {
+        0.0
+    };
+    front[0] = a;
+    // The IMU mode starts in equilibrium with the initial pre-pressure (physics-model.md §3.7).
+    let f_body0 = body_force(fz[0], kin[0].acceleration.z);
+    let mut xb = f_body0 / k_b;
+    let mut vb = 0.0;
+    let mut a_lp = 0.0;
+
+    for i in 1..len {
+        let t = t_s[i];
+        let st = &kin[i];
+        let (x, z) = (st.position.x, st.position.z);
+
+        // Quasi-static phases A–C at this sample.
+        if attached {
+            let zh = z - delta_off;
+            if zh <= 0.0 {
+                // Phase A: the pre-pressure unloads through the series stiffness, no peel.
+                fz[i] = -k_ser * (delta_off - z);
+                fx[i] = 0.0;
+            } else {
+                // Phase B. The mechanism transform x_h = x + κ·z_h is a **modelling choice**.
+                let xh = x + foot.kappa * zh;
+                let before = peel.arm(a, xh, zh);
+                if before.gk + before.gb > peel.resistance(a, 0.0, before.cos_t) {
+                    events.t_peel_start.get_or_insert(t);
+                    a = peel.advance(a, xh, zh, dt, p.bisection_iterations);
+                }
+                let now = peel.arm(a, xh, zh);
+                angle[i] = now.cos_t.clamp(-1.0, 1.0).acos();
+                // Over-bend: fold-back geometry only (R_tip is a diagnostic).
+                if now.cos_t < 0.0 {
+                    let r_geo = zh / (1.0 - now.cos_t);
+                    diag.min_fold_back_radius_m =
+                        Some(diag.min_fold_back_radius_m.map_or(r_geo, |m| m.min(r_geo)));
+                    if r_geo < foot.min_bend_radius_m {
+                        flags.pet_overbend = true;
+                    }
+                }
+                let gc = peel.resistance(a, 0.0, now.cos_t);
+                let r_tip = (foot.bending_stiffness_nm / (2.0 * gc)).sqrt();
+                diag.min_tip_radius_m = Some(diag.min_tip_radius_m.map_or(r_tip, |m| m.min(r_tip)));
+                if a >= snap_at {
+                    // Phase C, snap-off (the l_pz criterion is a **modelling choice**): this
+                    // sample carries the load at failure; the force is zero from the next one.
+                    fz[i] = before.fz;
+                    fx[i] = before.fx;
+                    diag.release_tension_n = Some(before.fz);
+                    attached = false;
+                    events.t_detach = Some(t);
+                } else {
+                    fz[i] = now.fz;
+                    fx[i] = now.fx;
+                }
+            }
+            if fz[i] > diag.max_fd_true_n {
+                diag.max_fd_true_n = fz[i];
+            }
+        } else if events.t_switch.is_none() {
+            // Photo switch: the lowest point of the pad more than the switch height above the
+            // plate. The released stiff film springs back flat against the foot
+            // (**modelling choice**), so the lowest point is the hinge less a sag (default 0).
+            let zh = z - delta_off;
+            let tip = zh - foot.release_sag_m;
+            if zh.min(tip) > p.switch_height_m {
+                events.t_switch = Some(t);
+                events.t_plate_move_start = Some(t + p.module_latency_s);
+                events.t_plate_ready = Some(t + t_plate);
+            }
+        }
+        front[i] = a;
+        if let Some(ts) = events.t_switch {
+            photo[i] = 1;
+            let moved = (t - ts - p.module_latency_s).max(0.0) * p.module_speed_mps;
+            module[i] = moved.min(p.module_travel_m);
+        }
+        // Phase D starts at the first sample at or after the plate is ready.
+        if plate_ready_idx.is_none()
+            && let Some(tr) = events.t_plate_ready
+            && t >= tr - 1e-12
+        {
+            plate_ready_idx = Some(i);
+            if z < delta_off + 1e-4 {
+                flags.foot_low_when_plate_arrived = true;
+            }
+            // Start on the servo's quasi-static tracking error (no spurious transient).
+            let zs = kin[i - 1].position.z - m_leg * kin[i - 1].acceleration.z / k_s;
+            leg = Some((zs, kin[i - 1].velocity.z));
+        }
+
+        // Sub-steps over (t_{i−1}, t_i]: landing dynamics (phase D) and the IMU mode.
+        let prev = &kin[i - 1];
+        for j in 1..=sub {
+            let tau = j as f64 / sub as f64;
+            let az_cmd = prev.acceleration.z + tau * (st.acceleration.z - prev.acceleration.z);
+            let f_sub = if let Some((ref mut zl, ref mut vl)) = leg {
+                let (zc, vzc) = hermite(
+                    prev.position.z,
+                    prev.velocity.z,
+                    st.position.z,
+                    st.velocity.z,
+                    dt,
+                    tau,
+                );
+                let pen = delta_off - *zl;
+                // Kelvin–Voigt contact with a damping ramp (Hunt–Crossley spirit).
+                let fc = if pen > 0.0 {
+                    (k_ce * pen + c_c * (-*vl) * (pen / p.contact_ramp_m).min(1.0)).max(0.0)
+                } else {
+                    0.0
+                };
+                if fc > 0.0 {
+                    let tsub = t_s[i - 1] + tau * dt;
+                    events.t_touchdown.get_or_insert(tsub);
+                    let vxc = prev.velocity.x + tau * (st.velocity.x - prev.velocity.x);
+                    if vxc.abs() > 1e-4 {
+                        diag.slide_distance_m += vxc.abs() * h;
+                    }
+                }
+                let acc = (k_s * (zc - *zl) + c_s * (vzc - *vl) + fc) / m_leg;
+                *vl += acc * h;
+                *zl += *vl * h;
+                if j == sub {
+                    fz[i] = -fc;
+                    let vxc = st.velocity.x;
+                    // Sliding friction while the commanded foot still moves (**modelling
+                    // choice**: no stick phase).
+                    fx[i] = if fc > 0.0 && vxc.abs() > 1e-4 {
+                        -mu * fc * vxc.signum()
+                    } else {
+                        0.0
+                    };
+                }
+                -fc
+            } else {
+                fz[i - 1] + tau * (fz[i] - fz[i - 1])
+            };
+            // IMU mode: one-way coupling from the foot force (**modelling choice**), calibrated
+            // m_eff and f_n (**modelling choice**).
+            let fb = body_force(f_sub, az_cmd);
+            let acc = (fb - c_b * vb - k_b * xb) / m_b;
+            vb += acc * h;
+            xb += vb * h;
+            a_lp += imu_alpha * (acc - a_lp);
+        }
+        accel_true[i] = a_lp;
+        if leg.is_some() && -fz[i] > diag.max_fp_true_n {
+            diag.max_fp_true_n = -fz[i];
+        }
+    }
+    diag.final_peel_front_m = a;
+    diag.max_body_accel_mps2 = accel_true.iter().fold(0.0, |m, v| m.max(v.abs()));
+    if attached {
+        flags.no_complete_detachment = true;
+    } else if events.t_switch.is_none() {
+        flags.photo_switch_not_fired = true;
+    }
+    if leg.is_some() {
+        diag.adhesion_quality = Some(
+            p.preload_factor(diag.max_fp_true_n) * (-diag.slide_distance_m / p.slide_scale_m).exp(),
+        );
+    }
+
+    // Phase labels: the curve's own segment times when it has them; otherwise detachment until
+    // the snap (or the apex), swing until the apex, adhesion after it.
+    let apex_t = {
+        let mut best = (0.0, f64::NEG_INFINITY);
+        for (ti, s) in t_s.iter().zip(&kin).take(n + 1) {
+            if s.position.z > best.1 {
+                best = (*ti, s.position.z);
+            }
+        }
+        best.0
+    };
+    let phase: Vec<u8> = t_s
+        .iter()
+        .map(|&t| match phase_times {
+            Some([t1, t2, _]) => {
+                if t <= t1 {
+                    0
+                } else if t <= t2 {
+                    1
+                } else {
+                    2
+                }
+            }
+            None => {
+                let td = events.t_detach.unwrap_or(apex_t).min(apex_t);
+                if t <= td {
+                    0
+                } else if t <= apex_t {
+                    1
+                } else {
+                    2
+                }
+            }
+        })
+        .collect();
+
+    // Sensor chain.
+    let sc = &p.sensor;
+    let fz_in: Vec<f64> = fz.iter().zip(&fx).map(|(z, x)| z + crosstalk * x).collect();
+    let zeros = vec![0.0; len];
+    let fx_n = sensor_channel(
+        &fx,
+        dt,
+        sc.lowpass_hz,
+        delay_s,
+        bias_n[0],
+        drift_nps[0],
+        sc.noise_n,
+        sc.quantisation_n,
+        &mut rng,
+    );
+    let fy_n = sensor_channel(
+        &zeros,
+        dt,
+        sc.lowpass_hz,
+        delay_s,
+        bias_n[1],
+        drift_nps[1],
+        sc.noise_n,
+        sc.quantisation_n,
+        &mut rng,
+    );
+    let fz_n = sensor_channel(
+        &fz_in,
+        dt,
+        sc.lowpass_hz,
+        delay_s,
+        bias_n[2],
+        drift_nps[2],
+        sc.noise_n,
+        sc.quantisation_n,
+        &mut rng,
+    );
+    // The IMU is read on the controller's clock (no transport delay); its low-pass was applied
+    // in the sub-steps.
+    let imu = |rng: &mut ChaCha8Rng, src: &[f64]| -> Vec<f64> {
+        src.iter()
+            .map(|v| {
+                quantise(
+                    v + sc.imu_noise_mps2 * normal(rng),
+                    sc.imu_quantisation_mps2,
+                )
+            })
+            .collect()
+    };
+    let ax = imu(&mut rng, &zeros);
+    let ay = imu(&mut rng, &zeros);
+    let az = imu(&mut rng, &accel_true);
+
+    let x_cmd_m = kin.iter().map(|s| s.position.x).collect();
+    Ok(Simulation {
+        seed,
+        duration_s: duration,
+        dt_s: dt,
+        x_cmd_m,
+        z_cmd_m: kin.iter().map(|s| s.position.z).collect(),
+        vx_cmd_mps: kin.iter().map(|s| s.velocity.x).collect(),
+        vz_cmd_mps: kin.iter().map(|s| s.velocity.z).collect(),
+        t_s,
+        phase,
+        fx_true_n: fx,
+        fz_true_n: fz,
+        fx_n,
+        fy_n,
+        fz_n,
+        photo_switch: photo,
+        module_pos_m: module,
+        accel_true_mps2: accel_true,
+        accel_mps2: [ax, ay, az],
+        peel_front_m: front,
+        peel_angle_rad: angle,
+        events,
+        flags,
+        diagnostics: diag,
+        draws: SensorDraws {
+            delay_s,
+            bias_n,
+            drift_nps,
+            crosstalk,
+            tare_n,
+        },
+    })
+}
