@@ -3,14 +3,15 @@
 //!
 //! The default run is a subset: forward at H = 64, n = 100 for batches 1, 32, 200, 1000 (one and
 //! two threads for batch 200), H = 32 / 128 and n = 200 at batch 200, DILATE per sample at
-//! n = 50 / 100 / 200, and one DILATE training epoch (850 trajectories, n = 100, H = 64, batch 32,
+//! n = 50 / 100 / 200, one MSE training step (batch 32, H = 64, n = 100), and one DILATE training epoch (850 trajectories, n = 100, H = 64, batch 32,
 //! 2 threads). Set `FTFOF_BENCH_FULL=1` for the full grid H ∈ {32, 64, 128} × n ∈ {100, 200} ×
 //! batch ∈ {1, 32, 200, 1000}.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use ftfof_model::adam::{Adam, AdamConfig};
 use ftfof_model::dilate::{DilateConfig, DilateWorkspace, GradientForm, dilate_loss};
 use ftfof_model::train::{Dataset, LossKind, TrainConfig, Trainer};
-use ftfof_model::{Gru, GruWorkspace};
+use ftfof_model::{Gru, GruTape, GruWorkspace};
 use std::hint::black_box;
 
 const FEATURES: usize = 5;
@@ -94,6 +95,31 @@ fn dilate(c: &mut Criterion) {
     g.finish();
 }
 
+/// One MSE training step as in dilate.md §2 (b): forward + MSE + backward + Adam, batch 32,
+/// H = 64, n = 100 (two input features there; five here).
+fn training_step(c: &mut Criterion) {
+    let (b, n, h) = (32, 100, 64);
+    let mut model = Gru::init(FEATURES, h, 1).unwrap();
+    let x = inputs(b, n);
+    let target: Vec<f32> = (0..b * n).map(|k| (k as f32 * 0.01).cos()).collect();
+    let mut out = vec![0.0; b * n];
+    let mut dy = vec![0.0; b * n];
+    let mut tape = GruTape::new();
+    let mut grads = Gru::zeros(FEATURES, h).unwrap();
+    let mut adam = Adam::new(AdamConfig::default(), model.num_params()).unwrap();
+    c.bench_function("train_step_mse_b32_H64_n100", |bench| {
+        bench.iter(|| {
+            model.forward_train(&x, b, n, &mut out, &mut tape).unwrap();
+            let scale = 2.0 / (b * n) as f32;
+            for ((d, o), t) in dy.iter_mut().zip(&out).zip(&target) {
+                *d = scale * (o - t);
+            }
+            model.backward(&x, &dy, &mut tape, &mut grads).unwrap();
+            adam.step_gru(&mut model, &grads).unwrap();
+        })
+    });
+}
+
 fn training_epoch(c: &mut Criterion) {
     let (n_samples, steps) = (850usize, 100usize);
     let x = inputs(n_samples, steps);
@@ -128,5 +154,5 @@ fn training_epoch(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, forward, dilate, training_epoch);
+criterion_group!(benches, forward, dilate, training_step, training_epoch);
 criterion_main!(benches);

@@ -462,6 +462,18 @@ mod non_finite_as_null {
     }
 }
 
+/// Writes `records` as `loss.csv` (header [`EpochRecord::CSV_HEADER`], one line per epoch),
+/// atomically.
+pub fn write_loss_csv(path: &Path, records: &[EpochRecord]) -> Result<()> {
+    let mut text = String::from(EpochRecord::CSV_HEADER);
+    text.push('\n');
+    for r in records {
+        text.push_str(&r.csv_row());
+        text.push('\n');
+    }
+    atomic_write(path, text.as_bytes())
+}
+
 /// Whether training should go on (returned by [`TrainObserver::on_epoch`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Control {

@@ -185,6 +185,15 @@ fn resume_equals_uninterrupted_run() {
             .collect()
     };
     assert_eq!(strip(&resumed), strip(&full));
+    // loss.csv
+    let csv = dir.join("loss.csv");
+    ftfof_model::train::write_loss_csv(&csv, resumed.records()).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 7);
+    assert_eq!(lines[0], EpochRecord::CSV_HEADER);
+    assert!(lines[6].starts_with("6,"));
+    assert_eq!(lines[3].split(',').count(), 8);
     // Resuming on other data is refused.
     let other = synthetic(4);
     let ck = Checkpoint::load(&path).unwrap();
