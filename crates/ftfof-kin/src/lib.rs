@@ -1,0 +1,37 @@
+//! # ftfof-kin — leg kinematics for FTFOF
+//!
+//! Everything the pipeline needs from a leg, with no I/O beyond reading a URDF:
+//!
+//! * [`LegModel`]: joints with position and rate limits, forward kinematics and the linear
+//!   Jacobian of the foot point in the base frame, the acceleration term J̇q̇, damped-least-squares
+//!   inverse kinematics that respects the joint limits ([`LegModel::inverse`]) and q̇ = J⁺v;
+//! * [`SerialChain`]: a chain of revolute/prismatic joints built from standard DH rows
+//!   ([`SerialChain::from_dh`]), a URDF-like link table ([`SerialChain::from_links`]) or, with
+//!   the default feature `urdf`, a URDF file ([`SerialChain::from_urdf_file`]);
+//! * [`foot_limits`]: the paper's maximum foot position P_pl and velocity V_pl over the joint
+//!   box (dense grid plus compass-search refinement; see [`workspace`] for the exact
+//!   definitions) in the [`TrajectoryFrame`];
+//! * [`to_joint_space`]: a sampled foot trajectory mapped to joint positions, rates and
+//!   accelerations, checked against the limits.
+//!
+//! Units: SI and radians; positions in m, rates in rad/s or m/s.
+
+pub mod chain;
+pub mod error;
+pub mod illustrative;
+pub mod joint_space;
+pub mod model;
+#[cfg(feature = "urdf")]
+pub mod urdf;
+pub mod workspace;
+
+pub use chain::{DhRow, Frame, JointOverride, LinkRow, SerialChain};
+pub use error::KinError;
+pub use joint_space::{
+    CartesianSample, JointSample, JointSpaceError, JointTrajectory, LimitKind, LimitViolation,
+    to_joint_space,
+};
+pub use model::{FootKinematics, IkOptions, IkSolution, Joint, JointKind, LegModel, solve_ik};
+#[cfg(feature = "urdf")]
+pub use urdf::UrdfChainSpec;
+pub use workspace::{Attained, FootLimitsReport, LimitOptions, TrajectoryFrame, foot_limits};
