@@ -3,7 +3,9 @@
 
 mod commands;
 mod diagnostics;
+mod optimize;
 mod output;
+mod progress;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -26,6 +28,10 @@ enum Command {
     Evaluate(commands::EvaluateArgs),
     /// Sample the baseline trajectories and check them against a profile's constraints.
     Baselines(commands::BaselinesArgs),
+    /// NSGA-II over the surrogate models: the Pareto front of the profile's objectives.
+    Optimize(optimize::OptimizeArgs),
+    /// Choose one trajectory from a Pareto front with the redundancy hierarchical strategy.
+    Select(optimize::SelectArgs),
     /// List, show or check robot profiles.
     #[command(subcommand)]
     Profile(ProfileCommand),
@@ -62,6 +68,8 @@ fn main() -> miette::Result<()> {
         Command::Sample(a) => commands::sample(a),
         Command::Evaluate(a) => commands::evaluate(a),
         Command::Baselines(a) => commands::baselines(a),
+        Command::Optimize(a) => optimize::optimize(a),
+        Command::Select(a) => optimize::select_cmd(a),
         Command::Profile(ProfileCommand::List) => commands::profile_list(),
         Command::Profile(ProfileCommand::Show { name }) => commands::profile_show(&name),
         Command::Profile(ProfileCommand::Check { profile }) => commands::profile_check(&profile),

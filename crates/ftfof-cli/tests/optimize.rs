@@ -1,0 +1,180 @@
+//! `ftfof optimize` and `ftfof select` on small runs with untrained (random) models.
+
+use ftfof_model::Gru;
+use ftfof_model::features::FEATURE_NAMES;
+use ftfof_model::io::{MANIFEST_FORMAT, ModelManifest, save_model};
+use ftfof_model::train::{LossKind, Normalisation};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn ftfof(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ftfof"))
+        .args(args)
+        .current_dir(cwd)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("ftfof runs")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn write_model(path: &Path, seed: u64, target: &str, n_steps: usize) {
+    let gru = Gru::init(5, 8, seed).unwrap();
+    let manifest = ModelManifest {
+        format: MANIFEST_FORMAT.into(),
+        target: target.into(),
+        input_size: 5,
+        hidden_size: 8,
+        input_features: FEATURE_NAMES.iter().map(|s| s.to_string()).collect(),
+        n_steps,
+        normalisation: Normalisation {
+            input_mean: vec![0.05, 0.02, 0.0, 0.0, 0.5],
+            input_std: vec![0.04, 0.02, 0.3, 0.3, 0.3],
+            output_mean: 3.0,
+            output_std: 2.0,
+        },
+        loss: LossKind::Mse,
+        training: None,
+        dataset_hash: None,
+        metrics: BTreeMap::new(),
+    };
+    save_model(path, &gru, &manifest).unwrap();
+}
+
+#[test]
+fn optimize_resume_and_select() {
+    let d = tempfile::tempdir().unwrap();
+    write_model(&d.path().join("fd.safetensors"), 1, "detachment", 100);
+    write_model(&d.path().join("fp.safetensors"), 2, "prepressure", 100);
+    let base = [
+        "optimize",
+        "--fd",
+        "fd.safetensors",
+        "--fp",
+        "fp.safetensors",
+        "--pop",
+        "20",
+        "--seed",
+        "4",
+        "--checkpoint-every",
+        "3",
+    ];
+
+    let mut full = base.to_vec();
+    full.extend(["--generations", "8", "--out", "full"]);
+    let o = ftfof(&full, d.path());
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    assert!(so.contains("NSGA-II 20 x 8 generations"), "{so}");
+    let pareto = std::fs::read_to_string(d.path().join("full/pareto.csv")).unwrap();
+    let header = pareto.lines().next().unwrap();
+    assert!(
+        header.starts_with("row,u_P3x,")
+            && header.contains(",f_s1,f_s3,f_s7,f_s2,f_s5,")
+            && header.contains("h:no_bending"),
+        "{header}"
+    );
+    let history = std::fs::read_to_string(d.path().join("full/history.csv")).unwrap();
+    assert_eq!(history.lines().count(), 1 + 8);
+
+    // 5 generations, then resume to 8: identical front.
+    let mut part = base.to_vec();
+    part.extend(["--generations", "5", "--out", "part"]);
+    assert!(ftfof(&part, d.path()).status.success());
+    let mut resume = base.to_vec();
+    resume.extend(["--generations", "8", "--out", "part", "--resume"]);
+    let o = ftfof(&resume, d.path());
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(text(&o).0.contains("resuming from generation 5"));
+    assert_eq!(
+        std::fs::read_to_string(d.path().join("part/pareto.csv")).unwrap(),
+        pareto
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.path().join("part/history.csv")).unwrap(),
+        history
+    );
+
+    // A checkpoint of other settings is refused.
+    let mut other = base.to_vec();
+    let seed_at = other.iter().position(|a| *a == "--seed").unwrap() + 1;
+    other[seed_at] = "5";
+    other.extend(["--generations", "9", "--out", "part", "--resume"]);
+    let o = ftfof(&other, d.path());
+    assert!(
+        !o.status.success() && text(&o).1.contains("other inputs or settings"),
+        "{}",
+        text(&o).1
+    );
+
+    let o = ftfof(
+        &[
+            "select",
+            "--pareto",
+            "full/pareto.csv",
+            "--out",
+            "chosen.json",
+        ],
+        d.path(),
+    );
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    assert!(so.contains("chosen row"), "{so}");
+    let chosen: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("chosen.json")).unwrap())
+            .unwrap();
+    assert_eq!(chosen["control_points"].as_array().unwrap().len(), 16);
+    assert!(chosen["rhs"]["levels"].is_array());
+}
+
+#[test]
+fn bad_models_are_refused_with_the_reason() {
+    let d = tempfile::tempdir().unwrap();
+    write_model(&d.path().join("fd.safetensors"), 1, "detachment", 50);
+    write_model(&d.path().join("fp.safetensors"), 2, "prepressure", 100);
+    let o = ftfof(
+        &[
+            "optimize",
+            "--fd",
+            "fd.safetensors",
+            "--fp",
+            "fp.safetensors",
+            "--pop",
+            "8",
+            "--generations",
+            "2",
+            "--out",
+            "o",
+        ],
+        d.path(),
+    );
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("trained on 50 time steps"),
+        "{se}"
+    );
+    std::fs::write(d.path().join("junk.safetensors"), b"not a model").unwrap();
+    let o = ftfof(
+        &[
+            "optimize",
+            "--fd",
+            "junk.safetensors",
+            "--fp",
+            "fp.safetensors",
+            "--out",
+            "o",
+        ],
+        d.path(),
+    );
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("junk.safetensors") && !se.contains("panicked"),
+        "{se}"
+    );
+}
