@@ -1,10 +1,8 @@
 //! `ftfof optimize` and `ftfof select` on small runs with untrained (random) models.
 
 use ftfof_model::Gru;
-use ftfof_model::features::FEATURE_NAMES;
-use ftfof_model::io::{MANIFEST_FORMAT, ModelManifest, save_model};
+use ftfof_model::io::{ModelManifest, save_model};
 use ftfof_model::train::{LossKind, Normalisation};
-use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -26,24 +24,18 @@ fn text(o: &Output) -> (String, String) {
 
 fn write_model(path: &Path, seed: u64, target: &str, n_steps: usize) {
     let gru = Gru::init(5, 8, seed).unwrap();
-    let manifest = ModelManifest {
-        format: MANIFEST_FORMAT.into(),
-        target: target.into(),
-        input_size: 5,
-        hidden_size: 8,
-        input_features: FEATURE_NAMES.iter().map(|s| s.to_string()).collect(),
+    let manifest = ModelManifest::for_trajectory_features(
+        target,
+        8,
         n_steps,
-        normalisation: Normalisation {
+        Normalisation {
             input_mean: vec![0.05, 0.02, 0.0, 0.0, 0.5],
             input_std: vec![0.04, 0.02, 0.3, 0.3, 0.3],
             output_mean: 3.0,
             output_std: 2.0,
         },
-        loss: LossKind::Mse,
-        training: None,
-        dataset_hash: None,
-        metrics: BTreeMap::new(),
-    };
+        LossKind::Mse,
+    );
     save_model(path, &gru, &manifest).unwrap();
 }
 

@@ -48,6 +48,32 @@ pub struct ModelManifest {
 }
 
 impl ModelManifest {
+    /// A manifest for a model on this project's trajectory features
+    /// ([`crate::features::FEATURE_NAMES`]), with no training record, data-set hash or metrics
+    /// yet (e.g. a freshly initialised model, or one imported from PyTorch).
+    pub fn for_trajectory_features(
+        target: &str,
+        hidden_size: usize,
+        n_steps: usize,
+        normalisation: Normalisation,
+        loss: LossKind,
+    ) -> Self {
+        let names = crate::features::FEATURE_NAMES;
+        Self {
+            format: MANIFEST_FORMAT.into(),
+            target: target.into(),
+            input_size: names.len(),
+            hidden_size,
+            input_features: names.iter().map(|s| s.to_string()).collect(),
+            n_steps,
+            normalisation,
+            loss,
+            training: None,
+            dataset_hash: None,
+            metrics: BTreeMap::new(),
+        }
+    }
+
     /// Checks internal consistency and agreement with `model`; `path` is only used in errors.
     pub fn check_against(&self, model: &Gru, path: &Path) -> Result<()> {
         let err = |why: String| ModelError::Sidecar {

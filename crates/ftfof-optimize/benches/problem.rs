@@ -3,35 +3,27 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ftfof_model::Gru;
-use ftfof_model::features::FEATURE_NAMES;
-use ftfof_model::io::{MANIFEST_FORMAT, ModelManifest};
+use ftfof_model::io::ModelManifest;
 use ftfof_model::surrogate::Surrogate;
 use ftfof_model::train::{LossKind, Normalisation};
 use ftfof_moo::{Evaluation, Matrix, Problem};
 use ftfof_optimize::{FtfofProblem, SurrogateForces};
 use ftfof_profile::builtin;
-use std::collections::BTreeMap;
 use std::hint::black_box;
 
 fn surrogate(seed: u64, hidden: usize) -> Surrogate {
-    let manifest = ModelManifest {
-        format: MANIFEST_FORMAT.into(),
-        target: "bench".into(),
-        input_size: 5,
-        hidden_size: hidden,
-        input_features: FEATURE_NAMES.iter().map(|s| s.to_string()).collect(),
-        n_steps: 100,
-        normalisation: Normalisation {
+    let manifest = ModelManifest::for_trajectory_features(
+        "bench",
+        hidden,
+        100,
+        Normalisation {
             input_mean: vec![0.05, 0.02, 0.0, 0.0, 0.5],
             input_std: vec![0.04, 0.02, 0.3, 0.3, 0.3],
             output_mean: 3.0,
             output_std: 2.0,
         },
-        loss: LossKind::Mse,
-        training: None,
-        dataset_hash: None,
-        metrics: BTreeMap::new(),
-    };
+        LossKind::Mse,
+    );
     Surrogate::new(&Gru::init(5, hidden, seed).unwrap(), manifest).unwrap()
 }
 

@@ -4,8 +4,7 @@ use ftfof_core::objectives::{
     adhesion_path_length, jitter, max_detachment_force, prepressure_error,
 };
 use ftfof_core::{FootCurve, Samples};
-use ftfof_model::features::FEATURE_NAMES;
-use ftfof_model::io::{MANIFEST_FORMAT, ModelManifest};
+use ftfof_model::io::ModelManifest;
 use ftfof_model::surrogate::Surrogate;
 use ftfof_model::train::{LossKind, Normalisation};
 use ftfof_model::{Gru, GruWorkspace};
@@ -16,7 +15,6 @@ use ftfof_optimize::{
     ForceModel, ForceSeries, FtfofProblem, OptimizeError, SurrogateForces, select,
 };
 use ftfof_profile::builtin;
-use std::collections::BTreeMap;
 
 /// A closed-form stand-in for the force models: F_d follows the lift height (so minimising
 /// max F_d minimises the apex), F_p overshoots a = 5 N with the landing speed.
@@ -135,24 +133,18 @@ fn nsga2_lowers_the_apex_and_rhs_picks_a_feasible_trajectory() {
 
 fn random_surrogate(seed: u64, target: &str) -> Surrogate {
     let gru = Gru::init(5, 8, seed).unwrap();
-    let manifest = ModelManifest {
-        format: MANIFEST_FORMAT.into(),
-        target: target.into(),
-        input_size: 5,
-        hidden_size: 8,
-        input_features: FEATURE_NAMES.iter().map(|s| s.to_string()).collect(),
-        n_steps: 100,
-        normalisation: Normalisation {
+    let manifest = ModelManifest::for_trajectory_features(
+        target,
+        8,
+        100,
+        Normalisation {
             input_mean: vec![0.05, 0.02, 0.0, 0.0, 0.5],
             input_std: vec![0.04, 0.02, 0.3, 0.3, 0.3],
             output_mean: 3.0,
             output_std: 2.0,
         },
-        loss: LossKind::Mse,
-        training: None,
-        dataset_hash: None,
-        metrics: BTreeMap::new(),
-    };
+        LossKind::Mse,
+    );
     Surrogate::new(&gru, manifest).unwrap()
 }
 
