@@ -321,26 +321,33 @@ impl SerialChain {
         Ok(self)
     }
 
-    /// Joint frames along the chain: per joint its world axis and origin, then the foot point.
-    #[allow(clippy::needless_range_loop)] // four parallel arrays indexed by joint
-    fn frames(&self, q: &[f64]) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vector3<f64>) {
+    /// Joint frames along the chain: writes per joint its world axis to `buf[i]` and its
+    /// origin to `buf[n + i]`, and returns the foot point.
+    #[allow(clippy::needless_range_loop)] // parallel arrays indexed by joint
+    fn frames_into(&self, q: &[f64], buf: &mut Vec<Vector3<f64>>) -> Vector3<f64> {
         let n = self.joints.len();
+        buf.clear();
+        buf.resize(2 * n, Vector3::zeros());
         let mut t = Frame::identity();
-        let mut z = Vec::with_capacity(n);
-        let mut o = Vec::with_capacity(n);
         for i in 0..n {
             t = t.compose(&self.origins[i]);
-            let axis = t.rotation * self.axes[i].into_inner();
-            z.push(axis);
-            o.push(t.translation);
+            buf[i] = t.rotation * self.axes[i].into_inner();
+            buf[n + i] = t.translation;
             let motion = match self.joints[i].kind {
                 JointKind::Revolute => Frame::rotation_about(&self.axes[i], q[i]),
                 JointKind::Prismatic => Frame::translation(self.axes[i].into_inner() * q[i]),
             };
             t = t.compose(&motion);
         }
-        let p = t.compose(&self.tool).translation;
-        (z, o, p)
+        t.compose(&self.tool).translation
+    }
+
+    /// Joint axes, joint origins (world) and the foot point.
+    fn frames(&self, q: &[f64]) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vector3<f64>) {
+        let mut buf = Vec::new();
+        let p = self.frames_into(q, &mut buf);
+        let o = buf.split_off(self.joints.len());
+        (buf, o, p)
     }
 }
 
@@ -364,6 +371,23 @@ impl LegModel for SerialChain {
             position: p,
             jacobian: jac,
         })
+    }
+
+    fn position_and_columns(
+        &self,
+        q: &[f64],
+        cols: &mut Vec<Vector3<f64>>,
+    ) -> Result<Vector3<f64>, KinError> {
+        self.check_joints(q)?;
+        let n = self.joints.len();
+        let p = self.frames_into(q, cols);
+        for i in 0..n {
+            if self.joints[i].kind == JointKind::Revolute {
+                cols[i] = cols[i].cross(&(p - cols[n + i]));
+            }
+        }
+        cols.truncate(n);
+        Ok(p)
     }
 
     fn jacobian_dot_times_rate(&self, q: &[f64], qdot: &[f64]) -> Result<Vector3<f64>, KinError> {

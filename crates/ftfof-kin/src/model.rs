@@ -149,6 +149,20 @@ pub trait LegModel {
         self.joints().iter().map(|j| j.name.clone()).collect()
     }
 
+    /// Foot position (returned) and the Jacobian columns (written to `cols`, one per joint) at
+    /// `q`, base frame. Implementations may avoid allocating once `cols` has capacity; the
+    /// workspace search calls this in its inner loop.
+    fn position_and_columns(
+        &self,
+        q: &[f64],
+        cols: &mut Vec<Vector3<f64>>,
+    ) -> Result<Vector3<f64>, KinError> {
+        let k = self.kinematics(q)?;
+        cols.clear();
+        cols.extend(k.jacobian.column_iter().map(|c| c.into_owned()));
+        Ok(k.position)
+    }
+
     /// Foot position at `q`, base frame, m.
     fn forward(&self, q: &[f64]) -> Result<Vector3<f64>, KinError> {
         Ok(self.kinematics(q)?.position)

@@ -26,11 +26,13 @@
 //! 1. A uniform grid over the joint box with `grid_per_joint` values per joint, both limits
 //!    included (default: the largest count with at most `max_grid_points` = 32 768 points,
 //!    i.e. 32 per joint for three joints).
-//! 2. From the best `starts` (default 4) distinct feasible grid points of each objective, a
-//!    compass (pattern) search: each joint is moved by ±h_i, moves that would leave the box
-//!    stop at the limit, a move is kept only if it stays feasible and improves the objective,
-//!    and h_i (initially one grid step) is halved when no move helps, down to `step_tol_rad`
-//!    (default 1e-9 rad). The best result over the starts is reported.
+//! 2. From the best `starts` (default 2) feasible grid points of each objective, a pattern
+//!    search polling the full stencil q + (−h_i, 0, +h_i) per joint (3^dof − 1 neighbours, so
+//!    it can slide diagonally along the z ≤ x boundary) plus 16 seeded random directions
+//!    scaled by h (for the narrow feasible cones along that boundary): moves that would leave the box stop
+//!    at the limit, the best neighbour that stays feasible and improves the objective is
+//!    taken, and all h_i (initially one grid step) are halved when none does, down to
+//!    `step_tol_rad` (default 1e-9 rad). The best result over the starts is reported.
 //!
 //! The refinement is local, so the result is the best of the local maxima near the best grid
 //! points; a narrow global peak between grid points could be missed (raise the grid size).
@@ -84,7 +86,7 @@ impl Default for LimitOptions {
         LimitOptions {
             grid_per_joint: None,
             max_grid_points: 32_768,
-            starts: 4,
+            starts: 2,
             step_tol_rad: 1e-9,
             position_safety: 0.85,
             velocity_safety: 0.80,
@@ -162,26 +164,32 @@ struct Eval {
     foot: Vector3<f64>,
 }
 
-fn evaluate(
-    leg: &dyn LegModel,
-    frame: &TrajectoryFrame,
-    rates: &[f64],
-    q: &[f64],
-) -> Result<Eval, KinError> {
-    let k = leg.kinematics(q)?;
-    let p = frame.to_trajectory(k.position);
-    let feasible = p.z - p.x <= 0.0;
-    let mut vx = 0.0;
-    let mut vz = 0.0;
-    for (i, r) in rates.iter().enumerate() {
-        vx += k.jacobian[(0, i)].abs() * r;
-        vz += k.jacobian[(2, i)].abs() * r;
+/// Evaluates the objectives with a reusable column buffer.
+struct Evaluator<'a> {
+    leg: &'a dyn LegModel,
+    frame: &'a TrajectoryFrame,
+    rates: Vec<f64>,
+    cols: Vec<Vector3<f64>>,
+    count: usize,
+}
+
+impl Evaluator<'_> {
+    fn eval(&mut self, q: &[f64]) -> Result<Eval, KinError> {
+        self.count += 1;
+        let p = self.leg.position_and_columns(q, &mut self.cols)?;
+        let p = self.frame.to_trajectory(p);
+        let mut vx = 0.0;
+        let mut vz = 0.0;
+        for (c, r) in self.cols.iter().zip(&self.rates) {
+            vx += c.x.abs() * r;
+            vz += c.z.abs() * r;
+        }
+        Ok(Eval {
+            feasible: p.z - p.x <= 0.0,
+            values: [p.x, p.z, vx, vz],
+            foot: p,
+        })
     }
-    Ok(Eval {
-        feasible,
-        values: [p.x, p.z, vx, vz],
-        foot: p,
-    })
 }
 
 /// Computes P_pl and V_pl of `leg` in `frame` (see the module docs for the definitions).
@@ -244,7 +252,13 @@ pub fn foot_limits(
     let mut best: [Vec<(f64, Vec<f64>)>; 4] = Default::default();
     let mut q = vec![0.0; n];
     let mut idx = vec![0usize; n];
-    let mut evaluations = 0usize;
+    let mut ev = Evaluator {
+        leg,
+        frame,
+        rates: rates.clone(),
+        cols: Vec::with_capacity(2 * n),
+        count: 0,
+    };
     let mut any_feasible = false;
     for _ in 0..total {
         for i in 0..n {
@@ -254,8 +268,7 @@ pub fn foot_limits(
                 joints[i].lower + idx[i] as f64 * steps[i]
             };
         }
-        let e = evaluate(leg, frame, &rates, &q)?;
-        evaluations += 1;
+        let e = ev.eval(&q)?;
         if e.feasible {
             any_feasible = true;
             for (k, list) in best.iter_mut().enumerate() {
@@ -283,23 +296,13 @@ pub fn foot_limits(
     for (k, list) in best.iter().enumerate() {
         let mut top: Option<(f64, Vec<f64>)> = None;
         for (v0, q0) in list {
-            let (v, qr) = refine(
-                leg,
-                frame,
-                &rates,
-                k,
-                q0.clone(),
-                *v0,
-                &steps,
-                opts.step_tol_rad,
-                &mut evaluations,
-            )?;
+            let (v, qr) = refine(&mut ev, k, q0.clone(), *v0, &steps, opts.step_tol_rad)?;
             if top.as_ref().is_none_or(|(b, _)| v > *b) {
                 top = Some((v, qr));
             }
         }
         let (v, qr) = top.ok_or(KinError::NoFeasibleConfiguration { points: total })?;
-        let e = evaluate(leg, frame, &rates, &qr)?;
+        let e = ev.eval(&qr)?;
         let safety = if k < 2 {
             opts.position_safety
         } else {
@@ -347,54 +350,84 @@ pub fn foot_limits(
         velocity_safety: opts.velocity_safety,
         grid_per_joint: g,
         grid_points: total,
-        evaluations,
+        evaluations: ev.count,
         step_tol_rad: opts.step_tol_rad,
         method: format!(
-            "uniform joint grid {g}^{n} = {total} points (limits included), then compass search from the best {starts} feasible grid points per objective, steps halved from one grid step down to {:.0e} rad; feasible set = joint box with z <= x in the trajectory frame; y unconstrained",
+            "uniform joint grid {g}^{n} = {total} points (limits included), then pattern search (full 3^n stencil + 16 seeded random directions) from the best {starts} feasible grid points per objective, steps halved from one grid step down to {:.0e} rad; feasible set = joint box with z <= x in the trajectory frame; y unconstrained",
             opts.step_tol_rad
         ),
     })
 }
 
-/// Compass search maximising objective `k` from a feasible `q`.
-#[allow(clippy::too_many_arguments)]
+/// Random poll directions per pattern-search iteration.
+const RANDOM_POLLS: usize = 16;
+
+/// Pattern search maximising objective `k` from a feasible `q`, polling the full stencil of
+/// 3^dof − 1 neighbours q + (±h_i or 0) (diagonal moves let it slide along the z ≤ x
+/// boundary); the best improving feasible neighbour is taken, and all steps are halved when
+/// none improves.
 fn refine(
-    leg: &dyn LegModel,
-    frame: &TrajectoryFrame,
-    rates: &[f64],
+    ev: &mut Evaluator<'_>,
     k: usize,
     mut q: Vec<f64>,
     mut value: f64,
     steps: &[f64],
     tol: f64,
-    evaluations: &mut usize,
 ) -> Result<(f64, Vec<f64>), KinError> {
-    let joints = leg.joints();
+    let joints = ev.leg.joints();
+    let n = q.len();
+    let stencil = 3usize.pow(n as u32);
     let mut h: Vec<f64> = steps.to_vec();
     let mut guard = 0usize;
-    while h.iter().any(|s| *s > tol) && guard < 100_000 {
+    let mut c = vec![0.0; n];
+    let mut rng: u64 = 0x9E37_79B9_7F4A_7C15 ^ (k as u64 + 1);
+    while h.iter().any(|s| *s > tol) && guard < 10_000 {
         guard += 1;
-        let mut improved = false;
-        for i in 0..q.len() {
-            for dir in [1.0, -1.0] {
-                let mut c = q.clone();
-                c[i] = (q[i] + dir * h[i]).clamp(joints[i].lower, joints[i].upper);
-                if c[i] == q[i] {
-                    continue;
-                }
-                let e = evaluate(leg, frame, rates, &c)?;
-                *evaluations += 1;
-                if e.feasible && e.values[k] > value {
-                    value = e.values[k];
-                    q = c;
-                    improved = true;
-                    break;
-                }
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        for code in 0..stencil {
+            let mut m = code;
+            let mut moved = false;
+            for i in 0..n {
+                let d = (m % 3) as f64 - 1.0;
+                m /= 3;
+                // A move past a limit stops at the limit (the search stays in the box).
+                c[i] = (q[i] + d * h[i]).clamp(joints[i].lower, joints[i].upper);
+                moved |= c[i] != q[i];
+            }
+            if !moved {
+                continue;
+            }
+            let e = ev.eval(&c)?;
+            let top = best.as_ref().map_or(value, |b| b.0);
+            if e.feasible && e.values[k] > top {
+                best = Some((e.values[k], c.clone()));
             }
         }
-        if !improved {
-            for s in h.iter_mut() {
-                *s *= 0.5;
+        // Plus random directions (deterministic), which reach the narrow feasible cones along
+        // the z <= x boundary that the coordinate stencil misses.
+        for _ in 0..RANDOM_POLLS {
+            for i in 0..n {
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                let d = (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+                c[i] = (q[i] + d * h[i]).clamp(joints[i].lower, joints[i].upper);
+            }
+            let e = ev.eval(&c)?;
+            let top = best.as_ref().map_or(value, |b| b.0);
+            if e.feasible && e.values[k] > top {
+                best = Some((e.values[k], c.clone()));
+            }
+        }
+        match best {
+            Some((v, qb)) => {
+                value = v;
+                q = qb;
+            }
+            None => {
+                for s in h.iter_mut() {
+                    *s *= 0.5;
+                }
             }
         }
     }
