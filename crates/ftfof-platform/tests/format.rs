@@ -1,0 +1,381 @@
+//! The recording format: write → import → re-derive round trip, determinism of the data-set
+//! builder, and a corpus of broken recordings that each give their own clear error.
+
+use ftfof_core::{Baseline, BaselineKind};
+use ftfof_platform::reference::{PAPER_OPTIMUM_M3F_MM, paper_optimum};
+use ftfof_platform::{
+    BuildOptions, FlagPolicy, ImportError, ImportOptions, PlatformParams, ProblemKind, RobotInfo,
+    TrajectoryType, TrialSpec, build_dataset, derive, import_dataset, read_recording, record_trial,
+    trial_seed,
+};
+use ftfof_profile::Profile;
+use std::path::Path;
+
+fn profile() -> Profile {
+    ftfof_profile::builtin("mst-m3f").unwrap()
+}
+
+fn specs(p: &Profile, n_random: usize) -> Vec<TrialSpec> {
+    let mut v = vec![TrialSpec::bezier(
+        "optimum",
+        paper_optimum(p, PAPER_OPTIMUM_M3F_MM).unwrap(),
+        None,
+        TrajectoryType::FtfofBezier5x3,
+    )];
+    for kind in [BaselineKind::Cycloid, BaselineKind::Polynomial] {
+        v.push(TrialSpec::baseline(
+            format!("baseline-{}", kind.name()),
+            Baseline::new(kind, p.start, p.landing, 0.064, p.durations.total()).unwrap(),
+        ));
+    }
+    let set = ftfof_profile::sample_climbable(p, n_random, 3, 100_000).unwrap();
+    for t in &set.trajectories {
+        v.push(TrialSpec::bezier(
+            format!("sample-{:05}", t.id),
+            p.trajectory(&t.decision).unwrap(),
+            Some(t.decision),
+            TrajectoryType::RandomBezier,
+        ));
+    }
+    v
+}
+
+fn opts(p: &Profile) -> ImportOptions {
+    ImportOptions {
+        skip_bad: false,
+        n_steps: p.samples,
+        jitter_sigma: p.jitter_threshold_sigma,
+        flag_policy: FlagPolicy::ExcludeInvalid,
+    }
+}
+
+fn build(dir: &Path, p: &Profile, specs: &[TrialSpec], threads: usize) {
+    let params = PlatformParams::from_profile(p, "painted").unwrap();
+    build_dataset(
+        dir,
+        specs,
+        &params,
+        &RobotInfo::from_profile(p),
+        BuildOptions {
+            master_seed: 42,
+            threads,
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+}
+
+#[test]
+fn write_import_rederive_round_trip() {
+    let p = profile();
+    let specs = specs(&p, 3);
+    let d = tempfile::tempdir().unwrap();
+    build(d.path(), &p, &specs, 2);
+    let report = import_dataset(d.path(), &opts(&p)).unwrap();
+    assert!(report.skipped.is_empty() && report.excluded_flagged.is_empty());
+    assert_eq!(report.dataset.len(), specs.len());
+    let params = PlatformParams::from_profile(&p, "painted").unwrap();
+    for (i, spec) in specs.iter().enumerate() {
+        // In memory, never written: the same series bit for bit.
+        let rec = record_trial(
+            spec,
+            &params,
+            &RobotInfo::from_profile(&p),
+            trial_seed(42, i as u64),
+        )
+        .unwrap();
+        let direct = derive(&rec, p.samples, p.jitter_threshold_sigma).unwrap();
+        let imported = &report.dataset.trials[i];
+        assert_eq!(&direct, imported, "trial {}", spec.id);
+        // And the recording itself reads back identically.
+        let back = read_recording(&d.path().join(&spec.id)).unwrap();
+        assert_eq!(back, rec, "trial {}", spec.id);
+        assert_eq!(imported.fd_n.len(), p.samples);
+        assert!(imported.features.max_fd_n > 0.5 && imported.features.max_fp_n > 4.0);
+    }
+    // The hand-off to model training: [N, n, 5] inputs and [N, n] targets.
+    let ds = &report.dataset;
+    assert_eq!(ds.inputs_f32().len(), ds.len() * p.samples * 5);
+    assert_eq!(
+        ds.targets_f32(ftfof_platform::Target::Detachment).len(),
+        ds.len() * p.samples
+    );
+    let fp = ds.targets_f32(ftfof_platform::Target::Prepressure);
+    assert!(
+        (fp[p.samples - 1] - 5.0).abs() < 0.5,
+        "F_p at T: {}",
+        fp[p.samples - 1]
+    );
+    // Positions on the grid are the analytic curve's.
+    let opt = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
+    let s = ftfof_core::FootCurve::sample(&opt, p.samples).unwrap();
+    for k in 0..p.samples {
+        assert_eq!(ds.trials[0].t_s[k], s.t[k]);
+        let [x, z] = ds.trials[0].position_m[k];
+        // Rebuilt from meta.json's control points and segment end times: equal to rounding.
+        assert!((x - s.position[k].x).abs() < 1e-12 && (z - s.position[k].z).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn data_set_is_the_same_on_one_or_two_threads() {
+    let p = profile();
+    let specs = specs(&p, 4);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    build(a.path(), &p, &specs, 1);
+    build(b.path(), &p, &specs, 2);
+    let ma = std::fs::read(a.path().join("manifest.json")).unwrap();
+    let mb = std::fs::read(b.path().join("manifest.json")).unwrap();
+    assert_eq!(ma, mb, "manifests (with every file's hash) differ");
+}
+
+/// One good virtual trial in a fresh folder; returns (tempdir, trial dir).
+fn one_trial() -> (tempfile::TempDir, std::path::PathBuf) {
+    let p = profile();
+    let d = tempfile::tempdir().unwrap();
+    let s = vec![TrialSpec::baseline(
+        "t",
+        Baseline::new(BaselineKind::Cycloid, p.start, p.landing, 0.064, 1.0).unwrap(),
+    )];
+    build(d.path(), &p, &s, 1);
+    // Drop the manifest so the tests exercise the file checks, not the hash check.
+    std::fs::remove_file(d.path().join("manifest.json")).unwrap();
+    let t = d.path().join("t");
+    (d, t)
+}
+
+fn edit(path: &Path, f: impl FnOnce(String) -> String) {
+    let s = std::fs::read_to_string(path).unwrap();
+    std::fs::write(path, f(s)).unwrap();
+}
+
+fn problems(dir: &Path) -> Vec<ftfof_platform::Problem> {
+    read_recording(dir).expect_err("the recording is broken")
+}
+
+#[test]
+fn broken_recordings_each_give_their_own_error() {
+    // Truncated CSV: cut in the middle of a row.
+    let (_d, t) = one_trial();
+    edit(&t.join("force.csv"), |s| s[..s.len() / 2].to_string());
+    let ps = problems(&t);
+    let p = &ps[0];
+    assert_eq!(p.kind, ProblemKind::Truncated, "{p}");
+    assert!(p.file.ends_with("force.csv") && p.line.is_some(), "{p}");
+    assert!(p.to_string().contains("truncated"), "{p}");
+
+    // NaN in a value.
+    let (_d, t) = one_trial();
+    edit(&t.join("force.csv"), |s| {
+        let mut lines: Vec<String> = s.lines().map(String::from).collect();
+        let f: Vec<&str> = lines[101].split(',').collect();
+        lines[101] = format!("{},{},{},NaN,{},{}", f[0], f[1], f[2], f[4], f[5]);
+        lines.join("\n") + "\n"
+    });
+    let ps = problems(&t);
+    assert_eq!(ps.len(), 1);
+    assert_eq!(ps[0].kind, ProblemKind::NonFinite);
+    assert_eq!(ps[0].line, Some(102));
+    assert!(
+        ps[0].to_string().contains("force.csv:102") && ps[0].message.contains("fz_N"),
+        "{}",
+        ps[0]
+    );
+
+    // A missing column.
+    let (_d, t) = one_trial();
+    edit(&t.join("traj.csv"), |s| {
+        s.lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    });
+    let ps = problems(&t);
+    assert_eq!(ps.len(), 1, "{ps:?}");
+    assert_eq!(ps[0].kind, ProblemKind::MissingColumn);
+    assert!(
+        ps[0].to_string().contains("traj.csv:1") && ps[0].message.contains("`phase`"),
+        "{}",
+        ps[0]
+    );
+
+    // Reversed time.
+    let (_d, t) = one_trial();
+    edit(&t.join("force.csv"), |s| {
+        let mut lines: Vec<&str> = s.lines().collect();
+        lines[1..].reverse();
+        lines.join("\n") + "\n"
+    });
+    let ps = problems(&t);
+    assert_eq!(ps[0].kind, ProblemKind::NonMonotonicTime, "{}", ps[0]);
+    assert_eq!(ps[0].line, Some(3));
+    assert!(ps[0].message.contains("increase"), "{}", ps[0]);
+
+    // Wrong format version.
+    let (_d, t) = one_trial();
+    edit(&t.join("meta.json"), |s| {
+        s.replacen(
+            "\"format_version\": \"1.0\"",
+            "\"format_version\": \"2.0\"",
+            1,
+        )
+    });
+    let ps = problems(&t);
+    assert_eq!(ps.len(), 1);
+    assert_eq!(ps[0].kind, ProblemKind::FormatVersion);
+    assert_eq!(ps[0].line, Some(2));
+    assert!(
+        ps[0].to_string().contains("meta.json:2") && ps[0].message.contains("2.0"),
+        "{}",
+        ps[0]
+    );
+
+    // Wrong unit in a header.
+    let (_d, t) = one_trial();
+    edit(&t.join("force.csv"), |s| s.replacen("fz_N", "fz_mN", 1));
+    let ps = problems(&t);
+    assert_eq!(ps[0].kind, ProblemKind::Units, "{}", ps[0]);
+    assert!(ps[0].message.contains("fz_mN") && ps[0].message.contains("fz_N"));
+
+    // An extra column.
+    let (_d, t) = one_trial();
+    edit(&t.join("imu.csv"), |s| {
+        s.lines()
+            .map(|l| format!("{l},0"))
+            .collect::<Vec<_>>()
+            .join("\n")
+            .replacen(",0", ",temperature", 1)
+            + "\n"
+    });
+    let ps = problems(&t);
+    assert_eq!(ps[0].kind, ProblemKind::ExtraColumn, "{}", ps[0]);
+    assert!(ps[0].message.contains("temperature"));
+
+    // A photo switch that never fires.
+    let (_d, t) = one_trial();
+    edit(&t.join("force.csv"), |s| {
+        s.lines()
+            .enumerate()
+            .map(|(i, l)| {
+                if i == 0 {
+                    l.to_string()
+                } else {
+                    let mut f: Vec<&str> = l.split(',').collect();
+                    f[4] = "0";
+                    f.join(",")
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    });
+    let ps = problems(&t);
+    assert_eq!(ps.len(), 1);
+    assert_eq!(ps[0].kind, ProblemKind::PhotoSwitchNeverFires);
+
+    // A length mismatch between traj.csv and force.csv (rows cut at a line boundary).
+    let (_d, t) = one_trial();
+    edit(&t.join("traj.csv"), |s| {
+        s.lines().take(900).collect::<Vec<_>>().join("\n") + "\n"
+    });
+    let ps = problems(&t);
+    assert_eq!(ps[0].kind, ProblemKind::LengthMismatch, "{}", ps[0]);
+    assert!(ps[0].file.ends_with("traj.csv"));
+
+    // An unknown key in meta.json.
+    let (_d, t) = one_trial();
+    edit(&t.join("meta.json"), |s| {
+        s.replacen("\"operator\"", "\"operatr\"", 1)
+    });
+    let ps = problems(&t);
+    assert_eq!(ps[0].kind, ProblemKind::Schema);
+    assert!(
+        ps[0].message.contains("operatr") && ps[0].line.is_some(),
+        "{}",
+        ps[0]
+    );
+}
+
+#[test]
+fn a_bad_trial_refuses_the_data_set_unless_skipped_and_listed() {
+    let p = profile();
+    let specs = specs(&p, 2);
+    let d = tempfile::tempdir().unwrap();
+    build(d.path(), &p, &specs, 2);
+    // A hand-edited file no longer matches the manifest's hash.
+    edit(&d.path().join("sample-00001/force.csv"), |s| {
+        s.replacen("0.001,", "0.0010,", 1)
+    });
+    match import_dataset(d.path(), &opts(&p)) {
+        Err(ImportError::Manifest(ps)) => {
+            assert_eq!(ps.len(), 1);
+            assert_eq!(ps[0].kind, ProblemKind::HashMismatch);
+            assert!(ps[0].file.ends_with("sample-00001/force.csv"));
+        }
+        other => panic!("expected a manifest error, got {other:?}"),
+    }
+    // Without the manifest the folder is imported trial by trial: break one trial's data.
+    std::fs::remove_file(d.path().join("manifest.json")).unwrap();
+    edit(&d.path().join("sample-00001/force.csv"), |s| {
+        s.replacen("0.0010,", "nan,", 1)
+    });
+    let e = import_dataset(d.path(), &opts(&p)).unwrap_err();
+    let ImportError::Refused(bad) = &e else {
+        panic!("expected a refusal, got {e:?}")
+    };
+    assert_eq!(bad.len(), 1);
+    assert!(bad[0].dir.ends_with("sample-00001"));
+    assert!(e.to_string().contains("force.csv:3"), "{e}");
+    let r = import_dataset(
+        d.path(),
+        &ImportOptions {
+            skip_bad: true,
+            ..opts(&p)
+        },
+    )
+    .unwrap();
+    assert_eq!(r.dataset.len(), specs.len() - 1);
+    assert_eq!(r.skipped.len(), 1);
+    assert!(r.skipped[0].dir.ends_with("sample-00001"));
+    assert!(!r.warnings.is_empty(), "no manifest: a warning");
+    assert!(r.dataset.trials.iter().all(|t| t.id != "sample-00001"));
+}
+
+#[test]
+fn flagged_trials_are_excluded_and_listed_by_default() {
+    let q = ftfof_profile::builtin("mst-q").unwrap();
+    let mut params = PlatformParams::from_profile(&q, "glass").unwrap();
+    // The MST-Q trajectory with the MST-M3F foot does not detach.
+    params.foot = ftfof_platform::FootParams::mst_m3f();
+    let opt = paper_optimum(&q, ftfof_platform::reference::PAPER_OPTIMUM_Q_MM).unwrap();
+    let specs = vec![TrialSpec::bezier(
+        "q-with-m3f-foot",
+        opt,
+        None,
+        TrajectoryType::FtfofBezier5x3,
+    )];
+    let d = tempfile::tempdir().unwrap();
+    let s = build_dataset(
+        d.path(),
+        &specs,
+        &params,
+        &RobotInfo::from_profile(&q),
+        BuildOptions {
+            master_seed: 1,
+            threads: 1,
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+    assert_eq!(s.flagged.len(), 1);
+    assert!(
+        s.flagged[0]
+            .1
+            .contains(&"no_complete_detachment".to_string())
+    );
+    // Its photo switch never fires, so the importer reports it as bad (with the file named).
+    let e = import_dataset(d.path(), &opts(&q)).unwrap_err();
+    assert!(e.to_string().contains("photo switch never fires"), "{e}");
+}

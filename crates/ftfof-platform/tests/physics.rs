@@ -1,0 +1,417 @@
+//! Physical behaviour of the virtual platform (physics-model.md §3, reference figures §3.10).
+
+use ftfof_core::{
+    Baseline, BaselineKind, BezierTrajectory, DecisionVector, FootCurve, SegmentDurations,
+};
+use ftfof_platform::reference::{PAPER_OPTIMUM_M3F_MM, PAPER_OPTIMUM_Q_MM, paper_optimum};
+use ftfof_platform::{
+    FootParams, PlatformParams, RobotInfo, Simulation, TrialSpec, derive, record_trial, simulate,
+};
+use ftfof_profile::Profile;
+
+fn m3f(t: f64) -> Profile {
+    let mut p = ftfof_profile::builtin("mst-m3f").unwrap();
+    p.durations = SegmentDurations::equal(t);
+    p
+}
+
+/// The vertical-lift reference of physics-model.md §3.10: a quintic straight up to 30 mm, a
+/// swing, a quintic straight down (a Bezier with P3x = P4x = P5x = 0 and P10x = P11x = P12x =
+/// P15x).
+fn vertical_lift(p: &Profile) -> BezierTrajectory {
+    p.trajectory(&DecisionVector::from_mm([
+        0.0, 0.0, 0.0, 120.0, 120.0, 120.0, 10.0, 20.0, 30.0, 30.0, 20.0, 10.0,
+    ]))
+    .unwrap()
+}
+
+fn baseline(p: &Profile, kind: BaselineKind) -> Baseline {
+    Baseline::new(kind, p.start, p.landing, 0.064, p.durations.total()).unwrap()
+}
+
+/// max F_d, max F_p, max |a| as the importer derives them from the sensed recording.
+fn figures(spec: TrialSpec, p: &Profile, surface: &str, seed: u64) -> (f64, f64, f64) {
+    let params = PlatformParams::from_profile(p, surface).unwrap();
+    let rec = record_trial(&spec, &params, &RobotInfo::from_profile(p), seed).unwrap();
+    let d = derive(&rec, p.samples, 3.0).unwrap();
+    (
+        d.features.max_fd_n,
+        d.features.max_fp_n,
+        d.features.max_abs_accel_mps2.unwrap(),
+    )
+}
+
+fn sim(curve: &dyn FootCurve, p: &Profile, surface: &str, seed: u64) -> Simulation {
+    simulate(
+        curve,
+        &PlatformParams::from_profile(p, surface).unwrap(),
+        seed,
+    )
+    .unwrap()
+}
+
+#[test]
+fn vertical_lift_is_much_worse_than_a_heel_to_toe_peel() {
+    let p = m3f(1.0);
+    let opt = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
+    for seed in [0, 1, 2] {
+        let a = sim(&opt, &p, "painted", seed);
+        let v = sim(&vertical_lift(&p), &p, "painted", seed);
+        assert!(!a.flags.no_complete_detachment && !v.flags.no_complete_detachment);
+        let (fa, fv) = (a.diagnostics.max_fd_true_n, v.diagnostics.max_fd_true_n);
+        let (ja, jv) = (
+            a.diagnostics.max_body_accel_mps2,
+            v.diagnostics.max_body_accel_mps2,
+        );
+        assert!(fv > 1.4 * fa, "seed {seed}: vertical {fv} N vs peel {fa} N");
+        assert!(
+            jv > 1.8 * ja,
+            "seed {seed}: vertical jitter {jv} vs peel {ja} m/s²"
+        );
+        // The vertical lift ends with tension stored in the strip: a bigger release.
+        assert!(
+            v.diagnostics.release_tension_n.unwrap()
+                > 1.5 * a.diagnostics.release_tension_n.unwrap()
+        );
+    }
+}
+
+#[test]
+fn faster_trajectory_gives_a_higher_peak() {
+    let mut last = f64::INFINITY;
+    for t in [0.6, 0.75, 1.0, 1.5, 2.0] {
+        let p = m3f(t);
+        let opt = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
+        let f = sim(&opt, &p, "painted", 0).diagnostics.max_fd_true_n;
+        assert!(
+            f < last,
+            "T = {t} s: peak {f} N should be below the faster run's {last} N"
+        );
+        last = f;
+    }
+    // Same path, same seed: only the rate law differs. Twice as fast is clearly higher.
+    let slow = sim(
+        &paper_optimum(&m3f(2.0), PAPER_OPTIMUM_M3F_MM).unwrap(),
+        &m3f(2.0),
+        "painted",
+        3,
+    );
+    let fast = sim(
+        &paper_optimum(&m3f(1.0), PAPER_OPTIMUM_M3F_MM).unwrap(),
+        &m3f(1.0),
+        "painted",
+        3,
+    );
+    assert!(fast.diagnostics.max_fd_true_n > 1.05 * slow.diagnostics.max_fd_true_n);
+}
+
+#[test]
+fn rough_is_lower_than_painted_which_is_lower_than_glass() {
+    let p = m3f(1.0);
+    let curves: Vec<Box<dyn FootCurve>> = vec![
+        Box::new(paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap()),
+        Box::new(baseline(&p, BaselineKind::Cycloid)),
+        Box::new(baseline(&p, BaselineKind::Polynomial)),
+    ];
+    for c in &curves {
+        for seed in [0, 5] {
+            let r = sim(c.as_ref(), &p, "rough", seed).diagnostics.max_fd_true_n;
+            let m = sim(c.as_ref(), &p, "painted", seed)
+                .diagnostics
+                .max_fd_true_n;
+            let g = sim(c.as_ref(), &p, "glass", seed).diagnostics.max_fd_true_n;
+            assert!(
+                r < m && m < g,
+                "rough {r} < painted {m} < glass {g} N (seed {seed})"
+            );
+        }
+    }
+}
+
+#[test]
+fn static_prepressure_equals_a() {
+    let p = m3f(1.0);
+    let opt = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
+    for surface in ["glass", "painted", "rough"] {
+        let s = sim(&opt, &p, surface, 0);
+        let n = s.t_s.len();
+        // The last 50 ms of the dwell at the landing point: the servo has settled.
+        let tail: Vec<f64> = s.fz_true_n[n - 50..].iter().map(|f| -f).collect();
+        let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+        assert!(
+            (mean - p.optimal_prepressure_n).abs() < 1e-3 * p.optimal_prepressure_n,
+            "{surface}: static pre-pressure {mean} N, a = {} N",
+            p.optimal_prepressure_n
+        );
+        // And at t = 0 the platform starts from the same initial pre-pressure.
+        assert!((s.fz_true_n[0] + p.optimal_prepressure_n).abs() < 1e-12);
+        // The sensed, tare-corrected value agrees within bias drift and noise.
+        let sensed = s.fz_n[n - 50..]
+            .iter()
+            .map(|f| -(f - s.draws.tare_n[2]))
+            .sum::<f64>()
+            / 50.0;
+        assert!(
+            (sensed - p.optimal_prepressure_n).abs() < 0.1,
+            "{surface}: sensed {sensed} N"
+        );
+    }
+}
+
+/// physics-model.md §3.10, painted, T = 1 s, seed 0: (max F_d, max F_p, max jitter).
+#[test]
+fn reference_figures_within_15_percent_and_ranked() {
+    let p = m3f(1.0);
+    let rows: Vec<(&str, TrialSpec, [f64; 3])> = vec![
+        (
+            "optimum",
+            TrialSpec::bezier(
+                "opt",
+                paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap(),
+                None,
+                ftfof_platform::TrajectoryType::FtfofBezier5x3,
+            ),
+            [6.90, 5.02, 99.0],
+        ),
+        (
+            "polynomial",
+            TrialSpec::baseline("poly", baseline(&p, BaselineKind::Polynomial)),
+            [7.24, 5.04, 131.0],
+        ),
+        (
+            "cycloid",
+            TrialSpec::baseline("cyc", baseline(&p, BaselineKind::Cycloid)),
+            [7.87, 5.10, 154.0],
+        ),
+        (
+            "vertical lift",
+            TrialSpec::bezier(
+                "vert",
+                vertical_lift(&p),
+                None,
+                ftfof_platform::TrajectoryType::FtfofBezier5x3,
+            ),
+            [12.72, 5.06, 284.0],
+        ),
+    ];
+    let mut got = Vec::new();
+    for (name, spec, reference) in rows {
+        let (fd, fp, j) = figures(spec, &p, "painted", 0);
+        for (what, v, r) in [
+            ("max F_d", fd, reference[0]),
+            ("max F_p", fp, reference[1]),
+            ("jitter", j, reference[2]),
+        ] {
+            assert!(
+                (v - r).abs() <= 0.15 * r,
+                "{name}: {what} = {v:.3}, reference {r} (±15 %)"
+            );
+        }
+        got.push((name, fd, j));
+    }
+    for w in got.windows(2) {
+        assert!(
+            w[0].1 < w[1].1,
+            "F_d ranking: {} {:.3} < {} {:.3}",
+            w[0].0,
+            w[0].1,
+            w[1].0,
+            w[1].1
+        );
+        assert!(
+            w[0].2 < w[1].2,
+            "jitter ranking: {} {:.1} < {} {:.1}",
+            w[0].0,
+            w[0].2,
+            w[1].0,
+            w[1].2
+        );
+    }
+}
+
+/// Lag (in samples, sub-sample by a parabola through the peak) that maximises the
+/// cross-correlation of the first differences of `b` against those of `a`, over a fixed range
+/// of samples (so every lag sums the same number of terms).
+fn xcorr_lag(a: &[f64], b: &[f64], max_lag: usize) -> f64 {
+    let da: Vec<f64> = a.windows(2).map(|w| w[1] - w[0]).collect();
+    let db: Vec<f64> = b.windows(2).map(|w| w[1] - w[0]).collect();
+    let c: Vec<f64> = (0..=max_lag)
+        .map(|l| (max_lag..da.len()).map(|i| da[i - l] * db[i]).sum())
+        .collect();
+    let k = (0..c.len()).max_by(|&i, &j| c[i].total_cmp(&c[j])).unwrap();
+    if k == 0 || k == max_lag {
+        return k as f64;
+    }
+    let (y0, y1, y2) = (c[k - 1], c[k], c[k + 1]);
+    k as f64 + 0.5 * (y0 - y2) / (y0 - 2.0 * y1 + y2)
+}
+
+#[test]
+fn injected_delay_is_the_cross_correlation_lag() {
+    let p = m3f(1.0);
+    let opt = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
+    let params = PlatformParams::from_profile(&p, "painted").unwrap();
+    for seed in 0..6 {
+        let rec = record_trial(
+            &TrialSpec::bezier(
+                "d",
+                opt.clone(),
+                None,
+                ftfof_platform::TrajectoryType::FtfofBezier5x3,
+            ),
+            &params,
+            &RobotInfo::from_profile(&p),
+            seed,
+        )
+        .unwrap();
+        let s = simulate(&opt, &params, seed).unwrap();
+        // The true force through the sensor's known low-pass (no delay), against the sensed force.
+        let alpha = 1.0 - (-2.0 * std::f64::consts::PI * params.sensor.lowpass_hz * s.dt_s).exp();
+        let mut y = s.fz_true_n[0];
+        let filtered: Vec<f64> = s
+            .fz_true_n
+            .iter()
+            .zip(&s.fx_true_n)
+            .map(|(z, x)| {
+                y += alpha * (z + s.draws.crosstalk * x - y);
+                y
+            })
+            .collect();
+        let lag_s = xcorr_lag(&filtered, &rec.force.fz_n, 40) * s.dt_s;
+        let recorded = rec.meta.simulator.as_ref().unwrap().delay_s;
+        assert!((0.005..=0.025).contains(&recorded));
+        assert!(
+            (lag_s - recorded).abs() < 0.3e-3,
+            "seed {seed}: cross-correlation lag {lag_s} s, meta.json delay {recorded} s"
+        );
+    }
+}
+
+#[test]
+fn every_trajectory_of_a_200_sample_climbable_set_detaches() {
+    let p = m3f(1.0);
+    let set = ftfof_profile::sample_climbable(&p, 200, 11, 400_000).unwrap();
+    let params = PlatformParams::from_profile(&p, "painted").unwrap();
+    for (i, t) in set.trajectories.iter().enumerate() {
+        let tr = p.trajectory(&t.decision).unwrap();
+        let s = simulate(&tr, &params, ftfof_platform::trial_seed(11, i as u64)).unwrap();
+        assert!(
+            !s.flags.no_complete_detachment && !s.flags.photo_switch_not_fired,
+            "climbable trajectory {i} (draw {}) did not detach: {:?}, peel front {} m",
+            t.draw,
+            s.flags.names(),
+            s.diagnostics.final_peel_front_m
+        );
+        assert!(s.events.t_detach.unwrap() <= s.events.t_switch.unwrap());
+    }
+}
+
+#[test]
+fn mst_q_vertical_detachment_needs_the_mst_q_foot() {
+    let q = ftfof_profile::builtin("mst-q").unwrap();
+    let opt = paper_optimum(&q, PAPER_OPTIMUM_Q_MM).unwrap();
+    let params = PlatformParams::from_profile(&q, "glass").unwrap();
+    assert_eq!(params.foot.preset, "mst-q");
+    let s = simulate(&opt, &params, 0).unwrap();
+    assert!(!s.flags.no_complete_detachment, "{:?}", s.flags.names());
+    assert!(s.events.t_switch.is_some());
+    // The same trajectory with the M3F foot does not detach (physics-model.md §3.5).
+    let mut m3f_foot = params.clone();
+    m3f_foot.foot = FootParams {
+        pad_length_m: 0.050,
+        ..FootParams::mst_m3f()
+    };
+    let s = simulate(&opt, &m3f_foot, 0).unwrap();
+    assert!(s.flags.no_complete_detachment);
+}
+
+#[test]
+fn same_seed_same_trial_other_seed_other_noise() {
+    let p = m3f(1.0);
+    let c = baseline(&p, BaselineKind::Cycloid);
+    let a = sim(&c, &p, "painted", 7);
+    let b = sim(&c, &p, "painted", 7);
+    // (Simulation holds NaN peel angles where there is no peel, so compare field by field.)
+    assert!(a.fz_n == b.fz_n && a.fx_n == b.fx_n && a.fy_n == b.fy_n);
+    assert!(a.fz_true_n == b.fz_true_n && a.accel_mps2 == b.accel_mps2);
+    assert!(a.events == b.events && a.flags == b.flags && a.draws == b.draws);
+    let other = sim(&c, &p, "painted", 8);
+    assert_ne!(a.fz_n, other.fz_n);
+    assert_ne!(a.draws.delay_s, other.draws.delay_s);
+}
+
+#[test]
+fn flags_are_computed_from_the_trajectory() {
+    let p = m3f(0.6);
+    // The vertical lift at T = 0.6 s exceeds V_pl,z = 0.77 m/s.
+    let s = sim(&vertical_lift(&p), &p, "painted", 0);
+    assert!(s.flags.velocity_limit_exceeded);
+    let p1 = m3f(1.0);
+    let s = sim(
+        &paper_optimum(&p1, PAPER_OPTIMUM_M3F_MM).unwrap(),
+        &p1,
+        "painted",
+        0,
+    );
+    assert!(
+        !s.flags.velocity_limit_exceeded && !s.flags.pet_overbend,
+        "{:?}",
+        s.flags.names()
+    );
+    // A fold-back peel that stays low over-bends the film: forward first, then up.
+    let low = p1
+        .trajectory(&DecisionVector::from_mm([
+            30.0, 40.0, 50.0, 110.0, 125.0, 125.0, 0.5, 1.0, 10.0, 50.0, 30.0, 10.0,
+        ]))
+        .unwrap();
+    let s = sim(&low, &p1, "painted", 0);
+    assert!(
+        s.flags.pet_overbend,
+        "min R_geo {:?}",
+        s.diagnostics.min_fold_back_radius_m
+    );
+}
+
+#[test]
+fn profile_platform_table_overrides_and_rejects_unknown_keys() {
+    let text = ftfof_profile::builtin_text("mst-m3f").unwrap();
+    let with = |extra: &str| {
+        Profile::from_toml(
+            &format!("{text}\n{extra}"),
+            ftfof_profile::ProfileOrigin::File("t.toml".into()),
+        )
+        .unwrap()
+    };
+    let p = with(
+        "[platform.foot]\na0_m = 0.003\nk_leg_npm = 2500\n[platform.surface.custom]\ng0_npm = 40.0\nheterogeneity = 0.2\n",
+    );
+    let params = PlatformParams::from_profile(&p, "custom").unwrap();
+    assert_eq!(params.foot.a0_m, 0.003);
+    assert_eq!(params.foot.k_leg_npm, 2500.0);
+    assert_eq!(params.surface.g0_npm, 40.0);
+    assert_eq!(params.surface.heterogeneity, 0.2);
+    let bad = with("[platform.foot]\na0 = 0.003\n");
+    let e = PlatformParams::from_profile(&bad, "painted")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("platform.foot.a0") && e.contains("a0_m"), "{e}");
+    let bad = with("[platform]\nsurfce = 1\n");
+    let e = PlatformParams::from_profile(&bad, "painted")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("platform.surfce"), "{e}");
+    let e = PlatformParams::from_profile(&p, "marble")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("marble") && e.contains("painted"), "{e}");
+    let plain = ftfof_profile::builtin("mst-m3f").unwrap();
+    let e = PlatformParams::from_profile(&plain, "custom")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("platform.surface.custom"), "{e}");
+    let neg = with("[platform.foot]\nk_leg_npm = -1\n");
+    let e = PlatformParams::from_profile(&neg, "painted")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("k_leg_npm"), "{e}");
+}
