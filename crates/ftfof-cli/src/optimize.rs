@@ -22,18 +22,25 @@ pub struct OptimizeArgs {
     /// Built-in profile name or path to a TOML profile.
     #[arg(long, default_value = "mst-m3f")]
     pub profile: String,
-    /// The F_d (detachment force) model: a .safetensors file with its .json sidecar.
+    /// Folder holding the two models as `fd.safetensors` and `fp.safetensors` (each with its
+    /// `.json` sidecar), as `ftfof train` writes them.
     #[arg(long)]
-    pub fd: PathBuf,
-    /// The F_p (pre-pressure) model: a .safetensors file with its .json sidecar.
+    pub models: Option<PathBuf>,
+    /// The F_d (detachment force) model file (overrides --models).
     #[arg(long)]
-    pub fp: PathBuf,
+    pub fd: Option<PathBuf>,
+    /// The F_p (pre-pressure) model file (overrides --models).
+    #[arg(long)]
+    pub fp: Option<PathBuf>,
     /// Population size (default: the profile's, the paper's 200).
     #[arg(long)]
     pub pop: Option<usize>,
     /// Generations, counted as pymoo's n_gen (default: the profile's, the paper's 2000).
-    #[arg(long)]
+    #[arg(long, visible_alias = "gens")]
     pub generations: Option<usize>,
+    /// Compute the hypervolume of the front every this many generations (history.csv).
+    #[arg(long, default_value_t = 10)]
+    pub hv_every: usize,
     /// Seed (default: the profile's).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -43,7 +50,8 @@ pub struct OptimizeArgs {
     /// Start from the rows of a climbable set (trajectories.csv of `ftfof sample`).
     #[arg(long)]
     pub initial: Option<PathBuf>,
-    /// Output folder (pareto.csv, history.csv, optimize.json, checkpoint.json).
+    /// Output folder (pareto.csv, selected.json, history.csv, pareto_star.svg, optimize.json,
+    /// checkpoint.json).
     #[arg(long)]
     pub out: PathBuf,
     /// Continue from out/checkpoint.json (it must come from the same inputs and settings).
@@ -57,10 +65,14 @@ pub struct OptimizeArgs {
     pub quiet: bool,
 }
 
+/// What `--resume` needs: the optimiser state, the history so far and the fixed bounds of the
+/// hypervolume normalisation, tied to the run's inputs by a fingerprint.
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {
     fingerprint: String,
     state: Nsga2State,
+    history: Vec<Vec<String>>,
+    hv_bounds: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 #[derive(Serialize)]
@@ -74,6 +86,9 @@ struct OptimizeSummary {
     n_evals: usize,
     feasible: bool,
     front_size: usize,
+    /// Hypervolume of the final front (objectives normalised by the first feasible population's
+    /// min/max, reference point 1.1 on every axis).
+    hypervolume: Option<f64>,
     wall_time_s: f64,
     evaluations_per_second: f64,
     objectives: Vec<String>,
@@ -178,8 +193,35 @@ fn write_pareto(
             .into_iter()
             .map(|n| format!("h:{n}")),
     );
-    // Rows sorted by objectives (lexicographic in priority order), so the file does not depend
-    // on the population's internal order.
+    for unit in ["m", "mm"] {
+        for i in 0..16 {
+            for a in ["x", "y", "z"] {
+                header.push(format!("P{i}{a}_{unit}"));
+            }
+        }
+    }
+    let mut rows = Vec::with_capacity(x.rows());
+    for i in 0..x.rows() {
+        let d = problem.decode_row(x.row(i)).map_err(|e| miette!("{e}"))?;
+        let mut r = vec![i.to_string()];
+        r.extend(x.row(i).iter().map(|v| num(*v)));
+        r.extend(d.decision.0.iter().map(|v| num(*v)));
+        r.extend(f.row(i).iter().map(|v| num(*v)));
+        r.extend(g.row(i).iter().map(|v| num(*v)));
+        r.extend(h.row(i).iter().map(|v| num(*v)));
+        for scale in [1.0, 1e3] {
+            for c in &d.trajectory.control_points().0 {
+                r.extend([num(c.x * scale), num(c.y * scale), num(c.z * scale)]);
+            }
+        }
+        rows.push(r);
+    }
+    write_csv(path, &header, &rows)
+}
+
+/// Sorts the rows of a front lexicographically by objectives (priority order), so written files
+/// do not depend on the population's internal order.
+fn sorted_front(x: &Matrix, f: &Matrix, g: &Matrix, h: &Matrix) -> [Matrix; 4] {
     let mut order: Vec<usize> = (0..x.rows()).collect();
     order.sort_by(|&a, &b| {
         f.row(a)
@@ -189,18 +231,140 @@ fn write_pareto(
             .find(|o| o.is_ne())
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    let mut rows = Vec::with_capacity(order.len());
-    for (k, &i) in order.iter().enumerate() {
-        let d = problem.decode_row(x.row(i)).map_err(|e| miette!("{e}"))?;
-        let mut r = vec![k.to_string()];
-        r.extend(x.row(i).iter().map(|v| num(*v)));
-        r.extend(d.decision.0.iter().map(|v| num(*v)));
-        r.extend(f.row(i).iter().map(|v| num(*v)));
-        r.extend(g.row(i).iter().map(|v| num(*v)));
-        r.extend(h.row(i).iter().map(|v| num(*v)));
-        rows.push(r);
+    [
+        x.select_rows(&order),
+        f.select_rows(&order),
+        g.select_rows(&order),
+        h.select_rows(&order),
+    ]
+}
+
+/// Runs the RHS on a front and writes `selected.json` and the star-coordinate plot.
+fn write_selection(
+    profile: &Profile,
+    problem: &FtfofProblem<'_>,
+    x: &Matrix,
+    f: &Matrix,
+    (alpha, beta): (f64, f64),
+    json_path: &Path,
+    svg_path: Option<&Path>,
+) -> Result<ftfof_optimize::Selection> {
+    let sel = select(problem, x, f, alpha, beta).map_err(|e| miette!("{e}"))?;
+    write_json(json_path, &sel)?;
+    if let Some(svg) = svg_path {
+        let names: Vec<String> = profile
+            .objectives
+            .iter()
+            .map(|o| o.code().to_string())
+            .collect();
+        let title = format!("{}: Pareto front in star coordinates", profile.name);
+        let text = ftfof_report::star_coordinates_svg(f, &names, Some(sel.row), &title)
+            .map_err(|e| miette!("{e}"))?;
+        write_atomic(svg, text.as_bytes())?;
     }
-    write_csv(path, &header, &rows)
+    Ok(sel)
+}
+
+fn print_selection(
+    profile: &Profile,
+    sel: &ftfof_optimize::Selection,
+    alpha: f64,
+    beta: f64,
+    rows: usize,
+) {
+    println!("redundancy hierarchical strategy (alpha = {alpha}, beta = {beta}) on {rows} rows:");
+    for l in &sel.rhs.levels {
+        println!(
+            "  level {} on {}: V_mi = {:.6}, V_ma = {:.6}, V_r = {:.6} (alpha {:.4}); kept {}, removed {}",
+            l.level,
+            profile.objectives[l.column].code(),
+            l.v_mi,
+            l.v_ma,
+            l.v_r,
+            l.alpha,
+            l.kept.len(),
+            l.removed.len()
+        );
+    }
+    let objs: Vec<String> = profile
+        .objectives
+        .iter()
+        .zip(&sel.objectives)
+        .map(|(o, v)| format!("{} = {v:.6}", o.code()))
+        .collect();
+    println!(
+        "chosen row {} ({:?}): {}",
+        sel.row,
+        sel.rhs.stop,
+        objs.join(", ")
+    );
+    println!(
+        "decision vector (mm): {}",
+        sel.decision
+            .0
+            .iter()
+            .map(|v| format!("{:.2}", v * 1e3))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+}
+
+/// Hypervolume of the feasible non-dominated rows of a population, on objectives normalised by
+/// fixed bounds (taken once, from the first population that has a feasible row), with the
+/// reference point 1.1 on every axis; rows beyond the reference do not count.
+struct HvTracker {
+    bounds: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl HvTracker {
+    fn front(state: &Nsga2State) -> Vec<usize> {
+        let pop = state.pop();
+        (0..pop.len())
+            .filter(|&i| pop.cv()[i] <= 0.0 && pop.rank()[i] == Some(0))
+            .collect()
+    }
+
+    /// Fixes the normalisation bounds at the first population that has a feasible row.
+    fn observe(&mut self, state: &Nsga2State) {
+        let pop = state.pop();
+        let feas: Vec<usize> = (0..pop.len()).filter(|&i| pop.cv()[i] <= 0.0).collect();
+        if self.bounds.is_some() || feas.is_empty() {
+            return;
+        }
+        let m = pop.f().cols();
+        let col = |k: usize| feas.iter().map(move |&i| pop.f().get(i, k));
+        let lo: Vec<f64> = (0..m)
+            .map(|k| col(k).fold(f64::INFINITY, f64::min))
+            .collect();
+        let hi: Vec<f64> = (0..m)
+            .map(|k| col(k).fold(f64::NEG_INFINITY, f64::max))
+            .collect();
+        self.bounds = Some((lo, hi));
+    }
+
+    fn hv(&self, state: &Nsga2State) -> Option<f64> {
+        let pop = state.pop();
+        let front = Self::front(state);
+        if front.is_empty() {
+            return None;
+        }
+        let m = pop.f().cols();
+        let (lo, hi) = self.bounds.as_ref()?;
+        let rows: Vec<Vec<f64>> = front
+            .iter()
+            .map(|&i| {
+                (0..m)
+                    .map(|k| (pop.f().get(i, k) - lo[k]) / (hi[k] - lo[k]).max(1e-12))
+                    .collect::<Vec<f64>>()
+            })
+            .filter(|r| r.iter().all(|v| v.is_finite() && *v < 1.1))
+            .collect();
+        if rows.is_empty() {
+            return Some(0.0);
+        }
+        let mat = Matrix::from_rows(&rows).ok()?;
+        ftfof_moo::hypervolume(&mat, &vec![1.1; m]).ok()
+    }
 }
 
 /// `ftfof optimize`.
@@ -214,8 +378,20 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
             "--pop must be at least 4 and --generations at least 1"
         ));
     }
-    let fd = load_surrogate(&a.fd, "F_d")?;
-    let fp = load_surrogate(&a.fp, "F_p")?;
+    let (fd_path, fp_path) = match (&a.models, &a.fd, &a.fp) {
+        (_, Some(fd), Some(fp)) => (fd.clone(), fp.clone()),
+        (Some(dir), fd, fp) => (
+            fd.clone().unwrap_or_else(|| dir.join("fd.safetensors")),
+            fp.clone().unwrap_or_else(|| dir.join("fp.safetensors")),
+        ),
+        _ => {
+            return Err(miette!(
+                "give --models DIR (with fd.safetensors and fp.safetensors), or both --fd and --fp"
+            ));
+        }
+    };
+    let fd = load_surrogate(&fd_path, "F_d")?;
+    let fp = load_surrogate(&fp_path, "F_p")?;
     let forces =
         SurrogateForces::new(fd, fp, profile.samples, a.threads).map_err(|e| miette!("{e}"))?;
     let problem = FtfofProblem::new(&profile, &forces).map_err(|e| miette!("{e}"))?;
@@ -247,8 +423,8 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     let mut hasher = Sha256::new();
     for part in [
         profile.source_text.as_bytes(),
-        &file_bytes(&a.fd)?,
-        &file_bytes(&a.fp)?,
+        &file_bytes(&fd_path)?,
+        &file_bytes(&fp_path)?,
         initial.as_deref().unwrap_or(b""),
     ] {
         hasher.update((part.len() as u64).to_le_bytes());
@@ -256,6 +432,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     }
     hasher.update(serde_json::to_vec(&params).into_diagnostic()?);
     hasher.update(seed.to_le_bytes());
+    hasher.update((a.hv_every as u64).to_le_bytes());
     let fingerprint: String = hasher
         .finalize()
         .iter()
@@ -266,9 +443,46 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot create {}", a.out.display()))?;
     let ckpt_path = a.out.join("checkpoint.json");
-    let history_path = a.out.join("history.csv");
     let started = Instant::now();
+    let hv_every = a.hv_every.max(1);
+    let mut hv = HvTracker { bounds: None };
     let mut history: Vec<Vec<String>> = Vec::new();
+    let n_obj = profile.objectives.len();
+    let record = |st: &Nsga2State,
+                  hv: &mut HvTracker,
+                  history: &mut Vec<Vec<String>>|
+     -> (usize, Option<f64>) {
+        let popn = st.pop();
+        let feas: Vec<usize> = (0..popn.len()).filter(|&i| popn.cv()[i] <= 0.0).collect();
+        let front = HvTracker::front(st).len();
+        hv.observe(st);
+        // On a fixed schedule (not tied to --generations), so a resumed run writes the same history.
+        let volume = if st.n_gen().is_multiple_of(hv_every) || st.n_gen() == 1 {
+            hv.hv(st)
+        } else {
+            None
+        };
+        let mut row = vec![
+            st.n_gen().to_string(),
+            st.n_evals().to_string(),
+            feas.len().to_string(),
+            front.to_string(),
+        ];
+        row.push(volume.map(num).unwrap_or_default());
+        for k in 0..n_obj {
+            let best = feas
+                .iter()
+                .map(|&i| popn.f().get(i, k))
+                .fold(f64::INFINITY, f64::min);
+            row.push(if best.is_finite() {
+                num(best)
+            } else {
+                String::new()
+            });
+        }
+        history.push(row);
+        (front, volume)
+    };
     let mut state = if a.resume {
         let text = std::fs::read_to_string(&ckpt_path)
             .into_diagnostic()
@@ -288,64 +502,42 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
                 ckpt_path.display()
             ));
         }
-        if let Ok(text) = std::fs::read_to_string(&history_path) {
-            // Keep the history of the generations the checkpoint covers.
-            history = text
-                .lines()
-                .skip(1)
-                .map(|l| l.split(',').map(String::from).collect::<Vec<_>>())
-                .filter(|r| {
-                    r.first()
-                        .and_then(|g| g.parse::<usize>().ok())
-                        .is_some_and(|g| g <= ck.state.n_gen())
-                })
-                .collect();
-        }
         println!(
             "resuming from generation {} of {generations}",
             ck.state.n_gen()
         );
+        history = ck.history;
+        hv.bounds = ck.hv_bounds;
         ck.state
     } else {
-        alg.initialize(&problem, seed).map_err(|e| miette!("{e}"))?
+        let st = alg.initialize(&problem, seed).map_err(|e| miette!("{e}"))?;
+        record(&st, &mut hv, &mut history);
+        st
     };
 
     let pb = progress::bar(generations as u64, "NSGA-II", a.quiet);
-    let n_obj = profile.objectives.len();
-    let record = |st: &Nsga2State, history: &mut Vec<Vec<String>>| {
-        let popn = st.pop();
-        let feas: Vec<usize> = (0..popn.len()).filter(|&i| popn.cv()[i] <= 0.0).collect();
-        let mut row = vec![
-            st.n_gen().to_string(),
-            st.n_evals().to_string(),
-            feas.len().to_string(),
-        ];
-        for k in 0..n_obj {
-            let best = feas
-                .iter()
-                .map(|&i| popn.f().get(i, k))
-                .fold(f64::INFINITY, f64::min);
-            row.push(if best.is_finite() {
-                num(best)
-            } else {
-                String::new()
-            });
-        }
-        history.push(row);
-    };
-    if history.is_empty() || !a.resume {
-        history.clear();
-        record(&state, &mut history);
-    }
     pb.set_position(state.n_gen() as u64);
+    let mut last_hv: Option<f64> = None;
     while state.n_gen() < generations {
         let more = alg.step(&problem, &mut state).map_err(|e| miette!("{e}"))?;
-        record(&state, &mut history);
+        let (front, volume) = record(&state, &mut hv, &mut history);
+        last_hv = volume.or(last_hv);
         pb.set_position(state.n_gen() as u64);
-        if state.n_gen() % a.checkpoint_every.max(1) == 0 || state.n_gen() == generations || !more {
+        pb.set_prefix(format!(
+            "front {front}, HV {}",
+            last_hv
+                .map(|v| format!("{v:.4}"))
+                .unwrap_or_else(|| "-".into())
+        ));
+        if state.n_gen().is_multiple_of(a.checkpoint_every.max(1))
+            || state.n_gen() == generations
+            || !more
+        {
             let ck = Checkpoint {
                 fingerprint: fingerprint.clone(),
                 state: state.clone(),
+                history: history.clone(),
+                hv_bounds: hv.bounds.clone(),
             };
             write_atomic(&ckpt_path, &serde_json::to_vec(&ck).into_diagnostic()?)?;
         }
@@ -361,22 +553,31 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     let res = state.result();
     let elapsed = started.elapsed().as_secs_f64();
 
-    let mut header: Vec<String> = vec!["generation".into(), "n_evals".into(), "n_feasible".into()];
+    let mut header: Vec<String> = [
+        "generation",
+        "n_evals",
+        "n_feasible",
+        "front_size",
+        "hypervolume",
+    ]
+    .map(String::from)
+    .to_vec();
     header.extend(
         profile
             .objectives
             .iter()
             .map(|o| format!("best_{}", o.code())),
     );
-    write_csv(&history_path, &header, &history)?;
+    write_csv(&a.out.join("history.csv"), &header, &history)?;
+    let [x, f, g, h] = sorted_front(&res.x, &res.f, &res.g, &res.h);
     write_pareto(
         &a.out.join("pareto.csv"),
         &profile,
         &problem,
-        &res.x,
-        &res.f,
-        &res.g,
-        &res.h,
+        &x,
+        &f,
+        &g,
+        &h,
     )?;
     let summary = OptimizeSummary {
         profile: profile.name.clone(),
@@ -388,6 +589,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         n_evals: res.n_evals,
         feasible: res.feasible,
         front_size: res.x.rows(),
+        hypervolume: hv.hv(&state),
         wall_time_s: elapsed,
         evaluations_per_second: res.n_evals as f64 / elapsed.max(1e-9),
         objectives: profile
@@ -413,7 +615,23 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     for w in &summary.warnings {
         println!("warning: {w}");
     }
-    println!("wrote {}", a.out.join("pareto.csv").display());
+    let sel = write_selection(
+        &profile,
+        &problem,
+        &x,
+        &f,
+        (profile.rhs_alpha, profile.rhs_beta),
+        &a.out.join("selected.json"),
+        Some(&a.out.join("pareto_star.svg")),
+    )?;
+    print_selection(
+        &profile,
+        &sel,
+        profile.rhs_alpha,
+        profile.rhs_beta,
+        x.rows(),
+    );
+    println!("wrote {}", a.out.display());
     Ok(())
 }
 
@@ -525,38 +743,17 @@ pub fn select_cmd(a: SelectArgs) -> Result<()> {
     let f = Matrix::from_rows(&fs).map_err(|e| miette!("{e}"))?;
     let alpha = a.alpha.unwrap_or(profile.rhs_alpha);
     let beta = a.beta.unwrap_or(profile.rhs_beta);
-    let sel = select(&problem, &x, &f, alpha, beta).map_err(|e| miette!("{e}"))?;
-    write_json(&a.out, &sel)?;
-    println!(
-        "redundancy hierarchical strategy (alpha = {alpha}, beta = {beta}) on {} rows:",
-        x.rows()
-    );
-    for l in &sel.rhs.levels {
-        println!(
-            "  level {} on {}: V_mi = {:.6}, V_ma = {:.6}, V_r = {:.6} (alpha {:.4}); kept {}, removed {}",
-            l.level,
-            profile.objectives[l.column].code(),
-            l.v_mi,
-            l.v_ma,
-            l.v_r,
-            l.alpha,
-            l.kept.len(),
-            l.removed.len()
-        );
-    }
-    println!(
-        "chosen row {} ({:?}): objectives {:?}",
-        sel.row, sel.rhs.stop, sel.objectives
-    );
-    println!(
-        "decision vector (mm): {}",
-        sel.decision
-            .0
-            .iter()
-            .map(|v| format!("{:.2}", v * 1e3))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
+    let svg = a.out.with_extension("svg");
+    let sel = write_selection(
+        &profile,
+        &problem,
+        &x,
+        &f,
+        (alpha, beta),
+        &a.out,
+        Some(&svg),
+    )?;
+    print_selection(&profile, &sel, alpha, beta, x.rows());
     println!("wrote {}", a.out.display());
     Ok(())
 }

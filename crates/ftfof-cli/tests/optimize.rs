@@ -72,8 +72,23 @@ fn optimize_resume_and_select() {
             && header.contains("h:no_bending"),
         "{header}"
     );
+    assert!(
+        header.contains(",P8z_m,") && header.contains(",P8z_mm,"),
+        "{header}"
+    );
     let history = std::fs::read_to_string(d.path().join("full/history.csv")).unwrap();
     assert_eq!(history.lines().count(), 1 + 8);
+    assert!(
+        history.starts_with("generation,n_evals,n_feasible,front_size,hypervolume,best_f_s1,"),
+        "{history}"
+    );
+    let selected: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.path().join("full/selected.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(selected["control_points"].as_array().unwrap().len(), 16);
+    let svg = std::fs::read_to_string(d.path().join("full/pareto_star.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("f_s7") && svg.contains("#d62728"));
 
     // 5 generations, then resume to 8: identical front.
     let mut part = base.to_vec();
@@ -123,6 +138,11 @@ fn optimize_resume_and_select() {
             .unwrap();
     assert_eq!(chosen["control_points"].as_array().unwrap().len(), 16);
     assert!(chosen["rhs"]["levels"].is_array());
+    assert_eq!(
+        chosen, selected,
+        "select on pareto.csv picks what optimize picked"
+    );
+    assert!(d.path().join("chosen.svg").exists());
 }
 
 #[test]
