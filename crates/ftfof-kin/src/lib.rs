@@ -25,6 +25,9 @@ pub mod model;
 pub mod urdf;
 pub mod workspace;
 
+/// The nalgebra version of this crate's public types.
+pub use nalgebra;
+
 pub use chain::{DhRow, Frame, JointOverride, LinkRow, SerialChain};
 pub use error::KinError;
 pub use joint_space::{

@@ -12,6 +12,8 @@
 //!   and the inverse check ([`ConstraintPolicy::encode`]);
 //! * [`constraints`]: curve-level constraints as g ≤ 0 values and the equality f_s6 = 0;
 //! * [`climbable`]: the seeded climbable trajectory set and the random feasible Bezier baseline;
+//! * [`leg`]: the optional `[leg]` table — a DH, link-table or URDF chain (ftfof-kin) and its
+//!   stance foot — and P_pl / V_pl computed from it for `limits.source = "leg"`;
 //! * [`builtin`]: the MST-M3F and MST-Q profiles of the paper, embedded.
 
 pub mod builtin;
@@ -19,6 +21,7 @@ pub mod climbable;
 pub mod constraints;
 pub mod error;
 pub mod expr;
+pub mod leg;
 pub mod policy;
 pub mod profile;
 pub mod schema;
@@ -29,6 +32,7 @@ pub use climbable::{
 };
 pub use constraints::{ConstraintValues, CurveConstraints, Phase};
 pub use error::{DecodeError, DecodeErrorKind, ProfileError, SampleError};
+pub use leg::{LegSource, ProfileLeg};
 pub use policy::{ConstraintPolicy, VariableKind, VariableSpec};
 pub use profile::{FootConstants, FootLimits, OptimizerSettings, Profile, ProfileOrigin};
 

@@ -4,6 +4,7 @@
 use crate::constraints::{ConstraintValues, CurveConstraints, Phase};
 use crate::error::{DecodeError, DecodeErrorKind, ProfileError};
 use crate::expr::{Expr, ExprError};
+use crate::leg::{ProfileLeg, resolve_leg};
 use crate::policy::{ConstraintPolicy, VariableKind, VariableSpec};
 use crate::schema::{ExprValue, LimitsSource, NoBending, ProfileFile};
 use ftfof_core::{
@@ -118,6 +119,8 @@ pub struct Profile {
     pub optimizer: OptimizerSettings,
     /// The raw `[platform]` table (virtual platform parameters), if the profile has one.
     pub platform: Option<toml::Table>,
+    /// The leg model and its stance, if the profile has a `[leg]` table.
+    pub leg: Option<ProfileLeg>,
 }
 
 fn span_of<T>(s: &Spanned<T>) -> Option<Range<usize>> {
@@ -266,18 +269,6 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
         ));
     }
     let lim = &file.limits;
-    if *lim.source.get_ref() == LimitsSource::Leg {
-        return Err(ProfileError::at(
-            "limits.source = \"leg\": computing P_pl and V_pl from a leg model is not available yet; give position_m and velocity_mps (source = \"given\")",
-            span_of(&lim.source),
-        ));
-    }
-    let [ppx, ppz] = *lim.position_m.get_ref();
-    let [vpx, vpz] = *lim.velocity_mps.get_ref();
-    positive("limits.position_m[x]", ppx, span_of(&lim.position_m))?;
-    positive("limits.position_m[z]", ppz, span_of(&lim.position_m))?;
-    positive("limits.velocity_mps[x]", vpx, span_of(&lim.velocity_mps))?;
-    positive("limits.velocity_mps[z]", vpz, span_of(&lim.velocity_mps))?;
     for (what, v) in [
         ("limits.position_safety", lim.position_safety),
         ("limits.velocity_safety", lim.velocity_safety),
@@ -288,6 +279,90 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             )));
         }
     }
+    let mut leg = match &file.leg {
+        None => None,
+        Some(sec) => Some(resolve_leg(
+            sec,
+            &origin,
+            [sx, sy, sz],
+            lim.position_safety,
+            lim.velocity_safety,
+        )?),
+    };
+    let (ppx, ppz, vpx, vpz, raw_position_m, raw_velocity_mps) = match lim.source.get_ref() {
+        LimitsSource::Given => {
+            let (Some(pos), Some(vel)) = (&lim.position_m, &lim.velocity_mps) else {
+                return Err(ProfileError::at(
+                    "limits.source = \"given\" needs position_m = [x, z] (m) and velocity_mps = [x, z] (m/s)",
+                    span_of(&lim.source),
+                )
+                .with_help("or set source = \"leg\" and describe the leg in [leg]"));
+            };
+            let [ppx, ppz] = *pos.get_ref();
+            let [vpx, vpz] = *vel.get_ref();
+            positive("limits.position_m[x]", ppx, span_of(pos))?;
+            positive("limits.position_m[z]", ppz, span_of(pos))?;
+            positive("limits.velocity_mps[x]", vpx, span_of(vel))?;
+            positive("limits.velocity_mps[z]", vpz, span_of(vel))?;
+            (ppx, ppz, vpx, vpz, lim.raw_position_m, lim.raw_velocity_mps)
+        }
+        LimitsSource::Leg => {
+            for (what, given) in [
+                ("position_m", lim.position_m.as_ref().and_then(span_of)),
+                ("velocity_mps", lim.velocity_mps.as_ref().and_then(span_of)),
+            ] {
+                if given.is_some() {
+                    return Err(ProfileError::at(
+                        format!(
+                            "limits.{what} is computed from the leg model with source = \"leg\"; remove it or use source = \"given\""
+                        ),
+                        given,
+                    ));
+                }
+            }
+            if lim.raw_position_m.is_some() || lim.raw_velocity_mps.is_some() {
+                return Err(ProfileError::at(
+                    "limits.raw_position_m / raw_velocity_mps are computed from the leg with source = \"leg\"; remove them",
+                    span_of(&lim.source),
+                ));
+            }
+            let Some(l) = leg.as_mut() else {
+                return Err(ProfileError::at(
+                    "limits.source = \"leg\" needs a [leg] table (dh, links or urdf, and stance_foot_m)",
+                    span_of(&lim.source),
+                ));
+            };
+            let report = l.compute_limits().map_err(|e| {
+                ProfileError::at(
+                    format!("limits.source = \"leg\": {e}"),
+                    span_of(&lim.source),
+                )
+            })?;
+            let [ppx, ppz] = report.position_m();
+            let [vpx, vpz] = report.velocity_mps();
+            for (what, v) in [
+                ("P_pl,x", ppx),
+                ("P_pl,z", ppz),
+                ("V_pl,x", vpx),
+                ("V_pl,z", vpz),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(ProfileError::at(
+                        format!(
+                            "limits.source = \"leg\": the leg gives {what} = {v}, which must be positive (check stance_foot_m and the joint limits)"
+                        ),
+                        span_of(&lim.source),
+                    ));
+                }
+            }
+            let raw = (
+                Some(report.raw_position_m()),
+                Some(report.raw_velocity_mps()),
+            );
+            l.computed_limits = Some(report);
+            (ppx, ppz, vpx, vpz, raw.0, raw.1)
+        }
+    };
     let f = &file.foot;
     for (what, v) in [
         ("foot.pad_length_m", f.pad_length_m),
@@ -495,8 +570,8 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             source: *lim.source.get_ref(),
             position_m: [ppx, ppz],
             velocity_mps: [vpx, vpz],
-            raw_position_m: lim.raw_position_m,
-            raw_velocity_mps: lim.raw_velocity_mps,
+            raw_position_m,
+            raw_velocity_mps,
             position_safety: lim.position_safety,
             velocity_safety: lim.velocity_safety,
         },
@@ -524,6 +599,7 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             eliminate_duplicates: opt.eliminate_duplicates,
         },
         platform: file.platform.clone(),
+        leg,
     };
     debug_assert_eq!(profile.policy.n_constants(), k);
     probe_feasibility(&profile, &file)?;

@@ -56,6 +56,51 @@ pub struct ProfileFile {
     /// by the platform crate, which owns their meaning.
     #[serde(default)]
     pub platform: Option<toml::Table>,
+    /// `[leg]`: the leg model (DH rows, a link table or a URDF) and the stance foot position;
+    /// needed for `limits.source = "leg"` and for joint-space export.
+    #[serde(default)]
+    pub leg: Option<LegSection>,
+}
+
+/// `[leg]`: exactly one of `dh`, `links` or `urdf` describes the chain (base → foot); the
+/// base frame's axes are parallel to the trajectory frame's (x forward along the wall, z out
+/// of the wall).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegSection {
+    /// Free text shown with the leg (e.g. "illustrative, not the real robot").
+    #[serde(default)]
+    pub label: String,
+    /// Stance foot position at the start of detachment (P0) in the leg base frame, m.
+    pub stance_foot_m: Spanned<[f64; 3]>,
+    /// Joint values near the stance configuration, rad or m: the first IK seed (picks the
+    /// branch, e.g. knee up or down). Optional.
+    #[serde(default)]
+    pub stance_joints: Option<Spanned<Vec<f64>>>,
+    /// Standard DH rows `{ name, a, alpha, d, offset, lower, upper, vmax, type }`.
+    #[serde(default)]
+    pub dh: Option<Spanned<Vec<Spanned<ftfof_kin::DhRow>>>>,
+    /// Link table rows `{ name, xyz, rpy, axis, lower, upper, vmax, type }`.
+    #[serde(default)]
+    pub links: Option<Spanned<Vec<Spanned<ftfof_kin::LinkRow>>>>,
+    /// With `links`: the foot point in the last joint's frame, m (default origin).
+    #[serde(default)]
+    pub foot_offset_m: Option<Spanned<[f64; 3]>>,
+    /// URDF file, relative to the profile file.
+    #[serde(default)]
+    pub urdf: Option<Spanned<String>>,
+    /// With `urdf`: the foot link (the foot point is its origin).
+    #[serde(default)]
+    pub foot: Option<Spanned<String>>,
+    /// With `urdf`: the base link (default: the URDF's root link).
+    #[serde(default)]
+    pub base: Option<Spanned<String>>,
+    /// Per-joint overrides of the limits `{ lower, upper, vmax }`, by joint name.
+    #[serde(default)]
+    pub overrides: BTreeMap<String, Spanned<ftfof_kin::JointOverride>>,
+    /// Joint-grid values per joint of the P_pl / V_pl search (default: 32 for three joints).
+    #[serde(default)]
+    pub grid_per_joint: Option<Spanned<i64>>,
 }
 
 /// `[robot]`.
@@ -112,9 +157,13 @@ pub struct LimitsSection {
     #[serde(default = "given")]
     pub source: Spanned<LimitsSource>,
     /// Maximum foot position P_pl = (x, z) after the safety factor, m.
-    pub position_m: Spanned<[f64; 2]>,
-    /// Maximum foot velocity V_pl = (x, z) after the safety factor, m/s.
-    pub velocity_mps: Spanned<[f64; 2]>,
+    /// Required with `source = "given"`, not allowed with `source = "leg"`.
+    #[serde(default)]
+    pub position_m: Option<Spanned<[f64; 2]>>,
+    /// Maximum foot velocity V_pl = (x, z) after the safety factor, m/s. Required with
+    /// `source = "given"`, not allowed with `source = "leg"`.
+    #[serde(default)]
+    pub velocity_mps: Option<Spanned<[f64; 2]>>,
     /// Raw P_pl before the safety factor (informative), m.
     #[serde(default)]
     pub raw_position_m: Option<[f64; 2]>,
