@@ -1,6 +1,7 @@
 //! `ftfof`: the command-line front end of the FTFOF pipeline. This crate is the only one that
 //! knows about flags, terminals and diagnostics; the work is done by the library crates.
 
+mod acquire;
 mod commands;
 mod diagnostics;
 mod optimize;
@@ -32,6 +33,10 @@ enum Command {
     Optimize(optimize::OptimizeArgs),
     /// Choose one trajectory from a Pareto front with the redundancy hierarchical strategy.
     Select(optimize::SelectArgs),
+    /// Run a trajectory set (and baselines) through the virtual platform into a data set.
+    Acquire(acquire::AcquireArgs),
+    /// Validate recordings (real or virtual) and derive the F_d / F_p series for the models.
+    Import(acquire::ImportArgs),
     /// List, show or check robot profiles.
     #[command(subcommand)]
     Profile(ProfileCommand),
@@ -70,6 +75,8 @@ fn main() -> miette::Result<()> {
         Command::Baselines(a) => commands::baselines(a),
         Command::Optimize(a) => optimize::optimize(a),
         Command::Select(a) => optimize::select_cmd(a),
+        Command::Acquire(a) => acquire::acquire(a),
+        Command::Import(a) => acquire::import(a),
         Command::Profile(ProfileCommand::List) => commands::profile_list(),
         Command::Profile(ProfileCommand::Show { name }) => commands::profile_show(&name),
         Command::Profile(ProfileCommand::Check { profile }) => commands::profile_check(&profile),

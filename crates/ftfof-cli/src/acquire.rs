@@ -1,0 +1,501 @@
+//! `ftfof acquire` (run a trajectory set through the virtual platform and write a data set) and
+//! `ftfof import` (validate recordings, derive and resample F_d / F_p).
+
+use crate::commands::load_profile;
+use crate::output::write_atomic;
+use clap::{Args, ValueEnum};
+use ftfof_core::{
+    Baseline, BaselineKind, BezierTrajectory, ControlPoints, DECISION_VARIABLE_NAMES,
+    DecisionVector, N_DECISION, Point3, SegmentDurations,
+};
+use ftfof_platform::reference::{PAPER_OPTIMUM_M3F_MM, PAPER_OPTIMUM_Q_MM, paper_optimum};
+use ftfof_platform::{
+    BuildOptions, FlagPolicy, ImportError, ImportOptions, PlatformParams, RobotInfo,
+    TrajectoryType, TrialSpec, build_dataset, import_dataset,
+};
+use ftfof_profile::{Profile, ProfileOrigin};
+use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Which acquisition platform.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PlatformKind {
+    /// The virtual platform (physics-model.md §3). Real recordings come in through `ftfof import`.
+    Virtual,
+}
+
+/// Arguments of `ftfof acquire`.
+#[derive(Debug, Args)]
+pub struct AcquireArgs {
+    /// Acquisition platform.
+    #[arg(long, value_enum, default_value = "virtual")]
+    pub platform: PlatformKind,
+    /// Adhesion plate: glass, painted, rough, or custom (values in the profile's
+    /// [platform.surface.custom]).
+    #[arg(long, default_value = "painted")]
+    pub surface: String,
+    /// The climbable trajectory set (trajectories.csv written by `ftfof sample`).
+    #[arg(long)]
+    pub set: Option<PathBuf>,
+    /// Output folder of the data set.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Built-in profile name or path to a TOML profile.
+    #[arg(long, default_value = "mst-m3f")]
+    pub profile: String,
+    /// Master seed: trial i uses a seed derived from (seed, i).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also run the profile's baselines (polynomial, cycloid, low-impact cycloid, MIT Cheetah at
+    /// H = P_pl,z, and the paper's optimum for built-in profiles) at the same duration.
+    #[arg(long)]
+    pub baselines: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Write into an output folder that already holds files.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `ftfof import`.
+#[derive(Debug, Args)]
+pub struct ImportArgs {
+    /// Data set folder (trial folders + manifest.json), or one trial folder.
+    pub dir: PathBuf,
+    /// Import the good trials of a data set with bad ones (the bad ones are listed).
+    #[arg(long)]
+    pub skip_bad: bool,
+    /// Built-in profile name or path to a TOML profile (sets the model grid and f_s7's m).
+    #[arg(long, default_value = "mst-m3f")]
+    pub profile: String,
+    /// Keep trials whose flags invalidate the measurement (no complete detachment, …).
+    #[arg(long)]
+    pub keep_flagged: bool,
+    /// Where to write the derived series (default: DIR/derived).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn num(row: &csv::StringRecord, idx: usize, name: &str, line: u64, path: &Path) -> Result<f64> {
+    let raw = row.get(idx).unwrap_or("").trim();
+    let v: f64 = raw.parse().map_err(|_| {
+        miette!(
+            "{}:{line}: column `{name}`: `{raw}` is not a number",
+            path.display()
+        )
+    })?;
+    if !v.is_finite() {
+        return Err(miette!(
+            "{}:{line}: column `{name}` is {v} (NaN and Inf are not allowed)",
+            path.display()
+        ));
+    }
+    Ok(v)
+}
+
+/// Reads the climbable set CSV of `ftfof sample` into trial specifications.
+fn read_set(path: &Path, p: &Profile) -> Result<Vec<TrialSpec>> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_path(path)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read the trajectory set {}", path.display()))?;
+    let header = rdr
+        .headers()
+        .into_diagnostic()
+        .wrap_err_with(|| format!("{}:1: cannot read the header", path.display()))?
+        .clone();
+    let col = |name: &str| -> Result<usize> {
+        header.iter().position(|h| h == name).ok_or_else(|| {
+            miette!(
+                help = "the set is the trajectories.csv that `ftfof sample` writes",
+                "{}:1: missing column `{name}`",
+                path.display()
+            )
+        })
+    };
+    let id_col = col("id")?;
+    let profile_col = col("profile")?;
+    let dv_cols: Vec<usize> = DECISION_VARIABLE_NAMES
+        .iter()
+        .map(|n| col(&format!("{n}_m")))
+        .collect::<Result<_>>()?;
+    let mut cp_cols = Vec::with_capacity(48);
+    for i in 0..16 {
+        for a in ["x", "y", "z"] {
+            cp_cols.push(col(&format!("P{i}{a}_m"))?);
+        }
+    }
+    let d_cols = [col("d1_s")?, col("d2_s")?, col("d3_s")?];
+    let mut specs = Vec::new();
+    for (k, row) in rdr.records().enumerate() {
+        let line = k as u64 + 2;
+        let row = row
+            .into_diagnostic()
+            .wrap_err_with(|| format!("{}:{line}: malformed row", path.display()))?;
+        if row.len() != header.len() {
+            return Err(miette!(
+                "{}:{line}: {} fields, expected {}",
+                path.display(),
+                row.len(),
+                header.len()
+            ));
+        }
+        let prof = row.get(profile_col).unwrap_or("");
+        if !prof.eq_ignore_ascii_case(&p.name) {
+            return Err(miette!(
+                help = "pass the set's profile with --profile",
+                "{}:{line}: the trajectory was drawn for profile `{prof}`, but the profile is `{}`",
+                path.display(),
+                p.name
+            ));
+        }
+        let id: usize = row.get(id_col).unwrap_or("").trim().parse().map_err(|_| {
+            miette!(
+                "{}:{line}: column `id` is not a non-negative integer",
+                path.display()
+            )
+        })?;
+        let mut dv = [0.0; N_DECISION];
+        for (j, &c) in dv_cols.iter().enumerate() {
+            dv[j] = num(
+                &row,
+                c,
+                &format!("{}_m", DECISION_VARIABLE_NAMES[j]),
+                line,
+                path,
+            )?;
+        }
+        let mut pts = [Point3::ZERO; 16];
+        for (i, pt) in pts.iter_mut().enumerate() {
+            let v: Vec<f64> = (0..3)
+                .map(|a| {
+                    num(
+                        &row,
+                        cp_cols[3 * i + a],
+                        &format!("P{i}{}_m", ["x", "y", "z"][a]),
+                        line,
+                        path,
+                    )
+                })
+                .collect::<Result<_>>()?;
+            *pt = Point3::new(v[0], v[1], v[2]);
+        }
+        let d: Vec<f64> = ["d1_s", "d2_s", "d3_s"]
+            .iter()
+            .zip(d_cols)
+            .map(|(n, c)| num(&row, c, n, line, path))
+            .collect::<Result<_>>()?;
+        let durations = SegmentDurations {
+            detachment_s: d[0],
+            swing_s: d[1],
+            adhesion_s: d[2],
+        };
+        let tr = BezierTrajectory::new(ControlPoints(pts), durations)
+            .map_err(|e| miette!("{}:{line}: {e}", path.display()))?;
+        specs.push(TrialSpec::bezier(
+            format!("sample-{id:05}"),
+            tr,
+            Some(DecisionVector(dv)),
+            TrajectoryType::RandomBezier,
+        ));
+    }
+    if specs.is_empty() {
+        return Err(miette!("{}: the set holds no trajectory", path.display()));
+    }
+    Ok(specs)
+}
+
+fn baseline_specs(p: &Profile, duration: f64) -> Result<Vec<TrialSpec>> {
+    let lift = p.limits.position_m[1];
+    let mut v = Vec::new();
+    for kind in BaselineKind::ALL {
+        let b =
+            Baseline::new(kind, p.start, p.landing, lift, duration).map_err(|e| miette!("{e}"))?;
+        v.push(TrialSpec::baseline(format!("baseline-{}", kind.name()), b));
+    }
+    let opt = match &p.origin {
+        ProfileOrigin::Builtin(n) if n == "mst-m3f" => Some(PAPER_OPTIMUM_M3F_MM),
+        ProfileOrigin::Builtin(n) if n == "mst-q" => Some(PAPER_OPTIMUM_Q_MM),
+        _ => None,
+    };
+    if let Some(mm) = opt {
+        let mut q = p.clone();
+        let scale = duration / p.durations.total();
+        q.durations = SegmentDurations {
+            detachment_s: p.durations.detachment_s * scale,
+            swing_s: p.durations.swing_s * scale,
+            adhesion_s: p.durations.adhesion_s * scale,
+        };
+        let tr = paper_optimum(&q, mm).map_err(|e| miette!("{e}"))?;
+        v.push(TrialSpec::bezier(
+            "baseline-paper-optimum",
+            tr,
+            Some(DecisionVector::from_mm(mm)),
+            TrajectoryType::FtfofBezier5x3,
+        ));
+    }
+    Ok(v)
+}
+
+/// `ftfof acquire`.
+pub fn acquire(a: AcquireArgs) -> Result<()> {
+    let p = load_profile(&a.profile)?;
+    let params = PlatformParams::from_profile(&p, &a.surface).map_err(|e| {
+        miette!(
+            help =
+                "surfaces: glass, painted, rough, custom; see `ftfof profile show` for [platform]",
+            "{e}"
+        )
+    })?;
+    let mut specs = match &a.set {
+        Some(set) => read_set(set, &p)?,
+        None => Vec::new(),
+    };
+    if a.baselines {
+        let duration = specs
+            .first()
+            .map(|s| s.trajectory.duration_s)
+            .unwrap_or_else(|| p.durations.total());
+        specs.extend(baseline_specs(&p, duration)?);
+    }
+    if specs.is_empty() {
+        return Err(miette!(
+            help = "draw a set with `ftfof sample`, then `ftfof acquire --set runs/…/trajectories.csv`",
+            "nothing to acquire: give --set SAMPLES.csv and/or --baselines"
+        ));
+    }
+    if a.out.exists() {
+        let non_empty = std::fs::read_dir(&a.out)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("cannot read {}", a.out.display()))?
+            .next()
+            .is_some();
+        if non_empty && !a.force {
+            return Err(miette!(
+                help = "choose a new folder, or pass --force to write into it",
+                "the output folder {} already holds files",
+                a.out.display()
+            ));
+        }
+    }
+    let threads = a.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    if threads == 0 {
+        return Err(miette!("--threads must be at least 1"));
+    }
+    let pb = crate::progress::bar(specs.len() as u64, "acquire", a.quiet);
+    let summary = build_dataset(
+        &a.out,
+        &specs,
+        &params,
+        &RobotInfo::from_profile(&p),
+        BuildOptions {
+            master_seed: a.seed,
+            threads,
+        },
+        &|done, _| pb.set_position(done as u64),
+    )
+    .map_err(|e| miette!("{e}"))?;
+    pb.finish_and_clear();
+    println!(
+        "acquired {} trials on the virtual platform ({}, surface {}, seed {}) into {}",
+        specs.len(),
+        p.name,
+        params.surface.id,
+        a.seed,
+        a.out.display()
+    );
+    let mut counts: std::collections::BTreeMap<&str, usize> = Default::default();
+    for (_, flags) in &summary.flagged {
+        for f in flags {
+            *counts.entry(f.as_str()).or_default() += 1;
+        }
+    }
+    if counts.is_empty() {
+        println!("no trial is flagged");
+    } else {
+        for (f, n) in &counts {
+            println!("  {n:5} trial(s) flagged {f}");
+        }
+        println!("flag policy: {}", ftfof_platform::recording::FLAG_POLICY);
+    }
+    if a.baselines {
+        print_comparison(&a.out, &p)?;
+    }
+    Ok(())
+}
+
+/// Prints max F_d, max F_p and max |a| of the baseline runs of a fresh data set.
+fn print_comparison(dir: &Path, p: &Profile) -> Result<()> {
+    let opts = ImportOptions {
+        skip_bad: true,
+        n_steps: p.samples,
+        jitter_sigma: p.jitter_threshold_sigma,
+        flag_policy: FlagPolicy::KeepAll,
+    };
+    let report = match import_dataset(dir, &opts) {
+        Ok(r) => r,
+        Err(e) => {
+            println!("comparison not available: {e}");
+            return Ok(());
+        }
+    };
+    println!("comparison runs (from the sensed recordings):");
+    println!(
+        "  {:28} {:>10} {:>10} {:>14}",
+        "trajectory", "max F_d N", "max F_p N", "max |a| m/s2"
+    );
+    for t in report
+        .dataset
+        .trials
+        .iter()
+        .filter(|t| t.id.starts_with("baseline-"))
+    {
+        let f = &t.features;
+        println!(
+            "  {:28} {:>10.3} {:>10.3} {:>14.1}",
+            &t.id["baseline-".len()..],
+            f.max_fd_n,
+            f.max_fp_n,
+            f.max_abs_accel_mps2.unwrap_or(f64::NAN)
+        );
+    }
+    for s in &report.skipped {
+        println!("  {} could not be derived:", s.dir.display());
+        for pr in &s.problems {
+            println!("    {pr}");
+        }
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct ImportSummary<'a> {
+    dir: String,
+    profile: &'a str,
+    n_steps: usize,
+    imported: Vec<&'a str>,
+    skipped: Vec<SkippedJson>,
+    excluded_flagged: Vec<ExcludedJson<'a>>,
+    warnings: &'a [String],
+    flag_policy: &'static str,
+}
+
+#[derive(Serialize)]
+struct SkippedJson {
+    dir: String,
+    problems: Vec<String>,
+}
+
+#[derive(Serialize)]
+struct ExcludedJson<'a> {
+    id: &'a str,
+    flags: &'a [&'static str],
+}
+
+/// `ftfof import`.
+pub fn import(a: ImportArgs) -> Result<()> {
+    let p = load_profile(&a.profile)?;
+    let opts = ImportOptions {
+        skip_bad: a.skip_bad,
+        n_steps: p.samples,
+        jitter_sigma: p.jitter_threshold_sigma,
+        flag_policy: if a.keep_flagged {
+            FlagPolicy::KeepAll
+        } else {
+            FlagPolicy::ExcludeInvalid
+        },
+    };
+    let report = import_dataset(&a.dir, &opts).map_err(|e| match e {
+        ImportError::Refused(_) => miette!(
+            help = "fix the files, or pass --skip-bad to import the good trials (the bad ones are listed)",
+            "{e}"
+        ),
+        other => miette!("{other}"),
+    })?;
+    for w in &report.warnings {
+        println!("warning: {w}");
+    }
+    let ds = &report.dataset;
+    println!(
+        "imported {} trial(s) from {} onto a {}-sample grid over [0, T]",
+        ds.len(),
+        a.dir.display(),
+        ds.n_steps
+    );
+    if !report.skipped.is_empty() {
+        println!("skipped {} bad trial(s):", report.skipped.len());
+        for s in &report.skipped {
+            println!("  {}", s.dir.display());
+            for pr in &s.problems {
+                println!("    {pr}");
+            }
+        }
+    }
+    if !report.excluded_flagged.is_empty() {
+        println!(
+            "excluded {} flagged trial(s) (not valid force measurements; --keep-flagged keeps them):",
+            report.excluded_flagged.len()
+        );
+        for (id, flags) in &report.excluded_flagged {
+            println!("  {id}: {}", flags.join(", "));
+        }
+    }
+    let out = a.out.clone().unwrap_or_else(|| a.dir.join("derived"));
+    write_atomic(&out.join("series.csv"), ds.series_csv().as_bytes())?;
+    write_atomic(&out.join("features.csv"), ds.features_csv().as_bytes())?;
+    let summary = ImportSummary {
+        dir: a.dir.display().to_string(),
+        profile: &p.name,
+        n_steps: ds.n_steps,
+        imported: ds.trials.iter().map(|t| t.id.as_str()).collect(),
+        skipped: report
+            .skipped
+            .iter()
+            .map(|s| SkippedJson {
+                dir: s.dir.display().to_string(),
+                problems: s.problems.iter().map(|p| p.to_string()).collect(),
+            })
+            .collect(),
+        excluded_flagged: report
+            .excluded_flagged
+            .iter()
+            .map(|(id, f)| ExcludedJson { id, flags: f })
+            .collect(),
+        warnings: &report.warnings,
+        flag_policy: ftfof_platform::recording::FLAG_POLICY,
+    };
+    crate::output::write_json(&out.join("import_report.json"), &summary)?;
+    let fd: Vec<f64> = ds.trials.iter().map(|t| t.features.max_fd_n).collect();
+    let fp: Vec<f64> = ds.trials.iter().map(|t| t.features.max_fp_n).collect();
+    let q = |v: &[f64], f: f64| {
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        s[((s.len() - 1) as f64 * f).round() as usize]
+    };
+    println!(
+        "max F_d 10/50/90 %: {:.2} / {:.2} / {:.2} N; max F_p 10/50/90 %: {:.2} / {:.2} / {:.2} N",
+        q(&fd, 0.1),
+        q(&fd, 0.5),
+        q(&fd, 0.9),
+        q(&fp, 0.1),
+        q(&fp, 0.5),
+        q(&fp, 0.9)
+    );
+    println!(
+        "wrote {} (F_d, F_p on the grid), {} and {}",
+        out.join("series.csv").display(),
+        out.join("features.csv").display(),
+        out.join("import_report.json").display()
+    );
+    Ok(())
+}
