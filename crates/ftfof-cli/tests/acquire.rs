@@ -1,0 +1,200 @@
+//! `ftfof acquire` and `ftfof import` exercised as a user would.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn ftfof(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ftfof"))
+        .args(args)
+        .current_dir(cwd)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("ftfof runs")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn ok(args: &[&str], cwd: &Path) -> String {
+    let o = ftfof(args, cwd);
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "ftfof {args:?} failed:\n{so}\n{se}");
+    so
+}
+
+#[test]
+fn sample_acquire_import_pipeline() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(&["sample", "--n", "12", "--seed", "4", "--out", "set"], p);
+    for out in ["data", "again"] {
+        let so = ok(
+            &[
+                "acquire",
+                "--platform",
+                "virtual",
+                "--surface",
+                "painted",
+                "--set",
+                "set/trajectories.csv",
+                "--out",
+                out,
+                "--seed",
+                "9",
+                "--threads",
+                "2",
+            ],
+            p,
+        );
+        assert!(so.contains("acquired 12 trials"), "{so}");
+    }
+    let a = std::fs::read(p.join("data/manifest.json")).unwrap();
+    let b = std::fs::read(p.join("again/manifest.json")).unwrap();
+    assert_eq!(a, b, "same seed, same data set (hashes in the manifest)");
+    for f in ["meta.json", "traj.csv", "force.csv", "imu.csv"] {
+        assert!(p.join("data/sample-00000").join(f).exists(), "{f}");
+    }
+    let so = ok(&["import", "data"], p);
+    assert!(so.contains("imported 12 trial(s)"), "{so}");
+    let series = std::fs::read_to_string(p.join("data/derived/series.csv")).unwrap();
+    let mut lines = series.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "trial,k,t_s,x_m,z_m,vx_mps,vz_mps,fd_N,fp_N"
+    );
+    assert_eq!(lines.count(), 12 * 100);
+    let features = std::fs::read_to_string(p.join("data/derived/features.csv")).unwrap();
+    assert_eq!(features.lines().count(), 13);
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(p.join("data/derived/import_report.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report["imported"].as_array().unwrap().len(), 12);
+    // Writing into a folder that already holds a data set needs --force.
+    let o = ftfof(
+        &["acquire", "--set", "set/trajectories.csv", "--out", "data"],
+        p,
+    );
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("already holds files"),
+        "{se}"
+    );
+}
+
+#[test]
+fn baselines_give_the_comparison_runs() {
+    let d = tempfile::tempdir().unwrap();
+    let so = ok(
+        &[
+            "acquire",
+            "--baselines",
+            "--out",
+            "cmp",
+            "--seed",
+            "0",
+            "--quiet",
+        ],
+        d.path(),
+    );
+    for name in [
+        "polynomial",
+        "cycloid",
+        "low-impact-cycloid",
+        "mit-cheetah",
+        "paper-optimum",
+    ] {
+        assert!(so.contains(name), "{name} missing:\n{so}");
+    }
+    // The optimum's max F_d is the lowest of the comparison.
+    let fd = |name: &str| -> f64 {
+        let line = so
+            .lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap_or_else(|| panic!("{name}: {so}"));
+        line.split_whitespace().nth(1).unwrap().parse().unwrap()
+    };
+    assert!(fd("paper-optimum") < fd("cycloid"), "{so}");
+    assert!(fd("paper-optimum") < fd("polynomial"), "{so}");
+}
+
+#[test]
+fn import_refuses_bad_trials_unless_skipped() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(&["sample", "--n", "3", "--seed", "2", "--out", "set"], p);
+    ok(
+        &[
+            "acquire",
+            "--set",
+            "set/trajectories.csv",
+            "--out",
+            "data",
+            "--quiet",
+        ],
+        p,
+    );
+    // A hand-edited file no longer matches the manifest.
+    let force = p.join("data/sample-00001/force.csv");
+    let s = std::fs::read_to_string(&force).unwrap();
+    let mut lines: Vec<String> = s.lines().map(String::from).collect();
+    let mut fields: Vec<&str> = lines[10].split(',').collect();
+    fields[3] = "NaN";
+    lines[10] = fields.join(",");
+    std::fs::write(&force, lines.join("\n") + "\n").unwrap();
+    let o = ftfof(&["import", "data"], p);
+    let (_, se) = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        se.contains("manifest") && se.contains("sample-00001/force.csv"),
+        "{se}"
+    );
+    // Without the manifest: refused with file and line, then imported with --skip-bad.
+    std::fs::remove_file(p.join("data/manifest.json")).unwrap();
+    let o = ftfof(&["import", "data"], p);
+    let (_, se) = text(&o);
+    assert!(!o.status.success());
+    assert!(se.contains("force.csv:11") && se.contains("NaN"), "{se}");
+    assert!(se.contains("--skip-bad"), "{se}");
+    let so = ok(&["import", "data", "--skip-bad"], p);
+    assert!(so.contains("imported 2 trial(s)"), "{so}");
+    assert!(
+        so.contains("skipped 1 bad trial(s)") && so.contains("sample-00001"),
+        "{so}"
+    );
+}
+
+#[test]
+fn unknown_surface_and_missing_input_are_clear_errors() {
+    let d = tempfile::tempdir().unwrap();
+    let o = ftfof(
+        &[
+            "acquire",
+            "--baselines",
+            "--surface",
+            "marble",
+            "--out",
+            "x",
+        ],
+        d.path(),
+    );
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("marble") && se.contains("painted"),
+        "{se}"
+    );
+    let o = ftfof(&["acquire", "--out", "x"], d.path());
+    let (_, se) = text(&o);
+    assert!(!o.status.success() && se.contains("--set"), "{se}");
+    std::fs::write(d.path().join("bad.csv"), "id,draw\n0,0\n").unwrap();
+    let o = ftfof(&["acquire", "--set", "bad.csv", "--out", "x"], d.path());
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("bad.csv:1") && se.contains("missing column"),
+        "{se}"
+    );
+}
