@@ -4,6 +4,7 @@
 mod acquire;
 mod commands;
 mod diagnostics;
+mod kinematics;
 mod optimize;
 mod output;
 mod progress;
@@ -29,6 +30,10 @@ enum Command {
     Evaluate(commands::EvaluateArgs),
     /// Sample the baseline trajectories and check them against a profile's constraints.
     Baselines(commands::BaselinesArgs),
+    /// P_pl and V_pl from the profile's leg (forward kinematics and Jacobian over the joint box).
+    Limits(kinematics::LimitsArgs),
+    /// A trajectory at the controller rate: trajectory.csv (Cartesian + joints) and joint_trajectory.json (ROS 2).
+    Export(kinematics::ExportArgs),
     /// NSGA-II over the surrogate models: the Pareto front of the profile's objectives.
     Optimize(optimize::OptimizeArgs),
     /// Choose one trajectory from a Pareto front with the redundancy hierarchical strategy.
@@ -73,6 +78,8 @@ fn main() -> miette::Result<()> {
         Command::Sample(a) => commands::sample(a),
         Command::Evaluate(a) => commands::evaluate(a),
         Command::Baselines(a) => commands::baselines(a),
+        Command::Limits(a) => kinematics::limits(a),
+        Command::Export(a) => kinematics::export(a),
         Command::Optimize(a) => optimize::optimize(a),
         Command::Select(a) => optimize::select_cmd(a),
         Command::Acquire(a) => acquire::acquire(a),

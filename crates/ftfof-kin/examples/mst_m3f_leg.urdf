@@ -33,7 +33,7 @@
     <child link="tibia"/>
     <origin xyz="0.059 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-2.6" upper="0.0" velocity="6.8" effort="1.0"/>
+    <limit lower="-2.9" upper="0.0" velocity="6.8" effort="1.0"/>
   </joint>
   <joint name="foot_fixed" type="fixed">
     <parent link="tibia"/>

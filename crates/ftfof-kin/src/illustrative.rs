@@ -45,6 +45,6 @@ pub fn dh_rows() -> Vec<DhRow> {
             7.3,
         ),
         row("hip_pitch", LINK_LENGTHS_M[1], 0.0, -0.5, 2.4, 6.8),
-        row("knee_pitch", LINK_LENGTHS_M[2], 0.0, -2.6, 0.0, 6.8),
+        row("knee_pitch", LINK_LENGTHS_M[2], 0.0, -2.9, 0.0, 6.8),
     ]
 }

@@ -68,7 +68,7 @@ fn links() -> SerialChain {
                 "knee_pitch",
                 [0.059, 0.0, 0.0],
                 [0.0, -1.0, 0.0],
-                -2.6,
+                -2.9,
                 0.0,
                 6.8,
             ),
@@ -277,7 +277,7 @@ fn urdf_wrong_foot_or_base_lists_the_links() {
 #[test]
 fn urdf_missing_limit_is_a_clear_error_and_an_override_fixes_it() {
     let text = illustrative::URDF.replace(
-        r#"<limit lower="-2.6" upper="0.0" velocity="6.8" effort="1.0"/>"#,
+        r#"<limit lower="-2.9" upper="0.0" velocity="6.8" effort="1.0"/>"#,
         "",
     );
     assert_ne!(text, illustrative::URDF);
@@ -289,7 +289,7 @@ fn urdf_missing_limit_is_a_clear_error_and_an_override_fixes_it() {
     );
     // Position limits overridden, velocity still missing.
     let pos = JointOverride {
-        lower: Some(-2.6),
+        lower: Some(-2.9),
         upper: Some(0.0),
         vmax: None,
     };

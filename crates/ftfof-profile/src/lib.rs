@@ -14,6 +14,7 @@
 //! * [`climbable`]: the seeded climbable trajectory set and the random feasible Bezier baseline;
 //! * [`leg`]: the optional `[leg]` table — a DH, link-table or URDF chain (ftfof-kin) and its
 //!   stance foot — and P_pl / V_pl computed from it for `limits.source = "leg"`;
+//! * [`trajectory_file`]: one selected trajectory (control points and durations) as JSON;
 //! * [`builtin`]: the MST-M3F and MST-Q profiles of the paper, embedded.
 
 pub mod builtin;
@@ -25,6 +26,7 @@ pub mod leg;
 pub mod policy;
 pub mod profile;
 pub mod schema;
+pub mod trajectory_file;
 
 pub use builtin::{BUILTIN_PROFILES, builtin, builtin_text};
 pub use climbable::{
@@ -35,6 +37,7 @@ pub use error::{DecodeError, DecodeErrorKind, ProfileError, SampleError};
 pub use leg::{LegSource, ProfileLeg};
 pub use policy::{ConstraintPolicy, VariableKind, VariableSpec};
 pub use profile::{FootConstants, FootLimits, OptimizerSettings, Profile, ProfileOrigin};
+pub use trajectory_file::{TRAJECTORY_FORMAT, TRAJECTORY_VERSION, TrajectoryFile};
 
 #[cfg(test)]
 mod tests;

@@ -153,14 +153,14 @@ fn urdf_leg_relative_to_the_profile_file() {
 fn leg_errors_name_the_field_and_point_at_it() {
     let t = m3f_text();
     // Inverted limits on one DH row: the row is named and located.
-    let bad = t.replace("lower = -2.6, upper = 0.0", "lower = 0.5, upper = 0.0");
+    let bad = t.replace("lower = -2.9, upper = 0.0", "lower = 0.5, upper = 0.0");
     let (m, at) = err(&bad);
     assert!(m.contains("knee_pitch") && m.contains("lower limit"), "{m}");
     assert!(at.unwrap().contains("name = \"knee_pitch\""));
     // Unknown key in a DH row.
     let bad = t.replace(
-        "alpha = 0.0,                lower = -2.6",
-        "alfa = 0.0, lower = -2.6",
+        "alpha = 0.0,                lower = -2.9",
+        "alfa = 0.0, lower = -2.9",
     );
     let (m, _) = err(&bad);
     assert!(m.contains("alfa"), "{m}");
@@ -213,7 +213,7 @@ fn link_table_leg() {
         r#"links = [
   { name = "hip_yaw", axis = [0.0, 0.0, 1.0], lower = -0.8, upper = 2.6, vmax = 7.3 },
   { name = "hip_pitch", xyz = [0.05, 0.0, 0.0], axis = [0.0, -1.0, 0.0], lower = -0.5, upper = 2.4, vmax = 6.8 },
-  { name = "knee_pitch", xyz = [0.059, 0.0, 0.0], axis = [0.0, -1.0, 0.0], lower = -2.6, upper = 0.0, vmax = 6.8 },
+  { name = "knee_pitch", xyz = [0.059, 0.0, 0.0], axis = [0.0, -1.0, 0.0], lower = -2.9, upper = 0.0, vmax = 6.8 },
 ]
 foot_offset_m = [0.106, 0.0, 0.0]
 "#,
