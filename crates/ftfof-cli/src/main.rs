@@ -8,6 +8,7 @@ mod kinematics;
 mod optimize;
 mod output;
 mod progress;
+mod train;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -34,6 +35,8 @@ enum Command {
     Limits(kinematics::LimitsArgs),
     /// A trajectory at the controller rate: trajectory.csv (Cartesian + joints) and joint_trajectory.json (ROS 2).
     Export(kinematics::ExportArgs),
+    /// Train the F_d and F_p surrogate models (GRU + DILATE) on a data set.
+    Train(train::TrainArgs),
     /// NSGA-II over the surrogate models: the Pareto front of the profile's objectives.
     Optimize(optimize::OptimizeArgs),
     /// Choose one trajectory from a Pareto front with the redundancy hierarchical strategy.
@@ -80,6 +83,7 @@ fn main() -> miette::Result<()> {
         Command::Baselines(a) => commands::baselines(a),
         Command::Limits(a) => kinematics::limits(a),
         Command::Export(a) => kinematics::export(a),
+        Command::Train(a) => train::train(a),
         Command::Optimize(a) => optimize::optimize(a),
         Command::Select(a) => optimize::select_cmd(a),
         Command::Acquire(a) => acquire::acquire(a),

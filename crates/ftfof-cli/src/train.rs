@@ -1,0 +1,325 @@
+//! `ftfof train`: the F_d and F_p surrogate models (GRU + DILATE or MSE) from a data set.
+
+use crate::commands::load_profile;
+use crate::output::write_json;
+use crate::progress;
+use clap::{Args, ValueEnum};
+use ftfof_model::features::FEATURE_NAMES;
+use ftfof_model::io::save_model;
+use ftfof_model::train::{
+    Checkpoint, Control, Dataset, EpochRecord, LossKind, NanPolicy, TrainConfig, TrainObserver,
+    Trainer, write_loss_csv,
+};
+use ftfof_platform::{FlagPolicy, ImportOptions, Target as SeriesTarget, import_dataset};
+use miette::{IntoDiagnostic, Result, miette};
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// Which model to train.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TrainTarget {
+    /// F_d, the detachment force (written as fd.safetensors).
+    Detachment,
+    /// F_p, the pre-pressure (written as fp.safetensors).
+    Prepressure,
+    /// Both, one after the other.
+    Both,
+}
+
+/// The loss function.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LossArg {
+    /// DILATE: α·soft-DTW + (1 − α)·TDI (the paper's).
+    Dilate,
+    /// Mean squared error (the paper's comparison).
+    Mse,
+}
+
+/// Arguments of `ftfof train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The data set folder (written by `ftfof acquire`, or real recordings).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Which model(s) to train.
+    #[arg(long, value_enum, default_value = "both")]
+    pub target: TrainTarget,
+    /// Built-in profile name or path (sets the model grid: trajectory.samples).
+    #[arg(long, default_value = "mst-m3f")]
+    pub profile: String,
+    /// Loss.
+    #[arg(long, value_enum, default_value = "dilate")]
+    pub loss: LossArg,
+    /// Hidden size H.
+    #[arg(long, default_value_t = 64)]
+    pub hidden: usize,
+    /// Maximum epochs.
+    #[arg(long, default_value_t = 500)]
+    pub epochs: usize,
+    /// Early stopping patience (epochs without a validation improvement).
+    #[arg(long, default_value_t = 30)]
+    pub patience: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Mini-batch size.
+    #[arg(long, default_value_t = 32)]
+    pub batch: usize,
+    /// DILATE shape weight α.
+    #[arg(long, default_value_t = 0.5)]
+    pub alpha: f64,
+    /// DILATE smoothing γ.
+    #[arg(long, default_value_t = 0.01)]
+    pub gamma: f64,
+    /// Clip the global gradient norm to this value.
+    #[arg(long)]
+    pub clip: Option<f64>,
+    /// On NaN/Inf: roll back to the last good weights (halving the learning rate) up to this many
+    /// times, instead of stopping.
+    #[arg(long)]
+    pub rollbacks: Option<usize>,
+    /// Seed (split, initial weights, shuffling).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Threads for DILATE.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Skip trials that fail validation (they are listed) instead of refusing the data set.
+    #[arg(long)]
+    pub skip_bad: bool,
+    /// Output folder for the models (fd/fp .safetensors + .json, loss CSV, checkpoints).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue from the checkpoint in --out (same data; --epochs may be raised).
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+struct Observer<'a> {
+    pb: indicatif::ProgressBar,
+    checkpoint: &'a Path,
+    loss_csv: &'a Path,
+    error: Option<String>,
+}
+
+impl TrainObserver for Observer<'_> {
+    fn on_batch(&mut self, _epoch: usize, batch: usize, n_batches: usize, _loss: f64) {
+        self.pb.set_length(n_batches as u64);
+        self.pb.set_position(batch as u64 + 1);
+    }
+
+    fn on_epoch(&mut self, record: &EpochRecord, trainer: &Trainer) -> Control {
+        self.pb.set_prefix(format!(
+            "epoch {} train {:.5} val {:.5} best {:.5}",
+            record.epoch, record.train_loss, record.val_loss, record.best_val_loss
+        ));
+        // A checkpoint and the loss curve after every epoch, so an interrupted run loses at most one.
+        let saved = trainer
+            .checkpoint()
+            .save(self.checkpoint)
+            .and_then(|_| write_loss_csv(self.loss_csv, trainer.records()));
+        match saved {
+            Ok(()) => Control::Continue,
+            Err(e) => {
+                self.error = Some(format!("cannot save the checkpoint: {e}"));
+                Control::Stop
+            }
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct TrainSummary {
+    target: &'static str,
+    model: String,
+    trials: usize,
+    train: usize,
+    validation: usize,
+    epochs: usize,
+    stop: String,
+    best_val_loss: f64,
+    metrics: std::collections::BTreeMap<String, f64>,
+    dataset_hash: String,
+}
+
+fn dataset_hash(inputs: &[f32], targets: &[f32]) -> String {
+    let mut h = Sha256::new();
+    for v in inputs.iter().chain(targets) {
+        h.update(v.to_le_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// `ftfof train`.
+pub fn train(a: TrainArgs) -> Result<()> {
+    let profile = load_profile(&a.profile)?;
+    let opts = ImportOptions {
+        skip_bad: a.skip_bad,
+        n_steps: profile.samples,
+        jitter_sigma: profile.jitter_threshold_sigma,
+        flag_policy: FlagPolicy::ExcludeInvalid,
+    };
+    let report = import_dataset(&a.data, &opts).map_err(|e| {
+        miette!(
+            help =
+                "check the data set with `ftfof import DIR`; --skip-bad trains on the good trials",
+            "{e}"
+        )
+    })?;
+    for s in &report.skipped {
+        println!(
+            "skipped bad trial {} ({} problem(s))",
+            s.dir.display(),
+            s.problems.len()
+        );
+    }
+    for (id, flags) in &report.excluded_flagged {
+        println!("excluded flagged trial {id}: {}", flags.join(", "));
+    }
+    let ds = report.dataset;
+    // Keep only the trials of the climbable set: baseline runs are for the comparison.
+    let trials: Vec<usize> = (0..ds.len())
+        .filter(|&i| !ds.trials[i].id.starts_with("baseline-"))
+        .collect();
+    if trials.len() < 2 {
+        return Err(miette!(
+            "{}: only {} usable trial(s); training needs at least 2",
+            a.data.display(),
+            trials.len()
+        ));
+    }
+    let sub = ftfof_platform::Dataset {
+        n_steps: ds.n_steps,
+        trials: trials.iter().map(|&i| ds.trials[i].clone()).collect(),
+    };
+    let inputs = sub.inputs_f32();
+    let dt = profile.durations.total() / (profile.samples.max(2) - 1) as f64;
+    std::fs::create_dir_all(&a.out).into_diagnostic()?;
+    let targets: &[(TrainTarget, &str, SeriesTarget, &'static str)] = &[
+        (
+            TrainTarget::Detachment,
+            "fd",
+            SeriesTarget::Detachment,
+            "detachment",
+        ),
+        (
+            TrainTarget::Prepressure,
+            "fp",
+            SeriesTarget::Prepressure,
+            "prepressure",
+        ),
+    ];
+    for &(which, stem, series, name) in targets {
+        if a.target != which && a.target != TrainTarget::Both {
+            continue;
+        }
+        let targets = sub.targets_f32(series);
+        let hash = dataset_hash(&inputs, &targets);
+        let data = Dataset::new(
+            inputs.clone(),
+            targets,
+            sub.len(),
+            sub.n_steps,
+            FEATURE_NAMES.len(),
+        )
+        .map_err(|e| miette!("{e}"))?;
+        let config = TrainConfig {
+            hidden_size: a.hidden,
+            loss: match a.loss {
+                LossArg::Dilate => LossKind::Dilate {
+                    alpha: a.alpha,
+                    gamma: a.gamma,
+                },
+                LossArg::Mse => LossKind::Mse,
+            },
+            adam: ftfof_model::adam::AdamConfig {
+                lr: a.lr,
+                ..Default::default()
+            },
+            batch_size: a.batch,
+            max_epochs: a.epochs,
+            patience: a.patience,
+            clip_grad_norm: a.clip,
+            seed: a.seed,
+            nan_policy: match a.rollbacks {
+                Some(n) => NanPolicy::RollBack { max_rollbacks: n },
+                None => NanPolicy::Stop,
+            },
+            threads: a.threads.max(1),
+            ..TrainConfig::default()
+        };
+        let ckpt = a.out.join(format!("{stem}.checkpoint.safetensors"));
+        let loss_csv = a.out.join(format!("{stem}.loss.csv"));
+        let mut trainer = if a.resume && ckpt.exists() {
+            let mut ck = Checkpoint::load(&ckpt)
+                .map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?;
+            ck.config.max_epochs = a.epochs;
+            println!("{name}: resuming after epoch {}", ck.epoch);
+            Trainer::resume(&data, ck).map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?
+        } else {
+            Trainer::new(&data, config).map_err(|e| miette!("{e}"))?
+        };
+        let (n_train, n_val) = (trainer.split().0.len(), trainer.split().1.len());
+        println!(
+            "{name}: {} trials ({n_train} train / {n_val} validation), {} steps, H = {}",
+            sub.len(),
+            sub.n_steps,
+            a.hidden
+        );
+        let mut obs = Observer {
+            pb: progress::bar(1, name, a.quiet),
+            checkpoint: &ckpt,
+            loss_csv: &loss_csv,
+            error: None,
+        };
+        let stop = trainer.run(&mut obs).map_err(|e| {
+            miette!(
+                help = "lower --lr, set --clip, or pass --rollbacks N",
+                "{name}: {e}"
+            )
+        })?;
+        obs.pb.finish_and_clear();
+        if let Some(e) = obs.error {
+            return Err(miette!("{name}: {e}"));
+        }
+        let mut manifest = trainer.manifest(name, &FEATURE_NAMES);
+        manifest.dataset_hash = Some(hash.clone());
+        trainer
+            .validation_metrics(dt, a.gamma)
+            .map_err(|e| miette!("{e}"))?
+            .insert_into(&mut manifest.metrics);
+        let model_path = a.out.join(format!("{stem}.safetensors"));
+        save_model(&model_path, trainer.best_model(), &manifest).map_err(|e| miette!("{e}"))?;
+        write_loss_csv(&loss_csv, trainer.records()).map_err(|e| miette!("{e}"))?;
+        let summary = TrainSummary {
+            target: name,
+            model: model_path.display().to_string(),
+            trials: sub.len(),
+            train: n_train,
+            validation: n_val,
+            epochs: trainer.epoch(),
+            stop: format!("{stop:?}"),
+            best_val_loss: trainer.best_val_loss(),
+            metrics: manifest.metrics.clone(),
+            dataset_hash: hash,
+        };
+        write_json(&a.out.join(format!("{stem}.train.json")), &summary)?;
+        println!(
+            "{name}: stopped after {} epochs ({stop:?}); best validation loss {:.6}; validation MSE {:.4} N², peak error {:.3} N; wrote {}",
+            trainer.epoch(),
+            trainer.best_val_loss(),
+            manifest.metrics.get("mse").copied().unwrap_or(f64::NAN),
+            manifest
+                .metrics
+                .get("peak_error")
+                .copied()
+                .unwrap_or(f64::NAN),
+            model_path.display()
+        );
+    }
+    Ok(())
+}
