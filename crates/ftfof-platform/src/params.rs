@@ -299,7 +299,8 @@ pub struct PlatformParams {
     pub module_travel_m: f64,
     /// Dynamic sub-steps per sample for landing and IMU (physics-model.md: 20).
     pub substeps: usize,
-    /// Bisection iterations of the peel-front solve (physics-model.md: about 40).
+    /// Iteration cap of the bracketed peel-front solve (physics-model.md budgets a 40-step
+    /// bisection; the Illinois solve used here reaches 1e-12 m in far fewer).
     pub bisection_iterations: usize,
     /// Contact damping ratio factor: c_c = factor·2·sqrt(k_c·m_leg) (S/C: 0.2).
     pub contact_damping_factor: f64,

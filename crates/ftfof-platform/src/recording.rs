@@ -527,9 +527,17 @@ pub fn content_hash(bytes: &[u8]) -> String {
     s
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced, then
-/// renamed over the final name.
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced to disk,
+/// then renamed over the final name.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PlatformError> {
+    write_atomic_with(path, bytes, true)
+}
+
+/// [`write_atomic`] with the sync to disk optional. Without it the rename is still atomic for
+/// readers (no half-written file under the final name); only durability across a power cut
+/// is left to the OS. Trial files are written this way and the manifest, written last, with
+/// the sync.
+pub fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<(), PlatformError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| PlatformError::io(dir, e))?;
     }
@@ -541,7 +549,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PlatformError> {
     let result = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
+        if sync {
+            f.sync_all()?;
+        }
         std::fs::rename(&tmp, path)
     })();
     if let Err(e) = result {
@@ -559,7 +569,7 @@ pub fn write_recording(
     std::fs::create_dir_all(dir).map_err(|e| PlatformError::io(dir, e))?;
     let mut hashes = BTreeMap::new();
     for (name, bytes) in rec.to_files()? {
-        write_atomic(&dir.join(name), &bytes)?;
+        write_atomic_with(&dir.join(name), &bytes, false)?;
         hashes.insert(name.to_string(), content_hash(&bytes));
     }
     Ok(hashes)

@@ -208,12 +208,28 @@ pub fn trial_seed(master: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// A standard normal deviate (Box–Muller; one of the pair is used, so the stream stays simple).
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    let u1 = 1.0 - u1; // (0, 1]
-    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+/// Standard normal deviates by Box–Muller, both of each pair used (the stream is a fixed
+/// function of the seed).
+struct Normal {
+    spare: Option<f64>,
+}
+
+impl Normal {
+    fn new() -> Self {
+        Normal { spare: None }
+    }
+
+    fn sample(&mut self, rng: &mut ChaCha8Rng) -> f64 {
+        if let Some(v) = self.spare.take() {
+            return v;
+        }
+        let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+        let u2: f64 = rng.random::<f64>();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (2.0 * PI * u2).sin_cos();
+        self.spare = Some(r * s);
+        r * c
+    }
 }
 
 /// The surface heterogeneity g(a) = max(0.05, 1 + σ_G·ξ(a)), tabulated at 25 µm and read by
@@ -355,25 +371,48 @@ impl Peel<'_> {
 
     /// Advances the peel front from `a` for a step of `dt`: the root a' ∈ (a, l_f] of
     /// G_K(a') + G_B(a') = G_c(a', (a' − a)/dt), or l_f when the drive still wins there
-    /// (catastrophic). Bisection with `iters` iterations.
+    /// (catastrophic). A bracketed solve (Illinois regula falsi, which keeps the bracket like
+    /// bisection but converges superlinearly) to 1e-12 m, at most `iters` iterations.
     fn advance(&self, a: f64, xh: f64, zh: f64, dt: f64, iters: usize) -> f64 {
         let f = |ap: f64| {
             let s = self.arm(ap, xh, zh);
             s.gk + s.gb - self.resistance(ap, (ap - a) / dt, s.cos_t)
         };
         let (mut lo, mut hi) = (a, self.l_f);
-        if f(hi) > 0.0 {
+        let mut f_hi = f(hi);
+        if f_hi > 0.0 {
             return self.l_f;
         }
+        let s0 = self.arm(a, xh, zh);
+        let mut f_lo = s0.gk + s0.gb - self.resistance(a, 0.0, s0.cos_t);
+        let mut side = 0i8;
         for _ in 0..iters {
-            let mid = 0.5 * (lo + hi);
-            if f(mid) > 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-            if hi - lo < 1e-13 {
+            if hi - lo < 1e-12 {
                 break;
+            }
+            // Regula falsi point, kept inside the bracket; bisection if it degenerates.
+            let mut m = hi - f_hi * (hi - lo) / (f_hi - f_lo);
+            if !(m > lo && m < hi) {
+                m = 0.5 * (lo + hi);
+            }
+            let fm = f(m);
+            if fm > 0.0 {
+                lo = m;
+                f_lo = fm;
+                if side == 1 {
+                    f_hi *= 0.5;
+                }
+                side = 1;
+            } else {
+                hi = m;
+                f_hi = fm;
+                if side == -1 {
+                    f_lo *= 0.5;
+                }
+                side = -1;
+            }
+            if fm == 0.0 {
+                return m;
             }
         }
         0.5 * (lo + hi)
@@ -385,18 +424,39 @@ fn lowpass_alpha(hz: f64, dt: f64) -> f64 {
     1.0 - (-2.0 * PI * hz * dt).exp()
 }
 
-/// Rounds to the quantisation step `q` so that the result is the double nearest to a short
-/// decimal (k·q written with a few digits reads back bit-identically).
-pub(crate) fn quantise(v: f64, q: f64) -> f64 {
-    let k = (v / q).round();
-    for d in 0..=9 {
-        let scale = 10f64.powi(d);
-        let m = q * scale;
-        if (m - m.round()).abs() < 1e-9 * m.max(1.0) {
-            return (k * m.round()) / scale;
+/// Rounds to a quantisation step q so that the result is the double nearest to a short decimal
+/// (k·q written with a few digits reads back bit-identically).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Quantiser {
+    q: f64,
+    m: f64,
+    scale: f64,
+}
+
+impl Quantiser {
+    pub(crate) fn new(q: f64) -> Self {
+        for d in 0..=9 {
+            let scale = 10f64.powi(d);
+            let m = q * scale;
+            if (m - m.round()).abs() < 1e-9 * m.max(1.0) {
+                return Quantiser {
+                    q,
+                    m: m.round(),
+                    scale,
+                };
+            }
+        }
+        Quantiser {
+            q,
+            m: q,
+            scale: 1.0,
         }
     }
-    k * q
+
+    #[inline]
+    pub(crate) fn apply(&self, v: f64) -> f64 {
+        ((v / self.q).round() * self.m) / self.scale
+    }
 }
 
 /// The sensor chain of physics-model.md §3.8 on one channel: first-order low-pass (starting in
@@ -411,7 +471,8 @@ fn sensor_channel(
     bias: f64,
     drift: f64,
     noise_sd: f64,
-    q: f64,
+    q: Quantiser,
+    normal: &mut Normal,
     rng: &mut ChaCha8Rng,
 ) -> Vec<f64> {
     let alpha = lowpass_alpha(lowpass_hz, dt);
@@ -437,7 +498,7 @@ fn sensor_channel(
                 }
             };
             let t = i as f64 * dt;
-            quantise(delayed + bias + drift * t + noise_sd * normal(rng), q)
+            q.apply(delayed + bias + drift * t + noise_sd * normal.sample(rng))
         })
         .collect()
 }
@@ -492,20 +553,19 @@ pub fn simulate(
     let phi = p.preload_factor(p.preload_n);
 
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut gauss = Normal::new();
+    let quant = Quantiser::new(p.sensor.quantisation_n);
     let field = Heterogeneity::new(&mut rng, p);
     let [dmin, dmax] = p.sensor.delay_range_s;
     let delay_s = dmin + (dmax - dmin) * rng.random::<f64>();
-    let bias_n: [f64; 3] = std::array::from_fn(|_| p.sensor.bias_sd_n * normal(&mut rng));
+    let bias_n: [f64; 3] = std::array::from_fn(|_| p.sensor.bias_sd_n * gauss.sample(&mut rng));
     let drift_nps: [f64; 3] =
         std::array::from_fn(|_| p.sensor.drift_max_nps * (2.0 * rng.random::<f64>() - 1.0));
     let [cmin, cmax] = p.sensor.crosstalk_range;
     let crosstalk = cmin + (cmax - cmin) * rng.random::<f64>();
     // The tare: the mean of 100 readings of the unloaded plate before the trial.
     let tare_n: [f64; 3] = std::array::from_fn(|c| {
-        quantise(
-            bias_n[c] + p.sensor.noise_n / 10.0 * normal(&mut rng),
-            p.sensor.quantisation_n,
-        )
+        quant.apply(bias_n[c] + p.sensor.noise_n / 10.0 * gauss.sample(&mut rng))
     });
 
     // Commanded kinematics at the sample instants (analytic; held at the landing point during
@@ -818,7 +878,8 @@ pub fn simulate(
         bias_n[0],
         drift_nps[0],
         sc.noise_n,
-        sc.quantisation_n,
+        quant,
+        &mut gauss,
         &mut rng,
     );
     let fy_n = sensor_channel(
@@ -829,7 +890,8 @@ pub fn simulate(
         bias_n[1],
         drift_nps[1],
         sc.noise_n,
-        sc.quantisation_n,
+        quant,
+        &mut gauss,
         &mut rng,
     );
     let fz_n = sensor_channel(
@@ -840,24 +902,21 @@ pub fn simulate(
         bias_n[2],
         drift_nps[2],
         sc.noise_n,
-        sc.quantisation_n,
+        quant,
+        &mut gauss,
         &mut rng,
     );
     // The IMU is read on the controller's clock (no transport delay); its low-pass was applied
     // in the sub-steps.
-    let imu = |rng: &mut ChaCha8Rng, src: &[f64]| -> Vec<f64> {
+    let imu_quant = Quantiser::new(sc.imu_quantisation_mps2);
+    let mut imu = |src: &[f64]| -> Vec<f64> {
         src.iter()
-            .map(|v| {
-                quantise(
-                    v + sc.imu_noise_mps2 * normal(rng),
-                    sc.imu_quantisation_mps2,
-                )
-            })
+            .map(|v| imu_quant.apply(v + sc.imu_noise_mps2 * gauss.sample(&mut rng)))
             .collect()
     };
-    let ax = imu(&mut rng, &zeros);
-    let ay = imu(&mut rng, &zeros);
-    let az = imu(&mut rng, &accel_true);
+    let ax = imu(&zeros);
+    let ay = imu(&zeros);
+    let az = imu(&accel_true);
 
     let x_cmd_m = kin.iter().map(|s| s.position.x).collect();
     Ok(Simulation {
