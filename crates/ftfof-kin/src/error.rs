@@ -63,6 +63,20 @@ pub enum KinError {
         /// Smallest singular value of J, m/rad.
         sigma_min: f64,
     },
+    /// Consecutive IK solutions of a sampled trajectory are on different branches.
+    #[error(
+        "inverse kinematics jumped to another branch: joint `{joint}` moved from {from:.6} to {to:.6} in one sample, but its rates predict a change of {predicted:.6}"
+    )]
+    BranchJump {
+        /// Joint name.
+        joint: String,
+        /// Value at the previous sample.
+        from: f64,
+        /// Value at this sample.
+        to: f64,
+        /// Change predicted by the trapezoid rule on the joint rates.
+        predicted: f64,
+    },
     /// No configuration in the joint box meets the paper's z ≤ x condition.
     #[error(
         "no joint configuration within the limits puts the foot at z <= x in the trajectory frame ({points} grid points); check stance_foot_m and the joint limits"

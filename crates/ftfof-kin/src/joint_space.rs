@@ -9,7 +9,9 @@
 //!   so that the joint and value that break the limit can be named;
 //! * q̇(t) = J⁺(q) v(t);
 //! * q̈(t) = J⁺(q) (a(t) − J̇(q, q̇) q̇), since a = J q̈ + J̇ q̇ (J̇ q̇ is analytic, see
-//!   [`LegModel::jacobian_dot_times_rate`]).
+//!   [`LegModel::jacobian_dot_times_rate`]);
+//! * a change of q between samples that the trapezoid rule on q̇ does not explain (by more
+//!   than 0.05 + half the predicted change) is a branch switch of the IK and an error.
 //!
 //! q̇ and q̈ are therefore consistent with the analytic foot velocity and acceleration, not
 //! finite differences of q.
@@ -126,7 +128,7 @@ pub fn to_joint_space<L: LegModel + ?Sized>(
     ik: &IkOptions,
 ) -> Result<JointTrajectory, JointSpaceError> {
     let joints = leg.joints();
-    let mut out = Vec::with_capacity(samples.len());
+    let mut out: Vec<JointSample> = Vec::with_capacity(samples.len());
     let mut violations = Vec::new();
     let mut prev: Option<Vec<f64>> = first_seed.map(<[f64]>::to_vec);
     let mut max_res: f64 = 0.0;
@@ -182,6 +184,22 @@ pub fn to_joint_space<L: LegModel + ?Sized>(
                     lower: -j.max_rate,
                     upper: j.max_rate,
                 });
+            }
+        }
+        // A branch switch shows as a joint change the rates do not explain.
+        if let Some(last) = out.last() {
+            let dt = s.t - last.t;
+            for (i, j) in joints.iter().enumerate() {
+                let predicted = 0.5 * (last.velocities[i] + qd[i]) * dt;
+                let actual = q[i] - last.positions[i];
+                if (actual - predicted).abs() > 0.05 + 0.5 * predicted.abs() {
+                    return Err(wrap(KinError::BranchJump {
+                        joint: j.name.clone(),
+                        from: last.positions[i],
+                        to: q[i],
+                        predicted,
+                    }));
+                }
             }
         }
         prev = Some(q.clone());

@@ -488,3 +488,26 @@ fn joint_space_is_consistent_with_the_foot_trajectory() {
     assert!(v.value.abs() > v.upper);
     assert!(v.to_string().contains(&format!("joint `{}` rate", v.joint)));
 }
+
+#[test]
+fn joint_changes_the_rates_do_not_explain_are_reported() {
+    let leg = dh();
+    let f = frame();
+    // Two samples 5 cm apart with zero velocity: the joints move, the rates say they should not.
+    let s = |t: f64, x: f64| CartesianSample {
+        t,
+        position: [x, 0.0, 0.0],
+        velocity: [0.0; 3],
+        acceleration: [0.0; 3],
+    };
+    let e = to_joint_space(
+        &leg,
+        &f,
+        &[s(0.0, 0.0), s(0.001, 0.05)],
+        None,
+        &IkOptions::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e.source, KinError::BranchJump { .. }), "{e:?}");
+    assert!(e.to_string().contains("at t = 0.001000 s"), "{e}");
+}
