@@ -3,6 +3,7 @@
 
 mod acquire;
 mod commands;
+mod compare;
 mod diagnostics;
 mod kinematics;
 mod optimize;
@@ -37,6 +38,8 @@ enum Command {
     Export(kinematics::ExportArgs),
     /// Train the F_d and F_p surrogate models (GRU + DILATE) on a data set.
     Train(train::TrainArgs),
+    /// Run the optimum and the baselines on the platform: the paper's Table 2.
+    Compare(compare::CompareArgs),
     /// NSGA-II over the surrogate models: the Pareto front of the profile's objectives.
     Optimize(optimize::OptimizeArgs),
     /// Choose one trajectory from a Pareto front with the redundancy hierarchical strategy.
@@ -84,6 +87,7 @@ fn main() -> miette::Result<()> {
         Command::Limits(a) => kinematics::limits(a),
         Command::Export(a) => kinematics::export(a),
         Command::Train(a) => train::train(a),
+        Command::Compare(a) => compare::compare(a),
         Command::Optimize(a) => optimize::optimize(a),
         Command::Select(a) => optimize::select_cmd(a),
         Command::Acquire(a) => acquire::acquire(a),

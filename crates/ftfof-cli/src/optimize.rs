@@ -251,6 +251,14 @@ fn write_selection(
 ) -> Result<ftfof_optimize::Selection> {
     let sel = select(problem, x, f, alpha, beta).map_err(|e| miette!("{e}"))?;
     write_json(json_path, &sel)?;
+    // The chosen trajectory alone, in the trajectory-file format that `export` and `compare` read.
+    let tr = ftfof_core::BezierTrajectory::new(sel.control_points, sel.durations)
+        .map_err(|e| miette!("{e}"))?;
+    let file = ftfof_profile::TrajectoryFile::new(&tr, Some(&profile.name), Some(&sel.decision));
+    write_atomic(
+        &json_path.with_extension("trajectory.json"),
+        file.to_json().as_bytes(),
+    )?;
     if let Some(svg) = svg_path {
         let names: Vec<String> = profile
             .objectives

@@ -1,0 +1,420 @@
+//! `ftfof compare`: the selected optimum against the baselines on the acquisition platform —
+//! the paper's Table 2 (max detachment force, max pre-pressure, max body jitter, and the
+//! reductions against the polynomial baseline).
+
+use crate::commands::load_profile;
+use crate::output::{num, write_atomic, write_csv, write_json};
+use crate::progress;
+use clap::Args;
+use ftfof_core::{Baseline, BaselineKind, BezierTrajectory, FootCurve, Samples};
+use ftfof_platform::{
+    BuildOptions, FlagPolicy, ImportOptions, PlatformParams, RobotInfo, TrajectoryType, TrialSpec,
+    build_dataset, import_dataset,
+};
+use ftfof_profile::trajectory_file::TrajectoryFile;
+use ftfof_profile::{ConstraintValues, Profile, random_feasible_bezier};
+use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `ftfof compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Built-in profile name or path to a TOML profile.
+    #[arg(long, default_value = "mst-m3f")]
+    pub profile: String,
+    /// The optimum as a trajectory file (`optimize/selected.trajectory.json`).
+    #[arg(long)]
+    pub trajectory: PathBuf,
+    /// Adhesion plate of the virtual platform: glass, painted, rough or custom.
+    #[arg(long, default_value = "painted")]
+    pub surface: String,
+    /// Lift height of the analytic baselines, m (default: the optimum's apex, a comparable lift).
+    #[arg(long)]
+    pub lift: Option<f64>,
+    /// Seed of the platform and of the random feasible Bezier baseline.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output folder (recordings, table.json, table.csv, table.md).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Overwrite an output folder that already holds recordings.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// One trajectory of the comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareRow {
+    /// "optimal", "polynomial", "cycloid", "random-bezier", …
+    pub trajectory: String,
+    /// Max detachment force, N.
+    pub max_detachment_force_n: f64,
+    /// Max pre-pressure, N.
+    pub max_prepressure_n: f64,
+    /// Max body jitter |a|, m/s².
+    pub max_body_jitter_mps2: Option<f64>,
+    /// Reduction of max F_d against the polynomial baseline, % (positive = lower).
+    pub detachment_reduction_pct: Option<f64>,
+    /// Reduction of max jitter against the polynomial baseline, %.
+    pub jitter_reduction_pct: Option<f64>,
+    /// Whether the trajectory meets the profile's curve constraints.
+    pub meets_profile_constraints: bool,
+    /// The constraints it breaks.
+    pub violated: Vec<String>,
+    /// Platform flags of the run.
+    pub flags: Vec<String>,
+    /// Lift height used (analytic baselines), m.
+    pub lift_height_m: Option<f64>,
+}
+
+/// The paper's Table 2 (MST-M3F, real hardware): polynomial, cycloidal, random Bezier, optimal.
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperRow {
+    /// Trajectory name.
+    pub trajectory: &'static str,
+    /// Max detachment force, N.
+    pub max_detachment_force_n: f64,
+    /// Max pre-pressure, N.
+    pub max_prepressure_n: f64,
+    /// Max body jitter, m/s².
+    pub max_body_jitter_mps2: f64,
+}
+
+/// Everything `compare` found.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareTable {
+    /// Profile name.
+    pub profile: String,
+    /// Surface of the virtual platform.
+    pub surface: String,
+    /// Duration of every trajectory, s.
+    pub duration_s: f64,
+    /// Rows, optimal first.
+    pub rows: Vec<CompareRow>,
+    /// The paper's figures for MST-M3F (measured on real hardware), when the profile is MST-M3F.
+    pub paper: Option<Vec<PaperRow>>,
+    /// How to read the figures.
+    pub note: String,
+}
+
+const PAPER_M3F: [(&str, f64, f64, f64); 4] = [
+    ("polynomial", 7.49, 5.41, 327.27),
+    ("cycloid", 7.24, 5.21, 285.22),
+    ("random-bezier", 6.11, 5.85, 141.30),
+    ("optimal", 5.40, 5.85, 58.41),
+];
+
+fn constraints_of(
+    p: &Profile,
+    s: &Samples,
+    cps: Option<&ftfof_core::ControlPoints>,
+) -> Result<(bool, Vec<String>)> {
+    let mut cv = ConstraintValues::default();
+    p.constraints
+        .evaluate_samples_into(s, cps, &mut cv)
+        .map_err(|e| miette!("{e}"))?;
+    let names: Vec<String> = p
+        .constraints
+        .inequality_names()
+        .into_iter()
+        .chain(p.constraints.equality_names())
+        .collect();
+    let violated: Vec<String> = names
+        .iter()
+        .zip(cv.g.iter().chain(&cv.h))
+        .filter(|(n, v)| {
+            if n.as_str() == "no_bending" {
+                **v != 0.0
+            } else {
+                **v > 0.0
+            }
+        })
+        .map(|(n, _)| n.clone())
+        .collect();
+    Ok((violated.is_empty(), violated))
+}
+
+/// Reads a trajectory file and checks it against the profile.
+pub fn read_trajectory(path: &Path) -> Result<BezierTrajectory> {
+    let text = std::fs::read_to_string(path)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read {}", path.display()))?;
+    let file = TrajectoryFile::from_json(&text).map_err(|e| miette!("{}: {e}", path.display()))?;
+    file.to_trajectory()
+        .map_err(|e| miette!("{}: {e}", path.display()))
+}
+
+/// Runs the comparison and returns the table (also written to `out`).
+pub fn run_compare(
+    p: &Profile,
+    optimum: &BezierTrajectory,
+    a: &CompareArgs,
+) -> Result<CompareTable> {
+    let params = PlatformParams::from_profile(p, &a.surface).map_err(|e| miette!("{e}"))?;
+    let duration = optimum.duration();
+    let fine = optimum.sample(20_001).map_err(|e| miette!("{e}"))?;
+    let lift = a.lift.unwrap_or(fine.max_z() - p.start.z);
+    if !(lift.is_finite() && lift >= 0.0) {
+        return Err(miette!("--lift must be a finite height >= 0 m, got {lift}"));
+    }
+    let mut specs = vec![TrialSpec::bezier(
+        "optimal",
+        optimum.clone(),
+        None,
+        TrajectoryType::FtfofBezier5x3,
+    )];
+    let mut checks = vec![(
+        "optimal".to_string(),
+        constraints_of(
+            p,
+            &optimum.sample(p.samples).map_err(|e| miette!("{e}"))?,
+            Some(optimum.control_points()),
+        )?,
+        None,
+    )];
+    for kind in [
+        BaselineKind::Polynomial,
+        BaselineKind::Cycloid,
+        BaselineKind::LowImpactCycloid,
+        BaselineKind::MitCheetah,
+    ] {
+        let b =
+            Baseline::new(kind, p.start, p.landing, lift, duration).map_err(|e| miette!("{e}"))?;
+        let s = b.sample(p.samples).map_err(|e| miette!("{e}"))?;
+        checks.push((
+            kind.name().to_string(),
+            constraints_of(p, &s, None)?,
+            Some(lift),
+        ));
+        specs.push(TrialSpec::baseline(kind.name(), b));
+    }
+    // The random feasible Bezier baseline: the profile's own timing scaled to the optimum's duration.
+    let mut q = p.clone();
+    let k = duration / p.durations.total();
+    q.durations = ftfof_core::SegmentDurations {
+        detachment_s: p.durations.detachment_s * k,
+        swing_s: p.durations.swing_s * k,
+        adhesion_s: p.durations.adhesion_s * k,
+    };
+    match random_feasible_bezier(&q, a.seed) {
+        Ok(t) => {
+            let tr = q.trajectory(&t.decision).map_err(|e| miette!("{e}"))?;
+            checks.push((
+                "random-bezier".to_string(),
+                constraints_of(
+                    &q,
+                    &tr.sample(q.samples).map_err(|e| miette!("{e}"))?,
+                    Some(tr.control_points()),
+                )?,
+                None,
+            ));
+            specs.push(TrialSpec::bezier(
+                "random-bezier",
+                tr,
+                Some(t.decision),
+                TrajectoryType::RandomBezier,
+            ));
+        }
+        Err(e) => println!("random-bezier: no feasible draw ({e})"),
+    }
+
+    let rec_dir = a.out.join("recordings");
+    if rec_dir.exists() {
+        if !a.force {
+            return Err(miette!(
+                help = "pass --force to redo it",
+                "{} already holds a comparison",
+                rec_dir.display()
+            ));
+        }
+        std::fs::remove_dir_all(&rec_dir)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("cannot clear {}", rec_dir.display()))?;
+    }
+    let pb = progress::bar(specs.len() as u64, "compare", a.quiet);
+    build_dataset(
+        &rec_dir,
+        &specs,
+        &params,
+        &RobotInfo::from_profile(p),
+        BuildOptions {
+            master_seed: a.seed,
+            threads: 2,
+        },
+        &|done, _| pb.set_position(done as u64),
+    )
+    .map_err(|e| miette!("{e}"))?;
+    pb.finish_and_clear();
+    let opts = ImportOptions {
+        skip_bad: false,
+        n_steps: p.samples,
+        jitter_sigma: p.jitter_threshold_sigma,
+        flag_policy: FlagPolicy::KeepAll,
+    };
+    let report = import_dataset(&rec_dir, &opts).map_err(|e| miette!("{e}"))?;
+
+    let mut rows = Vec::new();
+    for (name, (ok, violated), lift) in checks {
+        let t = report
+            .dataset
+            .trials
+            .iter()
+            .find(|t| t.id == name)
+            .ok_or_else(|| {
+                miette!(
+                    "the comparison run of {name} is missing from {}",
+                    rec_dir.display()
+                )
+            })?;
+        rows.push(CompareRow {
+            trajectory: name,
+            max_detachment_force_n: t.features.max_fd_n,
+            max_prepressure_n: t.features.max_fp_n,
+            max_body_jitter_mps2: t.features.max_abs_accel_mps2,
+            detachment_reduction_pct: None,
+            jitter_reduction_pct: None,
+            meets_profile_constraints: ok,
+            violated,
+            flags: t.flags.names().iter().map(|s| s.to_string()).collect(),
+            lift_height_m: lift,
+        });
+    }
+    if let Some(poly) = rows.iter().find(|r| r.trajectory == "polynomial").cloned() {
+        for r in &mut rows {
+            r.detachment_reduction_pct = Some(
+                100.0 * (poly.max_detachment_force_n - r.max_detachment_force_n)
+                    / poly.max_detachment_force_n,
+            );
+            r.jitter_reduction_pct = match (poly.max_body_jitter_mps2, r.max_body_jitter_mps2) {
+                (Some(pj), Some(j)) if pj > 0.0 => Some(100.0 * (pj - j) / pj),
+                _ => None,
+            };
+        }
+    }
+    let paper = (p.name == "MST-M3F").then(|| {
+        PAPER_M3F
+            .iter()
+            .map(|&(t, fd, fp, j)| PaperRow {
+                trajectory: t,
+                max_detachment_force_n: fd,
+                max_prepressure_n: fp,
+                max_body_jitter_mps2: j,
+            })
+            .collect()
+    });
+    let table = CompareTable {
+        profile: p.name.clone(),
+        surface: params.surface.id.clone(),
+        duration_s: duration,
+        rows,
+        paper,
+        note: "ours: the virtual platform (physics-model.md), sensed force and IMU-mode acceleration of one run each; \
+the paper's: MST-M3F on real hardware (force on the platform, jitter from the robot's body IMU while climbing). \
+Reductions are against the polynomial baseline."
+            .into(),
+    };
+    write_json(&a.out.join("table.json"), &table)?;
+    let header: Vec<String> = [
+        "trajectory",
+        "max_fd_N",
+        "max_fp_N",
+        "max_jitter_mps2",
+        "fd_reduction_pct",
+        "jitter_reduction_pct",
+        "meets_constraints",
+        "violated",
+        "flags",
+    ]
+    .map(String::from)
+    .to_vec();
+    let opt = |v: Option<f64>| v.map(num).unwrap_or_default();
+    let csv_rows: Vec<Vec<String>> = table
+        .rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.trajectory.clone(),
+                num(r.max_detachment_force_n),
+                num(r.max_prepressure_n),
+                opt(r.max_body_jitter_mps2),
+                opt(r.detachment_reduction_pct),
+                opt(r.jitter_reduction_pct),
+                r.meets_profile_constraints.to_string(),
+                r.violated.join(" "),
+                r.flags.join(" "),
+            ]
+        })
+        .collect();
+    write_csv(&a.out.join("table.csv"), &header, &csv_rows)?;
+    write_atomic(&a.out.join("table.md"), markdown(&table).as_bytes())?;
+    Ok(table)
+}
+
+/// The table as Markdown (also what the terminal shows).
+pub fn markdown(t: &CompareTable) -> String {
+    let f = |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or_else(|| "-".into());
+    let mut s = format!(
+        "Comparison on the virtual platform ({}, surface {}, T = {} s)\n\n",
+        t.profile, t.surface, t.duration_s
+    );
+    s.push_str("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | F_d vs polynomial | jitter vs polynomial | profile constraints |\n|---|---|---|---|---|---|---|\n");
+    for r in &t.rows {
+        let pct = |v: Option<f64>| {
+            v.map(|x| format!("{:+.0} %", -x))
+                .unwrap_or_else(|| "-".into())
+        };
+        let cons = if r.meets_profile_constraints {
+            "met".to_string()
+        } else {
+            format!("violated: {}", r.violated.join(", "))
+        };
+        s.push_str(&format!(
+            "| {} | {:.2} | {:.2} | {} | {} | {} | {} |\n",
+            r.trajectory,
+            r.max_detachment_force_n,
+            r.max_prepressure_n,
+            f(r.max_body_jitter_mps2, 1),
+            pct(r.detachment_reduction_pct),
+            pct(r.jitter_reduction_pct),
+            cons
+        ));
+    }
+    if let Some(paper) = &t.paper {
+        s.push_str("\nThe paper's Table 2 (MST-M3F, real hardware):\n\n| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) |\n|---|---|---|---|\n");
+        for r in paper {
+            s.push_str(&format!(
+                "| {} | {:.2} | {:.2} | {:.2} |\n",
+                r.trajectory, r.max_detachment_force_n, r.max_prepressure_n, r.max_body_jitter_mps2
+            ));
+        }
+    }
+    s.push_str(&format!("\n{}\n", t.note));
+    s
+}
+
+/// `ftfof compare`.
+pub fn compare(a: CompareArgs) -> Result<()> {
+    let p = load_profile(&a.profile)?;
+    let optimum = read_trajectory(&a.trajectory)?;
+    let table = run_compare(&p, &optimum, &a)?;
+    print!("{}", markdown(&table));
+    let unfit: Vec<&str> = table
+        .rows
+        .iter()
+        .filter(|r| !r.meets_profile_constraints && r.trajectory != "optimal")
+        .map(|r| r.trajectory.as_str())
+        .collect();
+    if !unfit.is_empty() {
+        println!(
+            "baselines that cannot satisfy {}'s constraints: {}",
+            p.name,
+            unfit.join(", ")
+        );
+    }
+    println!("wrote {}", a.out.join("table.json").display());
+    Ok(())
+}
