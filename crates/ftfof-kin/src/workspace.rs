@@ -32,10 +32,17 @@
 //!    scaled by h (for the narrow feasible cones along that boundary): moves that would leave the box stop
 //!    at the limit, the best neighbour that stays feasible and improves the objective is
 //!    taken, and all h_i (initially one grid step) are halved when none does, down to
-//!    `step_tol_rad` (default 1e-9 rad). The best result over the starts is reported.
+//!    `step_tol_rad` (default 1e-9 rad).
+//! 3. A projected-gradient polish of each result (central finite-difference gradients, the
+//!    objective's gradient projected onto the tangent of z − x = 0 where that constraint is
+//!    active, backtracking steps restored onto z ≤ x, joints kept in the box, only feasible
+//!    improvements accepted), which converges along the constraint boundary where a pattern
+//!    search stalls. The best result over the starts is reported.
 //!
 //! The refinement is local, so the result is the best of the local maxima near the best grid
 //! points; a narrow global peak between grid points could be missed (raise the grid size).
+//! The velocity objectives are not differentiable where a Jacobian entry crosses zero; there
+//! the polish may stop early and the pattern-search result stands.
 
 use crate::error::KinError;
 use crate::model::LegModel;
@@ -297,6 +304,7 @@ pub fn foot_limits(
         let mut top: Option<(f64, Vec<f64>)> = None;
         for (v0, q0) in list {
             let (v, qr) = refine(&mut ev, k, q0.clone(), *v0, &steps, opts.step_tol_rad)?;
+            let (v, qr) = polish(&mut ev, k, qr, v)?;
             if top.as_ref().is_none_or(|(b, _)| v > *b) {
                 top = Some((v, qr));
             }
@@ -353,7 +361,7 @@ pub fn foot_limits(
         evaluations: ev.count,
         step_tol_rad: opts.step_tol_rad,
         method: format!(
-            "uniform joint grid {g}^{n} = {total} points (limits included), then pattern search (full 3^n stencil + 16 seeded random directions) from the best {starts} feasible grid points per objective, steps halved from one grid step down to {:.0e} rad; feasible set = joint box with z <= x in the trajectory frame; y unconstrained",
+            "uniform joint grid {g}^{n} = {total} points (limits included), then pattern search (full 3^n stencil + 16 seeded random directions) from the best {starts} feasible grid points per objective, steps halved from one grid step down to {:.0e} rad, then a projected-gradient polish; feasible set = joint box with z <= x in the trajectory frame; y unconstrained",
             opts.step_tol_rad
         ),
     })
@@ -429,6 +437,99 @@ fn refine(
                     *s *= 0.5;
                 }
             }
+        }
+    }
+    Ok((value, q))
+}
+
+/// Value of objective `k` and of the constraint g = z − x at `q`.
+fn f_and_g(ev: &mut Evaluator<'_>, k: usize, q: &[f64]) -> Result<(f64, f64), KinError> {
+    let e = ev.eval(q)?;
+    Ok((e.values[k], e.foot.z - e.foot.x))
+}
+
+/// Projected-gradient polish of a pattern-search result: central finite-difference gradients
+/// of the objective and of g = z − x, the objective's gradient projected onto the tangent of
+/// g when g is active and the gradient points out of the feasible set, a backtracking step
+/// restored onto g ≤ 0 by Newton steps along ∇g, joints kept in the box. Only feasible
+/// improvements are accepted, so the result is never worse than the input.
+fn polish(
+    ev: &mut Evaluator<'_>,
+    k: usize,
+    mut q: Vec<f64>,
+    mut value: f64,
+) -> Result<(f64, Vec<f64>), KinError> {
+    let joints = ev.leg.joints();
+    let n = q.len();
+    let h = 1e-7;
+    let mut alpha = 1e-2;
+    let clamp = |q: &mut [f64]| {
+        for (v, j) in q.iter_mut().zip(joints) {
+            *v = v.clamp(j.lower, j.upper);
+        }
+    };
+    for _ in 0..200 {
+        let (_, g0) = f_and_g(ev, k, &q)?;
+        let mut gf = vec![0.0; n];
+        let mut gg = vec![0.0; n];
+        for i in 0..n {
+            let lo = (q[i] - h).max(joints[i].lower);
+            let hi = (q[i] + h).min(joints[i].upper);
+            if hi <= lo {
+                continue;
+            }
+            let mut a = q.clone();
+            a[i] = lo;
+            let mut b = q.clone();
+            b[i] = hi;
+            let (fa, ga) = f_and_g(ev, k, &a)?;
+            let (fb, gb) = f_and_g(ev, k, &b)?;
+            gf[i] = (fb - fa) / (hi - lo);
+            gg[i] = (gb - ga) / (hi - lo);
+        }
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let gg2 = dot(&gg, &gg);
+        let mut d = gf.clone();
+        if g0 > -1e-9 && gg2 > 0.0 && dot(&gf, &gg) > 0.0 {
+            let c = dot(&gf, &gg) / gg2;
+            for (di, gi) in d.iter_mut().zip(&gg) {
+                *di -= c * gi;
+            }
+        }
+        for i in 0..n {
+            if (q[i] <= joints[i].lower && d[i] < 0.0) || (q[i] >= joints[i].upper && d[i] > 0.0) {
+                d[i] = 0.0;
+            }
+        }
+        let dn = dot(&d, &d).sqrt();
+        if dn.is_nan() || dn <= 1e-14 {
+            break;
+        }
+        let mut accepted = false;
+        while alpha > 1e-12 {
+            let mut c: Vec<f64> = q.iter().zip(&d).map(|(a, b)| a + alpha * b / dn).collect();
+            clamp(&mut c);
+            let (mut fc, mut gc) = f_and_g(ev, k, &c)?;
+            let mut tries = 0;
+            while gc > 0.0 && gg2 > 0.0 && tries < 4 {
+                for (ci, gi) in c.iter_mut().zip(&gg) {
+                    *ci -= (gc + 1e-15) / gg2 * gi;
+                }
+                clamp(&mut c);
+                (fc, gc) = f_and_g(ev, k, &c)?;
+                tries += 1;
+            }
+            if gc <= 0.0 && fc > value {
+                q = c;
+                value = fc;
+                alpha *= 2.0;
+                accepted = true;
+                break;
+            }
+            alpha *= 0.5;
+        }
+        if !accepted {
+            break;
         }
     }
     Ok((value, q))

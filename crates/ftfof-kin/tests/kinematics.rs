@@ -385,6 +385,18 @@ fn limits_of_the_illustrative_leg() {
         "{}",
         r.position_x.raw
     );
+    // P_pl,z analytically: with yaw 0 the constraint z <= x reads w <= u + 0.091 for the planar
+    // reach (u, w) of the two pitch links (radius <= 0.165 m); the maximum is where that line
+    // meets the full-stretch circle (knee at its 0 rad limit).
+    let (rr, c) = (0.165f64, 0.091f64);
+    let u = (-c + (2.0 * rr * rr - c * c).sqrt()) / 2.0;
+    let w_max = u + c;
+    assert!(
+        (r.position_z.raw - (w_max + 0.055)).abs() < 1e-7,
+        "{} vs {}",
+        r.position_z.raw,
+        w_max + 0.055
+    );
     // No random feasible configuration beats the reported maxima.
     let mut rng = Rng(99);
     for _ in 0..20_000 {
