@@ -16,6 +16,8 @@
 //!
 //! Units: SI and radians; positions in m, rates in rad/s or m/s.
 
+#![deny(missing_docs)]
+
 pub mod chain;
 pub mod error;
 pub mod illustrative;
