@@ -129,6 +129,57 @@ pub struct SerialChain {
     origins: Vec<Frame>,
     axes: Vec<Unit<Vector3<f64>>>,
     tool: Frame,
+    /// The same geometry as plain row-major arrays for the hot loop.
+    fast: Vec<FastJoint>,
+    fast_tool: ([f64; 9], [f64; 3]),
+}
+
+/// One joint's origin (rotation, translation) and unit axis as plain arrays.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FastJoint {
+    rotation: [f64; 9],
+    translation: [f64; 3],
+    axis: [f64; 3],
+}
+
+fn m3(m: &Matrix3<f64>) -> [f64; 9] {
+    std::array::from_fn(|k| m[(k / 3, k % 3)])
+}
+
+#[inline]
+fn mat_mul(a: &[f64; 9], b: &[f64; 9]) -> [f64; 9] {
+    std::array::from_fn(|k| {
+        let (i, j) = (k / 3, k % 3);
+        a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j]
+    })
+}
+
+#[inline]
+fn mat_vec(a: &[f64; 9], v: &[f64; 3]) -> [f64; 3] {
+    [
+        a[0] * v[0] + a[1] * v[1] + a[2] * v[2],
+        a[3] * v[0] + a[4] * v[1] + a[5] * v[2],
+        a[6] * v[0] + a[7] * v[1] + a[8] * v[2],
+    ]
+}
+
+/// Rodrigues: rotation by `angle` about the unit `k`.
+#[inline]
+fn axis_angle(k: &[f64; 3], angle: f64) -> [f64; 9] {
+    let (s, c) = angle.sin_cos();
+    let v = 1.0 - c;
+    let [x, y, z] = *k;
+    [
+        c + v * x * x,
+        v * x * y - s * z,
+        v * x * z + s * y,
+        v * x * y + s * z,
+        c + v * y * y,
+        v * y * z - s * x,
+        v * x * z - s * y,
+        v * y * z + s * x,
+        c + v * z * z,
+    ]
 }
 
 /// Per-joint position and rate overrides (e.g. from a profile over a URDF's `<limit>`).
@@ -200,11 +251,26 @@ impl SerialChain {
                 });
             }
         }
+        let fast = origins
+            .iter()
+            .zip(&units)
+            .map(|(o, a)| FastJoint {
+                rotation: m3(&o.rotation),
+                translation: [o.translation.x, o.translation.y, o.translation.z],
+                axis: [a.x, a.y, a.z],
+            })
+            .collect();
+        let fast_tool = (
+            m3(&tool.rotation),
+            [tool.translation.x, tool.translation.y, tool.translation.z],
+        );
         Ok(SerialChain {
             joints,
             origins,
             axes: units,
             tool,
+            fast,
+            fast_tool,
         })
     }
 
@@ -323,23 +389,29 @@ impl SerialChain {
 
     /// Joint frames along the chain: writes per joint its world axis to `buf[i]` and its
     /// origin to `buf[n + i]`, and returns the foot point.
-    #[allow(clippy::needless_range_loop)] // parallel arrays indexed by joint
     fn frames_into(&self, q: &[f64], buf: &mut Vec<Vector3<f64>>) -> Vector3<f64> {
         let n = self.joints.len();
         buf.clear();
         buf.resize(2 * n, Vector3::zeros());
-        let mut t = Frame::identity();
-        for i in 0..n {
-            t = t.compose(&self.origins[i]);
-            buf[i] = t.rotation * self.axes[i].into_inner();
-            buf[n + i] = t.translation;
-            let motion = match self.joints[i].kind {
-                JointKind::Revolute => Frame::rotation_about(&self.axes[i], q[i]),
-                JointKind::Prismatic => Frame::translation(self.axes[i].into_inner() * q[i]),
-            };
-            t = t.compose(&motion);
+        let mut r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let mut t = [0.0; 3];
+        for (i, ((fj, joint), qi)) in self.fast.iter().zip(&self.joints).zip(q).enumerate() {
+            let dt = mat_vec(&r, &fj.translation);
+            t = [t[0] + dt[0], t[1] + dt[1], t[2] + dt[2]];
+            r = mat_mul(&r, &fj.rotation);
+            buf[i] = Vector3::from(mat_vec(&r, &fj.axis));
+            buf[n + i] = Vector3::from(t);
+            match joint.kind {
+                JointKind::Revolute => r = mat_mul(&r, &axis_angle(&fj.axis, *qi)),
+                JointKind::Prismatic => {
+                    let a = fj.axis.map(|c| c * qi);
+                    let d = mat_vec(&r, &a);
+                    t = [t[0] + d[0], t[1] + d[1], t[2] + d[2]];
+                }
+            }
         }
-        t.compose(&self.tool).translation
+        let d = mat_vec(&r, &self.fast_tool.1);
+        Vector3::new(t[0] + d[0], t[1] + d[1], t[2] + d[2])
     }
 
     /// Joint axes, joint origins (world) and the foot point.
