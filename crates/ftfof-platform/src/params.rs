@@ -326,7 +326,7 @@ impl PlatformParams {
             body: BodyParams::default(),
             sensor: SensorParams::default(),
             preload_n: 5.0,
-            dwell_s: 0.3,
+            dwell_s: 0.2,
             switch_height_m: 0.002,
             module_latency_s: 0.03,
             module_speed_mps: 1.0,

@@ -208,7 +208,7 @@ pub fn trial_seed(master: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Standard normal deviates by Box–Muller, both of each pair used (the stream is a fixed
+/// Standard normal deviates (polar Box–Muller), both of each pair used (the stream is a fixed
 /// function of the seed).
 struct Normal {
     spare: Option<f64>,
@@ -223,12 +223,17 @@ impl Normal {
         if let Some(v) = self.spare.take() {
             return v;
         }
-        let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-        let u2: f64 = rng.random::<f64>();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (2.0 * PI * u2).sin_cos();
-        self.spare = Some(r * s);
-        r * c
+        // Marsaglia's polar form of Box–Muller: no trigonometric call.
+        loop {
+            let u = 2.0 * rng.random::<f64>() - 1.0;
+            let v = 2.0 * rng.random::<f64>() - 1.0;
+            let s = u * u + v * v;
+            if s > 0.0 && s < 1.0 {
+                let f = (-2.0 * s.ln() / s).sqrt();
+                self.spare = Some(v * f);
+                return u * f;
+            }
+        }
     }
 }
 
@@ -418,6 +423,9 @@ impl Peel<'_> {
         0.5 * (lo + hi)
     }
 }
+
+/// Height above the plate top at which the landing dynamics start, m.
+const LANDING_APPROACH_M: f64 = 0.005;
 
 /// First-order low-pass coefficient for a corner `hz` at step `dt`.
 fn lowpass_alpha(hz: f64, dt: f64) -> f64 {
@@ -660,6 +668,38 @@ pub fn simulate(
     let h = dt / sub as f64;
     let imu_alpha = lowpass_alpha(p.sensor.imu_lowpass_hz, h);
     let body_force = |f: f64, az: f64| f - p.body.inertial_fraction * m_leg * az;
+    // One sub-step of the IMU mode (semi-implicit Euler) and its low-pass, on [x, v, a_lp]:
+    // one-way coupling from the foot force (**modelling choice**), calibrated m_eff and f_n
+    // (**modelling choice**).
+    let imu_substep = |st: &mut [f64; 3], fb: f64| {
+        let acc = (fb - c_b * st[1] - k_b * st[0]) / m_b;
+        st[1] += acc * h;
+        st[0] += st[1] * h;
+        st[2] += imu_alpha * (acc - st[2]);
+    };
+    // Between samples whose force is known (all but the landing), the input is linear in time
+    // and the sub-stepped IMU mode is an affine map of its state and the two end inputs:
+    // s' = M s + g0 u0 + g1 u1. Built once by running the same sub-steps on basis inputs, it
+    // replaces the sub-steps there (same result up to rounding).
+    let run_interval = |mut st: [f64; 3], u0: f64, u1: f64| {
+        for j in 1..=sub {
+            let tau = j as f64 / sub as f64;
+            imu_substep(&mut st, u0 + tau * (u1 - u0));
+        }
+        st
+    };
+    let cols = [
+        run_interval([1.0, 0.0, 0.0], 0.0, 0.0),
+        run_interval([0.0, 1.0, 0.0], 0.0, 0.0),
+        run_interval([0.0, 0.0, 1.0], 0.0, 0.0),
+    ];
+    let g0 = run_interval([0.0; 3], 1.0, 0.0);
+    let g1 = run_interval([0.0; 3], 0.0, 1.0);
+    let imu_map = |st: [f64; 3], u0: f64, u1: f64| -> [f64; 3] {
+        std::array::from_fn(|r| {
+            cols[0][r] * st[0] + cols[1][r] * st[1] + cols[2][r] * st[2] + g0[r] * u0 + g1[r] * u1
+        })
+    };
 
     // Initial state: the pre-pressure applied, quasi-static.
     let z_init = kin[0].position.z;
@@ -671,9 +711,7 @@ pub fn simulate(
     front[0] = a;
     // The IMU mode starts in equilibrium with the initial pre-pressure (physics-model.md §3.7).
     let f_body0 = body_force(fz[0], kin[0].acceleration.z);
-    let mut xb = f_body0 / k_b;
-    let mut vb = 0.0;
-    let mut a_lp = 0.0;
+    let mut imu_state = [f_body0 / k_b, 0.0, 0.0];
 
     for i in 1..len {
         let t = t_s[i];
@@ -752,17 +790,34 @@ pub fn simulate(
             if z < delta_off + 1e-4 {
                 flags.foot_low_when_plate_arrived = true;
             }
-            // Start on the servo's quasi-static tracking error (no spurious transient).
+        }
+        // The landing dynamics start once the plate is ready and the commanded foot comes within
+        // a few millimetres of the plate top (before that the foot is in the air and exerts no
+        // force), on the servo's quasi-static tracking error so that no spurious transient
+        // appears.
+        if leg.is_none()
+            && plate_ready_idx.is_some()
+            && kin[i - 1].position.z.min(z) < delta_off + LANDING_APPROACH_M
+        {
             let zs = kin[i - 1].position.z - m_leg * kin[i - 1].acceleration.z / k_s;
             leg = Some((zs, kin[i - 1].velocity.z));
         }
 
         // Sub-steps over (t_{i−1}, t_i]: landing dynamics (phase D) and the IMU mode.
         let prev = &kin[i - 1];
+        let Some((ref mut zl, ref mut vl)) = leg else {
+            imu_state = imu_map(
+                imu_state,
+                body_force(fz[i - 1], prev.acceleration.z),
+                body_force(fz[i], st.acceleration.z),
+            );
+            accel_true[i] = imu_state[2];
+            continue;
+        };
         for j in 1..=sub {
             let tau = j as f64 / sub as f64;
             let az_cmd = prev.acceleration.z + tau * (st.acceleration.z - prev.acceleration.z);
-            let f_sub = if let Some((ref mut zl, ref mut vl)) = leg {
+            let f_sub = {
                 let (zc, vzc) = hermite(
                     prev.position.z,
                     prev.velocity.z,
@@ -801,19 +856,11 @@ pub fn simulate(
                     };
                 }
                 -fc
-            } else {
-                fz[i - 1] + tau * (fz[i] - fz[i - 1])
             };
-            // IMU mode: one-way coupling from the foot force (**modelling choice**), calibrated
-            // m_eff and f_n (**modelling choice**).
-            let fb = body_force(f_sub, az_cmd);
-            let acc = (fb - c_b * vb - k_b * xb) / m_b;
-            vb += acc * h;
-            xb += vb * h;
-            a_lp += imu_alpha * (acc - a_lp);
+            imu_substep(&mut imu_state, body_force(f_sub, az_cmd));
         }
-        accel_true[i] = a_lp;
-        if leg.is_some() && -fz[i] > diag.max_fp_true_n {
+        accel_true[i] = imu_state[2];
+        if -fz[i] > diag.max_fp_true_n {
             diag.max_fp_true_n = -fz[i];
         }
     }
