@@ -523,3 +523,111 @@ fn joint_changes_the_rates_do_not_explain_are_reported() {
     assert!(matches!(e.source, KinError::BranchJump { .. }), "{e:?}");
     assert!(e.to_string().contains("at t = 0.001000 s"), "{e}");
 }
+
+#[test]
+fn prismatic_and_tilted_joints_match_finite_differences() {
+    use ftfof_kin::{DhRow, JointKind};
+    let link = |name: &str, kind, xyz, rpy, axis: [f64; 3]| LinkRow {
+        name: name.into(),
+        kind,
+        xyz,
+        rpy,
+        axis,
+        lower: -1.0,
+        upper: 1.0,
+        vmax: 2.0,
+    };
+    let chain = SerialChain::from_links(
+        &[
+            link(
+                "a",
+                JointKind::Revolute,
+                [0.0; 3],
+                [0.1, -0.2, 0.3],
+                [0.0, 0.0, 1.0],
+            ),
+            link(
+                "b",
+                JointKind::Prismatic,
+                [0.05, 0.01, 0.0],
+                [0.4, 0.0, -0.1],
+                [1.0, 1.0, 0.0],
+            ),
+            link(
+                "c",
+                JointKind::Revolute,
+                [0.02, 0.0, 0.03],
+                [0.0, 0.5, 0.0],
+                [0.0, 1.0, 0.2],
+            ),
+        ],
+        [0.08, 0.0, -0.01],
+    )
+    .unwrap();
+    let dh = SerialChain::from_dh(&[
+        DhRow {
+            name: "slide".into(),
+            kind: JointKind::Prismatic,
+            a: 0.03,
+            alpha: 0.7,
+            d: 0.02,
+            offset: 0.01,
+            lower: -0.1,
+            upper: 0.1,
+            vmax: 0.5,
+        },
+        DhRow {
+            name: "turn".into(),
+            kind: JointKind::Revolute,
+            a: 0.1,
+            alpha: -0.4,
+            d: 0.01,
+            offset: 0.3,
+            lower: -2.0,
+            upper: 2.0,
+            vmax: 3.0,
+        },
+    ])
+    .unwrap();
+    // Standard DH by hand: p = (a1, 0, q1 + d1 + offset1) + Rx(α1)·(a2 cos θ, a2 sin θ, d2).
+    for (q1, q2) in [(0.05f64, 0.4f64), (-0.07, -1.3)] {
+        let th = q2 + 0.3;
+        let v = [0.1 * th.cos(), 0.1 * th.sin(), 0.01];
+        let (ca, sa) = (0.7f64.cos(), 0.7f64.sin());
+        let want = Vector3::new(
+            0.03 + v[0],
+            v[1] * ca - v[2] * sa,
+            q1 + 0.02 + 0.01 + v[1] * sa + v[2] * ca,
+        );
+        assert!((dh.forward(&[q1, q2]).unwrap() - want).amax() < 1e-15);
+    }
+    let mut rng = Rng(5);
+    for leg in [chain, dh] {
+        let n = leg.dof();
+        for _ in 0..100 {
+            let q = rng.in_box(&leg);
+            let qd: Vec<f64> = (0..n).map(|_| 2.0 * rng.next() - 1.0).collect();
+            let k = leg.kinematics(&q).unwrap();
+            let h = 1e-6;
+            for i in 0..n {
+                let mut qp = q.clone();
+                let mut qm = q.clone();
+                qp[i] += h;
+                qm[i] -= h;
+                let fd = (leg.forward(&qp).unwrap() - leg.forward(&qm).unwrap()) / (2.0 * h);
+                assert!((fd - k.jacobian.column(i)).amax() < 1e-9);
+            }
+            let qp: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + h * b).collect();
+            let qm: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a - h * b).collect();
+            let fd = (leg.kinematics(&qp).unwrap().jacobian
+                - leg.kinematics(&qm).unwrap().jacobian)
+                / (2.0 * h)
+                * nalgebra::DVector::from_column_slice(&qd);
+            let an = leg.jacobian_dot_times_rate(&q, &qd).unwrap();
+            assert!(
+                (Vector3::new(fd[0], fd[1], fd[2]) - an).amax() < 1e-7,
+                "{fd} vs {an}"
+            );
+        }
+    }
+}
