@@ -733,6 +733,19 @@ pub fn curve_of(meta: &Meta) -> Result<Option<Box<dyn FootCurve + Send + Sync>>,
                 .map_err(|e| e.to_string())?,
         )))
     };
+    if let Some([t1, t2, t3]) = tr.segment_end_times_s {
+        if !(t1 > 0.0 && t2 > t1 && t3 > t2 && t1.is_finite() && t3.is_finite()) {
+            return Err(format!(
+                "trajectory.segment_end_times_s [{t1}, {t2}, {t3}] must increase strictly from > 0"
+            ));
+        }
+        if (t3 - tr.duration_s).abs() > 1e-9 * tr.duration_s.max(1.0) {
+            return Err(format!(
+                "trajectory.segment_end_times_s ends at {t3} s but trajectory.duration_s is {} s",
+                tr.duration_s
+            ));
+        }
+    }
     match tr.kind {
         TrajectoryType::FtfofBezier5x3 | TrajectoryType::RandomBezier => {
             let cps = tr
@@ -787,6 +800,40 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
     }
     let meta = &rec.meta;
     let f = &rec.force;
+    let n = f.t_s.len();
+    if n < 2
+        || [
+            f.fx_n.len(),
+            f.fy_n.len(),
+            f.fz_n.len(),
+            f.module_pos_m.len(),
+        ]
+        .iter()
+        .any(|l| *l != n)
+        || f.photo_switch.len() != n
+    {
+        return Err(format!(
+            "force table: {n} time samples and columns of other lengths (or fewer than 2 rows)"
+        ));
+    }
+    let nt = rec.traj.t_s.len();
+    if nt < 2 || rec.traj.x_cmd_m.len() != nt || rec.traj.z_cmd_m.len() != nt {
+        return Err(format!(
+            "trajectory table: {nt} time samples and columns of other lengths (or fewer than 2 rows)"
+        ));
+    }
+    if let Some(imu) = &rec.imu
+        && imu.accel_mps2.iter().any(|c| c.len() != imu.t_s.len())
+    {
+        return Err("imu table: columns of different lengths".into());
+    }
+    let all_finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !(all_finite(&f.t_s) && all_finite(&f.fz_n) && all_finite(&rec.traj.t_s))
+        || f.t_s.windows(2).any(|w| w[1] <= w[0])
+        || rec.traj.t_s.windows(2).any(|w| w[1] <= w[0])
+    {
+        return Err("time or force values are not finite, or time does not increase".into());
+    }
     let tare = meta.sensor.tare_n[2];
     let fzc: Vec<f64> = f.fz_n.iter().map(|v| v - tare).collect();
     let i_sw = f
@@ -883,6 +930,13 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
             (pos, vel)
         }
     };
+    if !position
+        .iter()
+        .chain(&velocity)
+        .all(|p| p[0].is_finite() && p[1].is_finite())
+    {
+        return Err("the trajectory is not finite on the model grid".into());
+    }
     let mut h = 0;
     let mut fd = Vec::with_capacity(n_steps);
     let mut fp = Vec::with_capacity(n_steps);

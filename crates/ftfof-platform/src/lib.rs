@@ -20,6 +20,8 @@
 //! * [`dataset`]: the in-memory [`Dataset`] handed to model training.
 //! * [`acquire`]: building a data set from many trajectories in parallel, deterministically.
 
+#![deny(missing_docs)]
+
 pub mod acquire;
 pub mod dataset;
 pub mod error;

@@ -151,6 +151,7 @@ pub struct TrajectoryMeta {
     /// Duration T, s.
     pub duration_s: f64,
     /// Family parameters (e.g. `lift_height_m`).
+    #[serde(default)]
     pub params: BTreeMap<String, f64>,
 }
 
@@ -272,7 +273,8 @@ pub struct Meta {
     pub environment: Option<EnvironmentMeta>,
     /// Pad cycle index.
     pub pad_cycle_index: Option<u64>,
-    /// Events.
+    /// Events (all optional; the photo switch and module position are read from `force.csv`).
+    #[serde(default)]
     pub events: EventsMeta,
     /// Simulator ground truth (virtual only).
     pub simulator: Option<SimulatorMeta>,

@@ -424,6 +424,9 @@ impl Peel<'_> {
     }
 }
 
+/// Largest number of samples of one trial (10 minutes at 1 kHz).
+pub const MAX_SAMPLES: usize = 600_000;
+
 /// Height above the plate top at which the landing dynamics start, m.
 const LANDING_APPROACH_M: f64 = 0.005;
 
@@ -549,6 +552,11 @@ pub fn simulate(
     if n < 10 {
         return Err(PlatformError::Trajectory(format!(
             "duration {duration} s gives only {n} samples at {fs} Hz (need at least 10)"
+        )));
+    }
+    if n > MAX_SAMPLES {
+        return Err(PlatformError::Trajectory(format!(
+            "duration {duration} s gives {n} samples at {fs} Hz; at most {MAX_SAMPLES} are simulated"
         )));
     }
     let fs_eff = n as f64 / duration;

@@ -379,3 +379,45 @@ fn flagged_trials_are_excluded_and_listed_by_default() {
     let e = import_dataset(d.path(), &opts(&q)).unwrap_err();
     assert!(e.to_string().contains("photo switch never fires"), "{e}");
 }
+
+#[test]
+fn a_real_recording_with_a_custom_trajectory_imports() {
+    // A lab's own recording: source real, no simulator section, a custom trajectory known only
+    // through traj.csv, no IMU, no plate-ready event (read from the module position).
+    let p = profile();
+    let (_d, t) = one_trial();
+    let virt = read_recording(&t).unwrap();
+    let reference = derive(&virt, p.samples, p.jitter_threshold_sigma).unwrap();
+    edit(&t.join("meta.json"), |s| {
+        let mut m: serde_json::Value = serde_json::from_str(&s).unwrap();
+        m["source"] = "real".into();
+        m["simulator"] = serde_json::Value::Null;
+        m["imu"] = serde_json::Value::Null;
+        m["trajectory"]["type"] = "custom".into();
+        m["trajectory"]["params"] = serde_json::json!({});
+        m.as_object_mut().unwrap().remove("events");
+        serde_json::to_string_pretty(&m).unwrap()
+    });
+    std::fs::remove_file(t.join("imu.csv")).unwrap();
+    let rec = read_recording(&t).unwrap();
+    assert!(rec.imu.is_none() && rec.meta.simulator.is_none());
+    let d = derive(&rec, p.samples, p.jitter_threshold_sigma).unwrap();
+    assert_eq!(d.source, ftfof_platform::Source::Real);
+    assert!(d.features.max_abs_accel_mps2.is_none());
+    // The force series do not depend on how the trajectory was described.
+    assert_eq!(d.fd_n, reference.fd_n);
+    assert_eq!(d.features.max_fd_n, reference.features.max_fd_n);
+    assert_eq!(d.features.max_fp_n, reference.features.max_fp_n);
+    // The plate-ready time found from the module position is within one sample of the event.
+    assert!((d.features.t_plate_ready_s - reference.features.t_plate_ready_s).abs() <= 1.001e-3);
+    // Positions from traj.csv (1 nm resolution, linear interpolation) and central-difference
+    // velocities match the analytic curve closely.
+    for k in 0..p.samples {
+        for c in 0..2 {
+            assert!((d.position_m[k][c] - reference.position_m[k][c]).abs() < 1e-5);
+            assert!((d.velocity_mps[k][c] - reference.velocity_mps[k][c]).abs() < 0.02);
+        }
+    }
+    let r = import_dataset(&t, &opts(&p)).unwrap();
+    assert_eq!(r.dataset.len(), 1);
+}
