@@ -415,3 +415,35 @@ fn profile_platform_table_overrides_and_rejects_unknown_keys() {
         .to_string();
     assert!(e.contains("k_leg_npm"), "{e}");
 }
+
+/// Heavy: 1000 climbable MST-M3F trajectories on every surface preset all detach, and the
+/// percentiles of max F_d stay in the §3.10 training range. `cargo test -- --ignored`.
+#[test]
+#[ignore]
+fn a_1000_sample_climbable_set_detaches_on_every_surface() {
+    let p = m3f(1.0);
+    let set = ftfof_profile::sample_climbable(&p, 1000, 5, 2_000_000).unwrap();
+    for surface in ["glass", "painted", "rough"] {
+        let params = PlatformParams::from_profile(&p, surface).unwrap();
+        let mut fd = Vec::new();
+        for (i, t) in set.trajectories.iter().enumerate() {
+            let tr = p.trajectory(&t.decision).unwrap();
+            let s = simulate(&tr, &params, ftfof_platform::trial_seed(5, i as u64)).unwrap();
+            assert!(
+                !s.flags.no_complete_detachment && !s.flags.photo_switch_not_fired,
+                "{surface}: trajectory {i} did not detach ({:?})",
+                s.flags.names()
+            );
+            fd.push(s.diagnostics.max_fd_true_n);
+        }
+        fd.sort_by(f64::total_cmp);
+        let q = |f: f64| fd[((fd.len() - 1) as f64 * f) as usize];
+        println!(
+            "{surface}: max F_d 10/50/90 % = {:.2} / {:.2} / {:.2} N",
+            q(0.1),
+            q(0.5),
+            q(0.9)
+        );
+        assert!(q(0.1) > 0.3 && q(0.9) < 20.0);
+    }
+}
