@@ -1026,15 +1026,27 @@ pub struct ImportReport {
 }
 
 /// Why a data set was not imported.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ImportError {
     /// The folder cannot be read or holds no trial.
+    #[error("{0}")]
     Folder(String),
     /// The manifest is unreadable or does not match the folder.
+    #[error("the data set's manifest does not match its files:\n{}", list(.0))]
     Manifest(Vec<Problem>),
     /// Some trials are bad and `skip_bad` was not given.
+    #[error(
+        "{} trial(s) have problems; the data set is refused (skip bad trials to import the others):\n{}",
+        .0.len(),
+        list(&.0.iter().flat_map(|s| s.problems.iter().cloned()).collect::<Vec<_>>())
+    )]
     Refused(Vec<SkippedTrial>),
     /// No trial is left to make a data set.
+    #[error(
+        "no usable trial: {} skipped as bad, {} excluded by flags",
+        skipped.len(),
+        excluded_flagged.len()
+    )]
     Empty {
         /// Trials skipped as bad.
         skipped: Vec<SkippedTrial>,
@@ -1043,44 +1055,9 @@ pub enum ImportError {
     },
 }
 
-impl fmt::Display for ImportError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ImportError::Folder(m) => write!(f, "{m}"),
-            ImportError::Manifest(ps) => {
-                writeln!(f, "the data set's manifest does not match its files:")?;
-                for p in ps {
-                    writeln!(f, "  {p}")?;
-                }
-                Ok(())
-            }
-            ImportError::Refused(bad) => {
-                writeln!(
-                    f,
-                    "{} trial(s) have problems; the data set is refused (pass skip-bad to import the others):",
-                    bad.len()
-                )?;
-                for s in bad {
-                    for p in &s.problems {
-                        writeln!(f, "  {p}")?;
-                    }
-                }
-                Ok(())
-            }
-            ImportError::Empty {
-                skipped,
-                excluded_flagged,
-            } => write!(
-                f,
-                "no usable trial: {} skipped as bad, {} excluded by flags",
-                skipped.len(),
-                excluded_flagged.len()
-            ),
-        }
-    }
+fn list(ps: &[Problem]) -> String {
+    ps.iter().map(|p| format!("  {p}\n")).collect()
 }
-
-impl std::error::Error for ImportError {}
 
 /// Lists the trial folders of a data set: from `manifest.json` when present (checking every
 /// content hash), otherwise every sub-folder holding a `meta.json`, in name order.
