@@ -1,7 +1,7 @@
 //! The subcommands.
 
 use crate::diagnostics::ProfileDiagnostic;
-use crate::output::{num, write_atomic, write_csv, write_json};
+use crate::output::{num, write_csv, write_json};
 use clap::Args;
 use ftfof_core::objectives::{adhesion_path_length, bending, mean_lift_height};
 use ftfof_core::{
@@ -17,7 +17,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The paper's published optima (mm), for the built-in profiles.
-fn paper_optimum(profile: &Profile) -> Option<[f64; N_DECISION]> {
+pub(crate) fn paper_optimum(profile: &Profile) -> Option<[f64; N_DECISION]> {
     match &profile.origin {
         ProfileOrigin::Builtin(n) if n == "mst-m3f" => Some([
             2.3, 18.3, 31.4, 108.8, 123.7, 124.5, 23.6, 25.5, 29.0, 48.6, 30.5, 11.1,
@@ -65,7 +65,7 @@ pub fn profile_list() -> Result<()> {
     for (name, text) in BUILTIN_PROFILES {
         let p = Profile::from_toml(text, ProfileOrigin::Builtin(name.into()))
             .map_err(|e| miette!("{e}"))?;
-        println!("{name:10} {}", p.description);
+        crate::say!("{name:10} {}", p.description);
     }
     Ok(())
 }
@@ -83,13 +83,13 @@ pub fn profile_show(name: &str) -> Result<()> {
     Ok(())
 }
 
-fn print_profile(p: &Profile) {
+pub(crate) fn print_profile(p: &Profile) {
     let origin = match &p.origin {
         ProfileOrigin::Builtin(n) => format!("built-in {n}"),
         ProfileOrigin::File(f) => f.clone(),
     };
-    println!("profile {} ({origin})", p.name);
-    println!(
+    crate::say!("profile {} ({origin})", p.name);
+    crate::say!(
         "  start P0 = ({}, {}, {}) mm, landing P15 = ({}, {}, {}) mm",
         mm(p.start.x),
         mm(p.start.y),
@@ -99,7 +99,7 @@ fn print_profile(p: &Profile) {
         mm(p.landing.z)
     );
     let [d1, d2, d3] = p.durations.as_array();
-    println!(
+    crate::say!(
         "  duration T = {} s (detachment {d1:.4} s, swing {d2:.4} s, adhesion {d3:.4} s), {} samples",
         p.durations.total(),
         p.samples
@@ -108,7 +108,7 @@ fn print_profile(p: &Profile) {
         ftfof_profile::schema::LimitsSource::Given => "given in the profile",
         ftfof_profile::schema::LimitsSource::Leg => "from the leg model",
     };
-    println!(
+    crate::say!(
         "  P_pl = ({}, {}) mm, V_pl = ({}, {}) m/s ({source})",
         mm(p.limits.position_m[0]),
         mm(p.limits.position_m[1]),
@@ -116,7 +116,7 @@ fn print_profile(p: &Profile) {
         p.limits.velocity_mps[1]
     );
     let f = &p.foot;
-    println!(
+    crate::say!(
         "  foot: l_f = {} mm, f_c = {} mm, h_s = {} mm, m_d = (l_d {} mm, h_d {} mm)",
         mm(f.pad_length_m),
         mm(f.min_bend_radius_m),
@@ -124,7 +124,7 @@ fn print_profile(p: &Profile) {
         mm(f.detachment_length_m),
         mm(f.detachment_height_m)
     );
-    println!(
+    crate::say!(
         "  decision variables in decode order ({} free):",
         p.free_variables().len()
     );
@@ -135,7 +135,7 @@ fn print_profile(p: &Profile) {
             }
             VariableKind::Fixed(e) => format!("= {}", e.source()),
         };
-        println!("    {:5} {how:60} {}", v.name(), v.rule);
+        crate::say!("    {:5} {how:60} {}", v.name(), v.rule);
     }
     let c = &p.constraints;
     let mut names = c.inequality_names();
@@ -144,8 +144,8 @@ fn print_profile(p: &Profile) {
             .into_iter()
             .map(|n| format!("{n} (f_s6 = 0)")),
     );
-    println!("  curve constraints: {}", names.join(", "));
-    println!(
+    crate::say!("  curve constraints: {}", names.join(", "));
+    crate::say!(
         "  objectives (priority order): {}",
         p.objectives
             .iter()
@@ -153,13 +153,18 @@ fn print_profile(p: &Profile) {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    println!(
+    crate::say!(
         "  optimal pre-pressure a = {} N, f_s7 threshold m = {}",
-        p.optimal_prepressure_n, p.jitter_threshold_sigma
+        p.optimal_prepressure_n,
+        p.jitter_threshold_sigma
     );
-    println!(
+    crate::say!(
         "  RHS alpha = {}, beta = {}; NSGA-II population {} x {} generations, seed {}",
-        p.rhs_alpha, p.rhs_beta, p.optimizer.population, p.optimizer.generations, p.optimizer.seed
+        p.rhs_alpha,
+        p.rhs_beta,
+        p.optimizer.population,
+        p.optimizer.generations,
+        p.optimizer.seed
     );
 }
 
@@ -170,17 +175,17 @@ pub fn profile_check(arg: &str) -> Result<()> {
     if let Some(opt) = paper_optimum(&p) {
         report_reference(&p, &opt)?;
     }
-    println!("ok: the profile is valid and its constraint set is feasible");
+    crate::say!("ok: the profile is valid and its constraint set is feasible");
     Ok(())
 }
 
-fn report_reference(p: &Profile, opt_mm: &[f64; N_DECISION]) -> Result<()> {
+pub(crate) fn report_reference(p: &Profile, opt_mm: &[f64; N_DECISION]) -> Result<()> {
     let dv = DecisionVector::from_mm(*opt_mm);
     let rules = p.policy.encode(&dv, 1e-12);
     let tr = p.trajectory(&dv).map_err(|e| miette!("{e}"))?;
     let (_, cv) = p.check(&tr).map_err(|e| miette!("{e}"))?;
     let s = tr.sample(20_001).map_err(|e| miette!("{e}"))?;
-    println!(
+    crate::say!(
         "  paper's published optimum: rules {}, curve constraints {}, max z = {} mm, max x = {} mm (20001 samples)",
         if rules.is_ok() { "met" } else { "BROKEN" },
         if cv.is_feasible() { "met" } else { "BROKEN" },
@@ -289,7 +294,7 @@ fn write_climbable(p: &Profile, set: &ClimbableSet, requested: usize, dir: &Path
 }
 
 fn print_set_summary(set: &ClimbableSet) {
-    println!(
+    crate::say!(
         "kept {} climbable trajectories from {} draws ({} rejected, {:.1} %)",
         set.trajectories.len(),
         set.draws,
@@ -297,7 +302,7 @@ fn print_set_summary(set: &ClimbableSet) {
         100.0 * set.rejection_rate()
     );
     for (rule, count) in &set.rejections_by_rule {
-        println!("  {rule:32} violated by {count} draws");
+        crate::say!("  {rule:32} violated by {count} draws");
     }
 }
 
@@ -323,7 +328,7 @@ pub fn sample(a: SampleArgs) -> Result<()> {
         .unwrap_or_else(|| crate::default_out("sample", &p.name, a.seed));
     write_climbable(&p, &set, a.n, &dir)?;
     print_set_summary(&set);
-    println!("wrote {}", dir.join("trajectories.csv").display());
+    crate::say!("wrote {}", dir.join("trajectories.csv").display());
     Ok(())
 }
 
@@ -438,7 +443,7 @@ fn print_constraints(p: &Profile, cv: &ConstraintValues) {
         } else {
             ("VIOLATED", format!("{v:+.6e}"))
         };
-        println!("  {name:32} {shown:>14}  {status}");
+        crate::say!("  {name:32} {shown:>14}  {status}");
     }
 }
 
@@ -460,38 +465,38 @@ pub fn evaluate(a: EvaluateArgs) -> Result<()> {
         _ => return Err(miette!("give --decision (optionally with --mm) or --unit")),
     };
     let tr: BezierTrajectory = p.trajectory(&dv).map_err(|e| miette!("{e}"))?;
-    println!("profile {}", p.name);
+    crate::say!("profile {}", p.name);
     match p.policy.encode(&dv, 1e-9) {
-        Ok(u) => println!(
+        Ok(u) => crate::say!(
             "bound, order and shape rules: met (unit-cube coordinates {})",
             u.iter()
                 .map(|x| format!("{x:.4}"))
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
-        Err(e) => println!("bound, order and shape rules: BROKEN: {e}"),
+        Err(e) => crate::say!("bound, order and shape rules: BROKEN: {e}"),
     }
-    println!("control points (mm):");
+    crate::say!("control points (mm):");
     for (i, c) in tr.control_points().0.iter().enumerate() {
-        println!("  P{i:<2} ({:>9}, {:>9}, {:>9})", mm(c.x), mm(c.y), mm(c.z));
+        crate::say!("  P{i:<2} ({:>9}, {:>9}, {:>9})", mm(c.x), mm(c.y), mm(c.z));
     }
     let (s, cv) = p.check(&tr).map_err(|e| miette!("{e}"))?;
     let fine = tr.sample(20_001).map_err(|e| miette!("{e}"))?;
-    println!(
+    crate::say!(
         "curve: max x = {} mm, max z = {} mm, min z = {} mm (on 20001 samples)",
         mm(fine.max_x()),
         mm(fine.max_z()),
         mm(fine.min_z())
     );
-    println!("curve constraints on {} samples:", p.samples);
+    crate::say!("curve constraints on {} samples:", p.samples);
     print_constraints(&p, &cv);
-    println!(
+    crate::say!(
         "trajectory objectives: f_s4 = {:.6} m, f_s5 = {:.6} m, f_s6 = {:.6} rad (whole curve)",
         mean_lift_height(&s).map_err(|e| miette!("{e}"))?,
         adhesion_path_length(&tr),
         bending(&s.position).map_err(|e| miette!("{e}"))?
     );
-    println!(
+    crate::say!(
         "{}",
         if cv.is_feasible() {
             "feasible"
@@ -503,7 +508,7 @@ pub fn evaluate(a: EvaluateArgs) -> Result<()> {
         let n = a.samples.unwrap_or(p.samples);
         let s = tr.sample(n).map_err(|e| miette!("{e}"))?;
         write_samples(&out, &s)?;
-        println!("wrote {}", out.display());
+        crate::say!("wrote {}", out.display());
     }
     Ok(())
 }
@@ -614,7 +619,7 @@ fn run_baselines(
                 Some(tr.control_points()),
             )?);
         }
-        Err(e) => println!("random-bezier: none found ({e})"),
+        Err(e) => crate::say!("random-bezier: none found ({e})"),
     }
     if let Some(dir) = out {
         write_json(&dir.join("baselines.json"), &rows)?;
@@ -623,15 +628,19 @@ fn run_baselines(
 }
 
 fn print_baselines(p: &Profile, rows: &[BaselineSummary]) {
-    println!(
+    crate::say!(
         "baselines on {} (T = {} s, {} samples):",
         p.name,
         p.durations.total(),
         p.samples
     );
-    println!(
+    crate::say!(
         "  {:20} {:>9} {:>9} {:>9} {:>9}  profile constraints",
-        "trajectory", "max z mm", "|vx| m/s", "|vz| m/s", "f_s6 all"
+        "trajectory",
+        "max z mm",
+        "|vx| m/s",
+        "|vz| m/s",
+        "f_s6 all"
     );
     for r in rows {
         let status = if r.feasible {
@@ -639,7 +648,7 @@ fn print_baselines(p: &Profile, rows: &[BaselineSummary]) {
         } else {
             format!("violated: {}", r.violated.join(", "))
         };
-        println!(
+        crate::say!(
             "  {:20} {:>9} {:>9.3} {:>9.3} {:>9.4}  {status}",
             r.name,
             mm(r.max_z_m),
@@ -657,69 +666,7 @@ pub fn baselines(a: BaselinesArgs) -> Result<()> {
     let rows = run_baselines(&p, lift, a.seed, a.out.as_deref())?;
     print_baselines(&p, &rows);
     if let Some(dir) = a.out {
-        println!("wrote {}", dir.display());
+        crate::say!("wrote {}", dir.display());
     }
-    Ok(())
-}
-
-/// Arguments of `ftfof run`.
-#[derive(Debug, Args)]
-pub struct RunArgs {
-    /// Built-in profile name or path to a TOML profile.
-    #[arg(long, default_value = "mst-m3f")]
-    pub profile: String,
-    /// A first look: a few hundred trajectories instead of the paper's 1000.
-    #[arg(long)]
-    pub quick: bool,
-    /// Number of climbable trajectories (default 1000, or 200 with --quick).
-    #[arg(long)]
-    pub n: Option<usize>,
-    /// Master seed (default: the profile's optimizer seed).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Run folder (default: runs/<profile>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-}
-
-/// `ftfof run`: the stages that exist today, in pipeline order.
-pub fn run(a: RunArgs) -> Result<()> {
-    let p = load_profile(&a.profile)?;
-    let seed = a.seed.unwrap_or(p.optimizer.seed);
-    let n = a.n.unwrap_or(if a.quick { 200 } else { 1000 });
-    let dir = a
-        .out
-        .unwrap_or_else(|| PathBuf::from("runs").join(p.name.to_ascii_lowercase()));
-    std::fs::create_dir_all(&dir)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot create run folder {}", dir.display()))?;
-    write_atomic(&dir.join("profile.toml"), p.source_text.as_bytes())?;
-
-    println!("== 1/3 robot profile and foot structure constraint policy");
-    print_profile(&p);
-    if let Some(opt) = paper_optimum(&p) {
-        report_reference(&p, &opt)?;
-    }
-
-    println!("\n== 2/3 climbable trajectory set ({n} trajectories, seed {seed})");
-    let set = draw_set(&p, n, seed, None)?;
-    write_climbable(&p, &set, n, &dir.join("climbable"))?;
-    print_set_summary(&set);
-
-    println!("\n== 3/3 baseline trajectories against the profile's constraints");
-    let rows = run_baselines(
-        &p,
-        p.limits.position_m[1],
-        seed,
-        Some(&dir.join("baselines")),
-    )?;
-    print_baselines(&p, &rows);
-
-    println!("\nrun folder: {}", dir.display());
-    println!(
-        "still to come in this pipeline: force acquisition (virtual platform / import of real recordings), \
-GRU + DILATE surrogate models, NSGA-II Pareto front and the redundancy hierarchical selection, \
-the baseline comparison table (paper Table 2), export for the controller, and the HTML report."
-    );
     Ok(())
 }

@@ -51,10 +51,13 @@ pub struct CompareArgs {
 pub struct CompareRow {
     /// "optimal", "polynomial", "cycloid", "random-bezier", …
     pub trajectory: String,
+    /// Whether the pad detached completely (the photo switch fired); without it there is no
+    /// detachment window and no landing, so the force figures are absent.
+    pub detached: bool,
     /// Max detachment force, N.
-    pub max_detachment_force_n: f64,
+    pub max_detachment_force_n: Option<f64>,
     /// Max pre-pressure, N.
-    pub max_prepressure_n: f64,
+    pub max_prepressure_n: Option<f64>,
     /// Max body jitter |a|, m/s².
     pub max_body_jitter_mps2: Option<f64>,
     /// Reduction of max F_d against the polynomial baseline, % (positive = lower).
@@ -219,7 +222,7 @@ pub fn run_compare(
                 TrajectoryType::RandomBezier,
             ));
         }
-        Err(e) => println!("random-bezier: no feasible draw ({e})"),
+        Err(e) => crate::say!("random-bezier: no feasible draw ({e})"),
     }
 
     let rec_dir = a.out.join("recordings");
@@ -249,8 +252,10 @@ pub fn run_compare(
     )
     .map_err(|e| miette!("{e}"))?;
     pb.finish_and_clear();
+    // A run whose pad never detached is a result of the comparison, not a broken recording:
+    // import the others and report it as such.
     let opts = ImportOptions {
-        skip_bad: false,
+        skip_bad: true,
         n_steps: p.samples,
         jitter_sigma: p.jitter_threshold_sigma,
         flag_policy: FlagPolicy::KeepAll,
@@ -259,40 +264,57 @@ pub fn run_compare(
 
     let mut rows = Vec::new();
     for (name, (ok, violated), lift) in checks {
-        let t = report
-            .dataset
-            .trials
-            .iter()
-            .find(|t| t.id == name)
-            .ok_or_else(|| {
-                miette!(
-                    "the comparison run of {name} is missing from {}",
-                    rec_dir.display()
-                )
-            })?;
-        rows.push(CompareRow {
-            trajectory: name,
-            max_detachment_force_n: t.features.max_fd_n,
-            max_prepressure_n: t.features.max_fp_n,
-            max_body_jitter_mps2: t.features.max_abs_accel_mps2,
-            detachment_reduction_pct: None,
-            jitter_reduction_pct: None,
-            meets_profile_constraints: ok,
-            violated,
-            flags: t.flags.names().iter().map(|s| s.to_string()).collect(),
-            lift_height_m: lift,
-        });
+        let row = match report.dataset.trials.iter().find(|t| t.id == name) {
+            Some(t) => CompareRow {
+                trajectory: name,
+                detached: true,
+                max_detachment_force_n: Some(t.features.max_fd_n),
+                max_prepressure_n: Some(t.features.max_fp_n),
+                max_body_jitter_mps2: t.features.max_abs_accel_mps2,
+                detachment_reduction_pct: None,
+                jitter_reduction_pct: None,
+                meets_profile_constraints: ok,
+                violated,
+                flags: t.flags.names().iter().map(|s| s.to_string()).collect(),
+                lift_height_m: lift,
+            },
+            None => {
+                let skipped = report
+                    .skipped
+                    .iter()
+                    .find(|s| s.dir.file_name().is_some_and(|n| n == name.as_str()));
+                let Some(skipped) = skipped else {
+                    return Err(miette!(
+                        "the comparison run of {name} is missing from {}",
+                        rec_dir.display()
+                    ));
+                };
+                CompareRow {
+                    trajectory: name,
+                    detached: false,
+                    max_detachment_force_n: None,
+                    max_prepressure_n: None,
+                    max_body_jitter_mps2: None,
+                    detachment_reduction_pct: None,
+                    jitter_reduction_pct: None,
+                    meets_profile_constraints: ok,
+                    violated,
+                    flags: skipped.problems.iter().map(|p| p.to_string()).collect(),
+                    lift_height_m: lift,
+                }
+            }
+        };
+        rows.push(row);
     }
     if let Some(poly) = rows.iter().find(|r| r.trajectory == "polynomial").cloned() {
+        let reduction = |base: Option<f64>, x: Option<f64>| match (base, x) {
+            (Some(b), Some(v)) if b > 0.0 => Some(100.0 * (b - v) / b),
+            _ => None,
+        };
         for r in &mut rows {
-            r.detachment_reduction_pct = Some(
-                100.0 * (poly.max_detachment_force_n - r.max_detachment_force_n)
-                    / poly.max_detachment_force_n,
-            );
-            r.jitter_reduction_pct = match (poly.max_body_jitter_mps2, r.max_body_jitter_mps2) {
-                (Some(pj), Some(j)) if pj > 0.0 => Some(100.0 * (pj - j) / pj),
-                _ => None,
-            };
+            r.detachment_reduction_pct =
+                reduction(poly.max_detachment_force_n, r.max_detachment_force_n);
+            r.jitter_reduction_pct = reduction(poly.max_body_jitter_mps2, r.max_body_jitter_mps2);
         }
     }
     let paper = (p.name == "MST-M3F").then(|| {
@@ -320,6 +342,7 @@ Reductions are against the polynomial baseline."
     write_json(&a.out.join("table.json"), &table)?;
     let header: Vec<String> = [
         "trajectory",
+        "detached",
         "max_fd_N",
         "max_fp_N",
         "max_jitter_mps2",
@@ -338,8 +361,9 @@ Reductions are against the polynomial baseline."
         .map(|r| {
             vec![
                 r.trajectory.clone(),
-                num(r.max_detachment_force_n),
-                num(r.max_prepressure_n),
+                r.detached.to_string(),
+                opt(r.max_detachment_force_n),
+                opt(r.max_prepressure_n),
                 opt(r.max_body_jitter_mps2),
                 opt(r.detachment_reduction_pct),
                 opt(r.jitter_reduction_pct),
@@ -364,19 +388,31 @@ pub fn markdown(t: &CompareTable) -> String {
     s.push_str("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | F_d vs polynomial | jitter vs polynomial | profile constraints |\n|---|---|---|---|---|---|---|\n");
     for r in &t.rows {
         let pct = |v: Option<f64>| {
-            v.map(|x| format!("{:+.0} %", -x))
-                .unwrap_or_else(|| "-".into())
+            // Signed change against the polynomial: −55 % means 55 % lower.
+            v.map(|x| {
+                if x.abs() < 0.5 {
+                    "0 %".to_string()
+                } else {
+                    format!("{:+.0} %", -x)
+                }
+            })
+            .unwrap_or_else(|| "-".into())
         };
         let cons = if r.meets_profile_constraints {
             "met".to_string()
         } else {
             format!("violated: {}", r.violated.join(", "))
         };
+        let cons = if r.detached {
+            cons
+        } else {
+            format!("did not detach completely; {cons}")
+        };
         s.push_str(&format!(
-            "| {} | {:.2} | {:.2} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} |\n",
             r.trajectory,
-            r.max_detachment_force_n,
-            r.max_prepressure_n,
+            f(r.max_detachment_force_n, 2),
+            f(r.max_prepressure_n, 2),
             f(r.max_body_jitter_mps2, 1),
             pct(r.detachment_reduction_pct),
             pct(r.jitter_reduction_pct),
@@ -401,7 +437,9 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     let p = load_profile(&a.profile)?;
     let optimum = read_trajectory(&a.trajectory)?;
     let table = run_compare(&p, &optimum, &a)?;
-    print!("{}", markdown(&table));
+    if !crate::output::is_quiet() {
+        print!("{}", markdown(&table));
+    }
     let unfit: Vec<&str> = table
         .rows
         .iter()
@@ -409,12 +447,12 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         .map(|r| r.trajectory.as_str())
         .collect();
     if !unfit.is_empty() {
-        println!(
+        crate::say!(
             "baselines that cannot satisfy {}'s constraints: {}",
             p.name,
             unfit.join(", ")
         );
     }
-    println!("wrote {}", a.out.join("table.json").display());
+    crate::say!("wrote {}", a.out.join("table.json").display());
     Ok(())
 }

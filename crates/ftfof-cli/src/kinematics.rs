@@ -132,16 +132,16 @@ pub fn limits(a: LimitsArgs) -> Result<()> {
             computed: &report,
             profile_limits: &p.limits,
         };
-        println!("{}", serde_json::to_string_pretty(&j).into_diagnostic()?);
+        crate::say!("{}", serde_json::to_string_pretty(&j).into_diagnostic()?);
         return Ok(());
     }
-    println!("profile {}", p.name);
+    crate::say!("profile {}", p.name);
     if !leg.label.is_empty() {
-        println!("leg: {}", leg.label);
+        crate::say!("leg: {}", leg.label);
     }
-    println!("  {}", source_text(leg));
+    crate::say!("  {}", source_text(leg));
     for j in leg.chain.joints() {
-        println!(
+        crate::say!(
             "  joint {:12} [{:+.4}, {:+.4}] {u}, |rate| <= {:.4} {u}/s",
             j.name,
             j.lower,
@@ -151,19 +151,19 @@ pub fn limits(a: LimitsArgs) -> Result<()> {
         );
     }
     let s = leg.frame.stance_foot_m;
-    println!(
+    crate::say!(
         "  stance foot P0 = ({:.4}, {:.4}, {:.4}) m in the base frame, joints [{}]",
         s[0],
         s[1],
         s[2],
         fmt_joints(&leg.stance_joints)
     );
-    println!(
+    crate::say!(
         "maximum foot position P_pl (trajectory frame, feasible set: joint box and z <= x), safety factor {}:",
         report.position_safety
     );
     let line = |name: &str, a: &Attained, u: &str| {
-        println!(
+        crate::say!(
             "  {name} = {:.6} {u} raw -> {:.6} {u}  at joints [{}]{}  (foot at ({:.4}, {:.4}, {:.4}) m)",
             a.raw,
             a.limit,
@@ -179,18 +179,19 @@ pub fn limits(a: LimitsArgs) -> Result<()> {
     };
     line("P_pl,x", &report.position_x, "m");
     line("P_pl,z", &report.position_z, "m");
-    println!(
+    crate::say!(
         "maximum foot velocity V_pl (|J q_dot| over the same set, joint rates within limits), safety factor {}:",
         report.velocity_safety
     );
     line("V_pl,x", &report.velocity_x, "m/s");
     line("V_pl,z", &report.velocity_z, "m/s");
-    println!(
+    crate::say!(
         "method: {} ({} kinematics evaluations)",
-        report.method, report.evaluations
+        report.method,
+        report.evaluations
     );
     let l = &p.limits;
-    println!(
+    crate::say!(
         "the profile uses P_pl = ({:.6}, {:.6}) m, V_pl = ({:.6}, {:.6}) m/s (source = {})",
         l.position_m[0],
         l.position_m[1],
@@ -558,13 +559,13 @@ fn print_summary(
     n: usize,
     rate: f64,
 ) {
-    println!(
+    crate::say!(
         "profile {}: {n} samples at {rate} Hz, joints {}",
         p.name,
         jt.joint_names.join(", ")
     );
     if !leg.label.is_empty() {
-        println!("  leg: {}", leg.label);
+        crate::say!("  leg: {}", leg.label);
     }
     for (i, j) in leg.chain.joints().iter().enumerate() {
         let (mut lo, mut hi, mut rate_max) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
@@ -579,17 +580,20 @@ fn print_summary(
         } else {
             "prismatic"
         };
-        println!(
+        crate::say!(
             "  {:12} ({kind}) q in [{lo:+.4}, {hi:+.4}] {u} (limits [{:+.4}, {:+.4}]), max |q_dot| {rate_max:.4} {u}/s (limit {:.4})",
-            j.name, j.lower, j.upper, j.max_rate
+            j.name,
+            j.lower,
+            j.upper,
+            j.max_rate
         );
     }
-    println!(
+    crate::say!(
         "  max IK residual {:.2e} m; {} limit violation(s)",
         jt.max_ik_residual_m,
         jt.violations.len()
     );
-    println!(
+    crate::say!(
         "wrote {}/trajectory.csv, trajectory.meta.json, joint_trajectory.json",
         out.display()
     );

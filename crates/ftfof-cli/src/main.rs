@@ -8,6 +8,7 @@ mod diagnostics;
 mod kinematics;
 mod optimize;
 mod output;
+mod pipeline;
 mod progress;
 mod train;
 
@@ -25,7 +26,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run the whole pipeline on a profile (default: the built-in MST-M3F).
-    Run(commands::RunArgs),
+    Run(pipeline::RunArgs),
     /// Draw the climbable trajectory set of a profile.
     Sample(commands::SampleArgs),
     /// Check one trajectory (a decision vector) against a profile and sample it.
@@ -80,7 +81,7 @@ pub(crate) fn default_out(kind: &str, profile: &str, seed: u64) -> PathBuf {
 fn main() -> miette::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run(a) => commands::run(a),
+        Command::Run(a) => pipeline::run(a),
         Command::Sample(a) => commands::sample(a),
         Command::Evaluate(a) => commands::evaluate(a),
         Command::Baselines(a) => commands::baselines(a),

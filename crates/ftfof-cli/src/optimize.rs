@@ -280,9 +280,11 @@ fn print_selection(
     beta: f64,
     rows: usize,
 ) {
-    println!("redundancy hierarchical strategy (alpha = {alpha}, beta = {beta}) on {rows} rows:");
+    crate::say!(
+        "redundancy hierarchical strategy (alpha = {alpha}, beta = {beta}) on {rows} rows:"
+    );
     for l in &sel.rhs.levels {
-        println!(
+        crate::say!(
             "  level {} on {}: V_mi = {:.6}, V_ma = {:.6}, V_r = {:.6} (alpha {:.4}); kept {}, removed {}",
             l.level,
             profile.objectives[l.column].code(),
@@ -300,13 +302,13 @@ fn print_selection(
         .zip(&sel.objectives)
         .map(|(o, v)| format!("{} = {v:.6}", o.code()))
         .collect();
-    println!(
+    crate::say!(
         "chosen row {} ({:?}): {}",
         sel.row,
         sel.rhs.stop,
         objs.join(", ")
     );
-    println!(
+    crate::say!(
         "decision vector (mm): {}",
         sel.decision
             .0
@@ -510,7 +512,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
                 ckpt_path.display()
             ));
         }
-        println!(
+        crate::say!(
             "resuming from generation {} of {generations}",
             ck.state.n_gen()
         );
@@ -550,7 +552,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
             write_atomic(&ckpt_path, &serde_json::to_vec(&ck).into_diagnostic()?)?;
         }
         if !more {
-            println!(
+            crate::say!(
                 "the mating loop could not produce new offspring at generation {}; stopping",
                 state.n_gen()
             );
@@ -609,7 +611,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         fingerprint,
     };
     write_json(&a.out.join("optimize.json"), &summary)?;
-    println!(
+    crate::say!(
         "NSGA-II {pop} x {} generations: {} evaluations in {elapsed:.2} s; {} {} on the front",
         res.n_gen,
         res.n_evals,
@@ -621,7 +623,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         }
     );
     for w in &summary.warnings {
-        println!("warning: {w}");
+        crate::say!("warning: {w}");
     }
     let sel = write_selection(
         &profile,
@@ -639,7 +641,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         profile.rhs_beta,
         x.rows(),
     );
-    println!("wrote {}", a.out.display());
+    crate::say!("wrote {}", a.out.display());
     Ok(())
 }
 
@@ -762,6 +764,6 @@ pub fn select_cmd(a: SelectArgs) -> Result<()> {
         Some(&svg),
     )?;
     print_selection(&profile, &sel, alpha, beta, x.rows());
-    println!("wrote {}", a.out.display());
+    crate::say!("wrote {}", a.out.display());
     Ok(())
 }

@@ -4,6 +4,30 @@
 use miette::{Context, IntoDiagnostic, Result};
 use std::io::Write;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// When set (`ftfof run --quiet` / `--json`), the stages' human-readable lines are not printed.
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Silences (or restores) the stages' human-readable output.
+pub fn set_quiet(q: bool) {
+    QUIET.store(q, Ordering::Relaxed);
+}
+
+/// Whether human-readable output is silenced.
+pub fn is_quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
+
+/// `println!` unless the human-readable output is silenced.
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {
+        if !$crate::output::is_quiet() {
+            println!($($arg)*);
+        }
+    };
+}
 
 /// Writes `bytes` to `path` atomically, creating parent directories.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

@@ -171,14 +171,14 @@ pub fn train(a: TrainArgs) -> Result<()> {
         )
     })?;
     for s in &report.skipped {
-        println!(
+        crate::say!(
             "skipped bad trial {} ({} problem(s))",
             s.dir.display(),
             s.problems.len()
         );
     }
     for (id, flags) in &report.excluded_flagged {
-        println!("excluded flagged trial {id}: {}", flags.join(", "));
+        crate::say!("excluded flagged trial {id}: {}", flags.join(", "));
     }
     let ds = report.dataset;
     // Keep only the trials of the climbable set: baseline runs are for the comparison.
@@ -258,13 +258,13 @@ pub fn train(a: TrainArgs) -> Result<()> {
             let mut ck = Checkpoint::load(&ckpt)
                 .map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?;
             ck.config.max_epochs = a.epochs;
-            println!("{name}: resuming after epoch {}", ck.epoch);
+            crate::say!("{name}: resuming after epoch {}", ck.epoch);
             Trainer::resume(&data, ck).map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?
         } else {
             Trainer::new(&data, config).map_err(|e| miette!("{e}"))?
         };
         let (n_train, n_val) = (trainer.split().0.len(), trainer.split().1.len());
-        println!(
+        crate::say!(
             "{name}: {} trials ({n_train} train / {n_val} validation), {} steps, H = {}",
             sub.len(),
             sub.n_steps,
@@ -308,7 +308,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
             dataset_hash: hash,
         };
         write_json(&a.out.join(format!("{stem}.train.json")), &summary)?;
-        println!(
+        crate::say!(
             "{name}: stopped after {} epochs ({stop:?}); best validation loss {:.6}; validation MSE {:.4} N², peak error {:.3} N; wrote {}",
             trainer.epoch(),
             trainer.best_val_loss(),

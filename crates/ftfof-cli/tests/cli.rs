@@ -197,28 +197,3 @@ fn mstq_rejects_the_analytic_baselines() {
             .unwrap();
     assert_eq!(json.as_array().unwrap().len(), 5);
 }
-
-#[test]
-fn run_quick_runs_the_existing_stages() {
-    let d = tempfile::tempdir().unwrap();
-    let o = ftfof(&["run", "--quick", "--out", "r"], d.path());
-    let (so, se) = text(&o);
-    assert!(o.status.success(), "{se}");
-    assert!(
-        so.contains("kept 200 climbable trajectories") && so.contains("still to come"),
-        "{so}"
-    );
-    for f in [
-        "profile.toml",
-        "climbable/trajectories.csv",
-        "climbable/sample_report.json",
-        "baselines/baselines.json",
-    ] {
-        assert!(d.path().join("r").join(f).exists(), "{f}");
-    }
-    let o = ftfof(
-        &["run", "--quick", "--profile", "mst-q", "--out", "q"],
-        d.path(),
-    );
-    assert!(o.status.success(), "{}", text(&o).1);
-}

@@ -1,0 +1,725 @@
+//! `ftfof run`: the paper's whole study, stage by stage, in a run folder with a manifest.
+//!
+//! Stages: sample → acquire → train → optimize → compare → export → report. Each stage is also
+//! a subcommand; `run` calls the same code with the resolved configuration and records, in
+//! `manifest.json`, a fingerprint of each stage's inputs (its settings, the profile text and the
+//! fingerprints of the stages it reads) and a hash of every file it wrote. A rerun skips a stage
+//! whose fingerprint and outputs are unchanged (`--force` redoes everything); a stage that was
+//! interrupted is redone, and training and optimisation continue from their checkpoints.
+
+use crate::commands::{load_profile, paper_optimum, print_profile, report_reference};
+use crate::output::{set_quiet, write_atomic};
+use crate::say;
+use clap::Args;
+use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `ftfof run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Built-in profile name or path to a TOML profile (default: the study file's, else mst-m3f).
+    #[arg(long)]
+    pub profile: Option<String>,
+    /// A first look in well under a minute: 200 trajectories, short training, a small population.
+    #[arg(long)]
+    pub quick: bool,
+    /// A study file (TOML) overriding any stage's settings (see `ftfof run --help` and README).
+    #[arg(long)]
+    pub study: Option<PathBuf>,
+    /// Master seed (default 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Run folder (default: runs/<profile>, or runs/<profile>-quick with --quick).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Redo every stage, even those whose inputs are unchanged.
+    #[arg(long)]
+    pub force: bool,
+    /// Only the final table (no progress bars, no stage chatter).
+    #[arg(long)]
+    pub quiet: bool,
+    /// Machine-readable events on stdout, one JSON object per line (implies --quiet).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The study file: every key optional; unknown keys are errors.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Profile (built-in name or path relative to the study file).
+    pub profile: Option<String>,
+    /// Master seed.
+    pub seed: Option<u64>,
+    /// `[sample]`.
+    #[serde(default)]
+    pub sample: SampleStudy,
+    /// `[acquire]`.
+    #[serde(default)]
+    pub acquire: AcquireStudy,
+    /// `[train]`.
+    #[serde(default)]
+    pub train: TrainStudy,
+    /// `[optimize]`.
+    #[serde(default)]
+    pub optimize: OptimizeStudy,
+    /// `[compare]`.
+    #[serde(default)]
+    pub compare: CompareStudy,
+    /// `[export]`.
+    #[serde(default)]
+    pub export: ExportStudy,
+}
+
+/// `[sample]` of a study file.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampleStudy {
+    /// Climbable trajectories to draw (paper: 1000).
+    pub n: Option<usize>,
+}
+
+/// `[acquire]` of a study file.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AcquireStudy {
+    /// Surface preset of the virtual platform (default: painted for MST-M3F, glass for MST-Q).
+    pub surface: Option<String>,
+}
+
+/// `[train]` of a study file.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainStudy {
+    /// Hidden size H (64).
+    pub hidden: Option<usize>,
+    /// Maximum epochs (500).
+    pub epochs: Option<usize>,
+    /// Early-stopping patience (30).
+    pub patience: Option<usize>,
+    /// Adam learning rate (1e-3).
+    pub lr: Option<f64>,
+    /// Mini-batch size (32).
+    pub batch: Option<usize>,
+    /// DILATE α (0.5).
+    pub alpha: Option<f64>,
+    /// DILATE γ (0.01).
+    pub gamma: Option<f64>,
+    /// Gradient-norm clipping.
+    pub clip: Option<f64>,
+    /// Also train an MSE pair for the paper's DILATE-vs-MSE comparison (true).
+    pub mse_comparison: Option<bool>,
+}
+
+/// `[optimize]` of a study file.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptimizeStudy {
+    /// Population (the profile's; paper 200).
+    pub population: Option<usize>,
+    /// Generations (the profile's; paper 2000).
+    pub generations: Option<usize>,
+}
+
+/// `[compare]` of a study file.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareStudy {
+    /// Lift height of the analytic baselines, m (default: the optimum's apex).
+    pub lift_m: Option<f64>,
+}
+
+/// `[export]` of a study file.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExportStudy {
+    /// Controller rate, Hz (1000).
+    pub rate_hz: Option<f64>,
+}
+
+/// The fully resolved configuration of a run (written into the manifest).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// Profile argument (built-in name or path).
+    pub profile: String,
+    /// Master seed.
+    pub seed: u64,
+    /// Quick mode.
+    pub quick: bool,
+    /// Climbable trajectories.
+    pub sample_n: usize,
+    /// Surface preset.
+    pub surface: String,
+    /// Hidden size.
+    pub hidden: usize,
+    /// Maximum epochs.
+    pub epochs: usize,
+    /// Patience.
+    pub patience: usize,
+    /// Learning rate.
+    pub lr: f64,
+    /// Batch size.
+    pub batch: usize,
+    /// DILATE α.
+    pub alpha: f64,
+    /// DILATE γ.
+    pub gamma: f64,
+    /// Gradient clipping.
+    pub clip: Option<f64>,
+    /// Train the MSE comparison pair.
+    pub mse_comparison: bool,
+    /// Population.
+    pub population: usize,
+    /// Generations.
+    pub generations: usize,
+    /// Baseline lift height, m (None: the optimum's apex).
+    pub lift_m: Option<f64>,
+    /// Export rate, Hz.
+    pub rate_hz: f64,
+}
+
+/// One stage's record in the manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageRecord {
+    /// Stage name.
+    pub name: String,
+    /// "done", "running" (interrupted), "failed" or "not-applicable".
+    pub status: String,
+    /// Fingerprint of the stage's inputs.
+    pub fingerprint: String,
+    /// Wall time of the last execution, s.
+    pub wall_time_s: f64,
+    /// Whether this invocation skipped it (inputs and outputs unchanged).
+    pub skipped: bool,
+    /// SHA-256 of every file the stage wrote, by path relative to the run folder.
+    pub outputs: BTreeMap<String, String>,
+    /// Why it failed or does not apply.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub message: Option<String>,
+}
+
+/// `manifest.json` of a run folder.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunManifest {
+    /// Always "ftfof".
+    pub tool: String,
+    /// Tool version.
+    pub version: String,
+    /// Git revision the tool was built from, if known.
+    pub git_revision: Option<String>,
+    /// Command line.
+    pub argv: Vec<String>,
+    /// Profile name.
+    pub profile: String,
+    /// SHA-256 of the profile text.
+    pub profile_sha256: String,
+    /// Resolved configuration.
+    pub config: RunConfig,
+    /// Stages, in pipeline order.
+    pub stages: Vec<StageRecord>,
+    /// Start of this invocation, seconds since the Unix epoch (only here, never in data files).
+    pub started_unix_s: u64,
+    /// Total wall time of this invocation, s.
+    pub wall_time_s: f64,
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Hashes every file below `rel` (a file or a folder) of the run folder, sorted by path.
+fn hash_outputs(run: &Path, rel: &[&str]) -> Result<BTreeMap<String, String>> {
+    let mut out = BTreeMap::new();
+    let mut stack: Vec<PathBuf> = rel.iter().map(|r| run.join(r)).collect();
+    while let Some(p) = stack.pop() {
+        if p.is_dir() {
+            for e in std::fs::read_dir(&p)
+                .into_diagnostic()
+                .wrap_err_with(|| format!("cannot read {}", p.display()))?
+            {
+                stack.push(e.into_diagnostic()?.path());
+            }
+        } else if p.is_file() {
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            if name.starts_with('.') && name.contains(".tmp-") {
+                continue; // an atomic write in progress elsewhere, not an output
+            }
+            let bytes = std::fs::read(&p)
+                .into_diagnostic()
+                .wrap_err_with(|| format!("cannot read {}", p.display()))?;
+            let key = p
+                .strip_prefix(run)
+                .unwrap_or(&p)
+                .to_string_lossy()
+                .replace('\\', "/");
+            out.insert(key, sha256_hex(&bytes));
+        }
+    }
+    Ok(out)
+}
+
+struct Runner {
+    dir: PathBuf,
+    manifest: RunManifest,
+    previous: BTreeMap<String, StageRecord>,
+    force: bool,
+    json: bool,
+}
+
+impl Runner {
+    fn save(&self) -> Result<()> {
+        let mut s = serde_json::to_string_pretty(&self.manifest).into_diagnostic()?;
+        s.push('\n');
+        write_atomic(&self.dir.join("manifest.json"), s.as_bytes())
+    }
+
+    fn event(&self, value: serde_json::Value) {
+        if self.json {
+            println!("{value}");
+        }
+    }
+
+    /// Runs (or skips) one stage. `f` gets `resume = true` when the same stage was interrupted.
+    fn stage(
+        &mut self,
+        name: &str,
+        fingerprint: &str,
+        outputs: &[&str],
+        f: impl FnOnce(bool) -> Result<()>,
+    ) -> Result<()> {
+        let prev = self.previous.get(name).cloned();
+        if !self.force
+            && let Some(p) = &prev
+            && p.status == "done"
+            && p.fingerprint == fingerprint
+            && hash_outputs(&self.dir, outputs)? == p.outputs
+        {
+            say!("== {name}: inputs and outputs unchanged, skipped");
+            self.event(serde_json::json!({"event": "stage", "stage": name, "status": "skipped"}));
+            self.manifest.stages.push(StageRecord {
+                skipped: true,
+                ..p.clone()
+            });
+            return self.save();
+        }
+        let resume = !self.force
+            && prev
+                .as_ref()
+                .is_some_and(|p| p.status == "running" && p.fingerprint == fingerprint);
+        say!(
+            "\n== {name}{}",
+            if resume {
+                " (continuing the interrupted stage)"
+            } else {
+                ""
+            }
+        );
+        self.event(serde_json::json!({"event": "stage", "stage": name, "status": "started", "resume": resume}));
+        self.manifest.stages.push(StageRecord {
+            name: name.into(),
+            status: "running".into(),
+            fingerprint: fingerprint.into(),
+            wall_time_s: 0.0,
+            skipped: false,
+            outputs: BTreeMap::new(),
+            message: None,
+        });
+        self.save()?;
+        let t = Instant::now();
+        let result = f(resume);
+        let rec = self.manifest.stages.last_mut().expect("just pushed");
+        rec.wall_time_s = t.elapsed().as_secs_f64();
+        match result {
+            Ok(()) => {
+                rec.status = "done".into();
+                rec.outputs = hash_outputs(&self.dir, outputs)?;
+                let wall = rec.wall_time_s;
+                self.event(serde_json::json!({"event": "stage", "stage": name, "status": "done", "wall_time_s": wall}));
+                self.save()
+            }
+            Err(e) => {
+                // An interrupted or failed stage stays "running" so that the next run continues it.
+                let wall = rec.wall_time_s;
+                rec.message = Some(format!("{e}"));
+                self.save()?;
+                self.event(serde_json::json!({"event": "stage", "stage": name, "status": "failed", "wall_time_s": wall, "error": format!("{e}")}));
+                Err(e.wrap_err(format!(
+                    "stage `{name}` failed (rerun `ftfof run` with the same options to continue)"
+                )))
+            }
+        }
+    }
+}
+
+fn fingerprint(parts: &[&str]) -> String {
+    let mut h = Sha256::new();
+    for p in parts {
+        h.update((p.len() as u64).to_le_bytes());
+        h.update(p.as_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn read_study(path: &Path) -> Result<Study> {
+    let text = std::fs::read_to_string(path)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read study file {}", path.display()))?;
+    toml::from_str::<Study>(&text).map_err(|e| {
+        let err = ftfof_profile::ProfileError::at(
+            format!("invalid study file: {}", e.message()),
+            e.span(),
+        );
+        crate::diagnostics::ProfileDiagnostic::new(err, &path.display().to_string(), &text).into()
+    })
+}
+
+fn resolve(
+    a: &RunArgs,
+    study: &Study,
+    study_dir: Option<&Path>,
+) -> Result<(RunConfig, ftfof_profile::Profile)> {
+    let profile_arg = match (&a.profile, &study.profile) {
+        (Some(p), _) => p.clone(),
+        (None, Some(p)) => {
+            // A path in a study file is relative to the study file.
+            let candidate = study_dir.map(|d| d.join(p));
+            match candidate {
+                Some(c) if c.exists() => c.display().to_string(),
+                _ => p.clone(),
+            }
+        }
+        (None, None) => "mst-m3f".into(),
+    };
+    let profile = load_profile(&profile_arg)?;
+    let q = a.quick;
+    let t = &study.train;
+    let cfg = RunConfig {
+        profile: profile_arg,
+        seed: a.seed.or(study.seed).unwrap_or(1),
+        quick: q,
+        sample_n: study.sample.n.unwrap_or(if q { 200 } else { 1000 }),
+        surface: study.acquire.surface.clone().unwrap_or_else(|| {
+            if profile.name == "MST-Q" {
+                "glass".into()
+            } else {
+                "painted".into()
+            }
+        }),
+        hidden: t.hidden.unwrap_or(if q { 32 } else { 64 }),
+        epochs: t.epochs.unwrap_or(if q { 15 } else { 500 }),
+        patience: t.patience.unwrap_or(if q { 5 } else { 30 }),
+        lr: t.lr.unwrap_or(if q { 3e-3 } else { 1e-3 }),
+        batch: t.batch.unwrap_or(32),
+        alpha: t.alpha.unwrap_or(0.5),
+        gamma: t.gamma.unwrap_or(0.01),
+        clip: t.clip,
+        mse_comparison: t.mse_comparison.unwrap_or(true),
+        population: study.optimize.population.unwrap_or(if q {
+            40
+        } else {
+            profile.optimizer.population
+        }),
+        generations: study.optimize.generations.unwrap_or(if q {
+            40
+        } else {
+            profile.optimizer.generations
+        }),
+        lift_m: study.compare.lift_m,
+        rate_hz: study.export.rate_hz.unwrap_or(1000.0),
+    };
+    if cfg.sample_n < 10 {
+        return Err(miette!(
+            "[sample] n = {}: the pipeline needs at least 10 trajectories (85/15 split)",
+            cfg.sample_n
+        ));
+    }
+    Ok((cfg, profile))
+}
+
+fn git_revision() -> Option<String> {
+    option_env!("FTFOF_GIT_REVISION")
+        .map(str::to_string)
+        .filter(|s| !s.is_empty())
+}
+
+/// `ftfof run`.
+pub fn run(a: RunArgs) -> Result<()> {
+    let started = Instant::now();
+    let study = match &a.study {
+        Some(p) => read_study(p)?,
+        None => Study::default(),
+    };
+    let (cfg, profile) = resolve(&a, &study, a.study.as_deref().and_then(Path::parent))?;
+    let quiet = a.quiet || a.json;
+    set_quiet(quiet);
+    let dir = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}{}",
+            profile.name.to_ascii_lowercase(),
+            if cfg.quick { "-quick" } else { "" }
+        ))
+    });
+    std::fs::create_dir_all(&dir)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot create run folder {}", dir.display()))?;
+    let previous: BTreeMap<String, StageRecord> = match std::fs::read_to_string(
+        dir.join("manifest.json"),
+    ) {
+        Ok(text) => match serde_json::from_str::<RunManifest>(&text) {
+            Ok(m) => m.stages.into_iter().map(|s| (s.name.clone(), s)).collect(),
+            Err(e) => {
+                return Err(miette!(
+                    help = "it is not a run folder of this tool, or the manifest was edited; choose another --out or delete the folder",
+                    "{}: unreadable manifest: {e}",
+                    dir.join("manifest.json").display()
+                ));
+            }
+        },
+        Err(_) => BTreeMap::new(),
+    };
+    let profile_text = profile.source_text.clone();
+    let mut runner = Runner {
+        dir: dir.clone(),
+        manifest: RunManifest {
+            tool: "ftfof".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            git_revision: git_revision(),
+            argv: std::env::args().collect(),
+            profile: profile.name.clone(),
+            profile_sha256: sha256_hex(profile_text.as_bytes()),
+            config: cfg.clone(),
+            stages: Vec::new(),
+            started_unix_s: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0),
+            wall_time_s: 0.0,
+        },
+        previous,
+        force: a.force,
+        json: a.json,
+    };
+    write_atomic(&dir.join("profile.toml"), profile_text.as_bytes())?;
+    say!("== profile and foot structure constraint policy");
+    if !quiet {
+        print_profile(&profile);
+        if let Some(opt) = paper_optimum(&profile) {
+            report_reference(&profile, &opt)?;
+        }
+    }
+    let p = cfg.profile.clone();
+    let seed = cfg.seed;
+    let cfg_json = |v: serde_json::Value| v.to_string();
+
+    // sample
+    let fp_sample = fingerprint(&[
+        "sample",
+        &profile_text,
+        &cfg_json(serde_json::json!({"n": cfg.sample_n, "seed": seed})),
+    ]);
+    let d = dir.clone();
+    let pp = p.clone();
+    runner.stage("sample", &fp_sample, &["sample"], |_| {
+        crate::commands::sample(crate::commands::SampleArgs {
+            profile: pp,
+            n: cfg.sample_n,
+            seed,
+            out: Some(d.join("sample")),
+            max_draws: None,
+        })
+    })?;
+
+    // acquire
+    let fp_acquire = fingerprint(&[
+        "acquire",
+        &fp_sample,
+        &cfg_json(serde_json::json!({"surface": cfg.surface, "seed": seed})),
+    ]);
+    let (d, pp) = (dir.clone(), p.clone());
+    runner.stage("acquire", &fp_acquire, &["data"], |_| {
+        crate::acquire::acquire(crate::acquire::AcquireArgs {
+            platform: crate::acquire::PlatformKind::Virtual,
+            surface: cfg.surface.clone(),
+            set: Some(d.join("sample/trajectories.csv")),
+            out: d.join("data"),
+            profile: pp,
+            seed,
+            baselines: false,
+            threads: None,
+            force: true,
+            quiet,
+        })
+    })?;
+
+    // train (DILATE pair, and the MSE pair for the comparison)
+    let train_cfg = serde_json::json!({"hidden": cfg.hidden, "epochs": cfg.epochs, "patience": cfg.patience, "lr": cfg.lr, "batch": cfg.batch, "alpha": cfg.alpha, "gamma": cfg.gamma, "clip": cfg.clip, "mse": cfg.mse_comparison, "seed": seed});
+    let fp_train = fingerprint(&["train", &fp_acquire, &cfg_json(train_cfg)]);
+    let (d, pp) = (dir.clone(), p.clone());
+    let train_outputs: &[&str] = if cfg.mse_comparison {
+        &["models", "models-mse"]
+    } else {
+        &["models"]
+    };
+    runner.stage("train", &fp_train, train_outputs, |resume| {
+        let args = |loss: crate::train::LossArg, out: &str| crate::train::TrainArgs {
+            data: d.join("data"),
+            target: crate::train::TrainTarget::Both,
+            profile: pp.clone(),
+            loss,
+            hidden: cfg.hidden,
+            epochs: cfg.epochs,
+            patience: cfg.patience,
+            lr: cfg.lr,
+            batch: cfg.batch,
+            alpha: cfg.alpha,
+            gamma: cfg.gamma,
+            clip: cfg.clip,
+            rollbacks: Some(3),
+            seed,
+            threads: 2,
+            skip_bad: true,
+            out: d.join(out),
+            resume,
+            quiet,
+        };
+        crate::train::train(args(crate::train::LossArg::Dilate, "models"))?;
+        if cfg.mse_comparison {
+            crate::train::train(args(crate::train::LossArg::Mse, "models-mse"))?;
+        }
+        Ok(())
+    })?;
+
+    // optimize (+ RHS selection)
+    let fp_opt = fingerprint(&[
+        "optimize",
+        &fp_train,
+        &profile_text,
+        &cfg_json(
+            serde_json::json!({"pop": cfg.population, "gens": cfg.generations, "seed": seed}),
+        ),
+    ]);
+    let (d, pp) = (dir.clone(), p.clone());
+    runner.stage("optimize", &fp_opt, &["optimize"], |resume| {
+        let ckpt_exists = d.join("optimize/checkpoint.json").exists();
+        crate::optimize::optimize(crate::optimize::OptimizeArgs {
+            profile: pp,
+            models: Some(d.join("models")),
+            fd: None,
+            fp: None,
+            pop: Some(cfg.population),
+            generations: Some(cfg.generations),
+            hv_every: 10,
+            seed: Some(seed),
+            threads: 2,
+            initial: None,
+            out: d.join("optimize"),
+            resume: resume && ckpt_exists,
+            checkpoint_every: 50,
+            quiet,
+        })
+    })?;
+
+    // compare
+    let fp_cmp = fingerprint(&[
+        "compare",
+        &fp_opt,
+        &cfg_json(serde_json::json!({"surface": cfg.surface, "lift": cfg.lift_m, "seed": seed})),
+    ]);
+    let (d, pp) = (dir.clone(), p.clone());
+    runner.stage("compare", &fp_cmp, &["compare"], |_| {
+        crate::compare::compare(crate::compare::CompareArgs {
+            profile: pp,
+            trajectory: d.join("optimize/selected.trajectory.json"),
+            surface: cfg.surface.clone(),
+            lift: cfg.lift_m,
+            seed,
+            out: d.join("compare"),
+            force: true,
+            quiet,
+        })
+    })?;
+
+    // export (needs a leg model for the joint space)
+    let fp_export = fingerprint(&[
+        "export",
+        &fp_opt,
+        &cfg_json(serde_json::json!({"rate": cfg.rate_hz})),
+    ]);
+    if profile.leg.is_some() {
+        let (d, pp) = (dir.clone(), p.clone());
+        let r = runner.stage("export", &fp_export, &["export"], |_| {
+            crate::kinematics::export(crate::kinematics::ExportArgs {
+                profile: pp,
+                decision: None,
+                mm: false,
+                trajectory: Some(d.join("optimize/selected.trajectory.json")),
+                rate: cfg.rate_hz,
+                out: Some(d.join("export")),
+                allow_limit_violations: false,
+            })
+        });
+        if let Err(e) = r {
+            // The study's results stand without the export; say why it failed and go on.
+            eprintln!("warning: {e:?}");
+        }
+    } else {
+        say!("\n== export: the profile has no [leg], so there is no joint-space export");
+        runner.manifest.stages.push(StageRecord {
+            name: "export".into(),
+            status: "not-applicable".into(),
+            fingerprint: fp_export,
+            wall_time_s: 0.0,
+            skipped: false,
+            outputs: BTreeMap::new(),
+            message: Some("the profile has no [leg] table".into()),
+        });
+        runner.save()?;
+    }
+
+    runner.manifest.wall_time_s = started.elapsed().as_secs_f64();
+    runner.save()?;
+    let table_path = dir.join("compare/table.md");
+    if quiet
+        && !a.json
+        && let Ok(t) = std::fs::read_to_string(&table_path)
+    {
+        print!("{t}");
+    }
+    say!("\nrun folder: {}", dir.display());
+    let times: Vec<String> = runner
+        .manifest
+        .stages
+        .iter()
+        .map(|s| {
+            format!(
+                "{} {:.1} s{}",
+                s.name,
+                s.wall_time_s,
+                if s.skipped { " (skipped)" } else { "" }
+            )
+        })
+        .collect();
+    say!(
+        "stages: {}; total {:.1} s",
+        times.join(", "),
+        runner.manifest.wall_time_s
+    );
+    if a.json {
+        let table: serde_json::Value = std::fs::read_to_string(dir.join("compare/table.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or(serde_json::Value::Null);
+        runner.event(serde_json::json!({"event": "done", "run": dir.display().to_string(), "wall_time_s": runner.manifest.wall_time_s, "table": table}));
+    }
+    Ok(())
+}
