@@ -10,6 +10,7 @@ mod optimize;
 mod output;
 mod pipeline;
 mod progress;
+mod report;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -49,6 +50,8 @@ enum Command {
     Acquire(acquire::AcquireArgs),
     /// Validate recordings (real or virtual) and derive the F_d / F_p series for the models.
     Import(acquire::ImportArgs),
+    /// Build the run folder's self-contained report.html (figures, tables, configuration).
+    Report(report::ReportArgs),
     /// List, show or check robot profiles.
     #[command(subcommand)]
     Profile(ProfileCommand),
@@ -78,7 +81,21 @@ pub(crate) fn default_out(kind: &str, profile: &str, seed: u64) -> PathBuf {
     ))
 }
 
+/// Logs go to stderr through `tracing`, filtered by `RUST_LOG` (e.g. `RUST_LOG=ftfof=debug`);
+/// nothing is logged by default. Colours only on a terminal.
+fn init_logging() {
+    use std::io::IsTerminal;
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("off"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .try_init();
+}
+
 fn main() -> miette::Result<()> {
+    init_logging();
     let cli = Cli::parse();
     match cli.command {
         Command::Run(a) => pipeline::run(a),
@@ -93,6 +110,7 @@ fn main() -> miette::Result<()> {
         Command::Select(a) => optimize::select_cmd(a),
         Command::Acquire(a) => acquire::acquire(a),
         Command::Import(a) => acquire::import(a),
+        Command::Report(a) => report::report(a),
         Command::Profile(ProfileCommand::List) => commands::profile_list(),
         Command::Profile(ProfileCommand::Show { name }) => commands::profile_show(&name),
         Command::Profile(ProfileCommand::Check { profile }) => commands::profile_check(&profile),

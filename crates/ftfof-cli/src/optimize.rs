@@ -531,6 +531,13 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     while state.n_gen() < generations {
         let more = alg.step(&problem, &mut state).map_err(|e| miette!("{e}"))?;
         let (front, volume) = record(&state, &mut hv, &mut history);
+        tracing::debug!(
+            generation = state.n_gen(),
+            evaluations = state.n_evals(),
+            front,
+            hypervolume = volume,
+            "NSGA-II generation"
+        );
         last_hv = volume.or(last_hv);
         pb.set_position(state.n_gen() as u64);
         pb.set_prefix(format!(

@@ -305,6 +305,7 @@ impl Runner {
             && hash_outputs(&self.dir, outputs)? == p.outputs
         {
             say!("== {name}: inputs and outputs unchanged, skipped");
+            tracing::info!(stage = name, "stage skipped: inputs and outputs unchanged");
             self.event(serde_json::json!({"event": "stage", "stage": name, "status": "skipped"}));
             self.manifest.stages.push(StageRecord {
                 skipped: true,
@@ -316,6 +317,7 @@ impl Runner {
             && prev
                 .as_ref()
                 .is_some_and(|p| p.status == "running" && p.fingerprint == fingerprint);
+        tracing::info!(stage = name, resume, fingerprint, "stage started");
         say!(
             "\n== {name}{}",
             if resume {
@@ -344,6 +346,12 @@ impl Runner {
                 rec.status = "done".into();
                 rec.outputs = hash_outputs(&self.dir, outputs)?;
                 let wall = rec.wall_time_s;
+                tracing::info!(
+                    stage = name,
+                    wall_time_s = wall,
+                    files = rec.outputs.len(),
+                    "stage done"
+                );
                 self.event(serde_json::json!({"event": "stage", "stage": name, "status": "done", "wall_time_s": wall}));
                 self.save()
             }
