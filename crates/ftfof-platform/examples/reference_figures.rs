@@ -40,9 +40,7 @@ fn main() {
     let opt = DecisionVector::from_mm([
         2.3, 18.3, 31.4, 108.8, 123.7, 124.5, 23.6, 25.5, 29.0, 48.6, 30.5, 11.1,
     ]);
-    let vert = DecisionVector::from_mm([
-        0.0, 0.0, 0.0, 120.0, 120.0, 120.0, 10.0, 20.0, 30.0, 30.0, 20.0, 10.0,
-    ]);
+    let vert = DecisionVector::from_mm(ftfof_platform::reference::VERTICAL_LIFT_M3F_MM);
     let q = ftfof_profile::builtin("mst-q").unwrap();
     for surface in ["glass", "painted"] {
         let p = PlatformParams::from_profile(&q, surface).unwrap();

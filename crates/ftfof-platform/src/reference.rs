@@ -14,6 +14,16 @@ pub const PAPER_OPTIMUM_Q_MM: [f64; 12] = [
     0.0, 0.0, 0.0, 65.0, 65.0, 65.0, 10.0, 15.0, 19.0, 15.0, 1.0, -38.34,
 ];
 
+/// The vertical-lift reference of physics-model.md §3.10 for MST-M3F as a three-segment Bezier
+/// (mm, paper order): a quintic straight up to 30 mm (P3z, P4z, P5z = 5, 15, 30 mm, x = 0), the
+/// C2 swing, and the mirror-image quintic straight down at the landing point. The prototype's
+/// exact control points are not documented and the figures are sensitive to them through the
+/// rate law: P3z, P4z = 10, 20 mm peels more slowly at the end and gives ≈ 11.3 N instead of
+/// ≈ 12.5 N max F_d (the prototype's 12.7 N).
+pub const VERTICAL_LIFT_M3F_MM: [f64; 12] = [
+    0.0, 0.0, 0.0, 120.0, 120.0, 120.0, 5.0, 15.0, 30.0, 30.0, 15.0, 5.0,
+];
+
 /// A paper optimum as a trajectory of `profile` (its start, landing point and durations).
 pub fn paper_optimum(
     profile: &Profile,

@@ -755,17 +755,15 @@ pub fn simulate(
                 let gc = peel.resistance(a, 0.0, now.cos_t);
                 let r_tip = (foot.bending_stiffness_nm / (2.0 * gc)).sqrt();
                 diag.min_tip_radius_m = Some(diag.min_tip_radius_m.map_or(r_tip, |m| m.min(r_tip)));
+                fz[i] = now.fz;
+                fx[i] = now.fx;
                 if a >= snap_at {
                     // Phase C, snap-off (the l_pz criterion is a **modelling choice**): this
-                    // sample carries the load at failure; the force is zero from the next one.
-                    fz[i] = before.fz;
-                    fx[i] = before.fx;
-                    diag.release_tension_n = Some(before.fz);
+                    // sample's force, with the front entering the process zone, is the release
+                    // force T_release; the force is zero from the next sample.
+                    diag.release_tension_n = Some(now.fz);
                     attached = false;
                     events.t_detach = Some(t);
-                } else {
-                    fz[i] = now.fz;
-                    fx[i] = now.fx;
                 }
             }
             if fz[i] > diag.max_fd_true_n {

@@ -15,14 +15,10 @@ fn m3f(t: f64) -> Profile {
     p
 }
 
-/// The vertical-lift reference of physics-model.md §3.10: a quintic straight up to 30 mm, a
-/// swing, a quintic straight down (a Bezier with P3x = P4x = P5x = 0 and P10x = P11x = P12x =
-/// P15x).
+/// The vertical-lift reference of physics-model.md §3.10 (`reference::VERTICAL_LIFT_M3F_MM`):
+/// a quintic straight up to 30 mm, a swing, a quintic straight down.
 fn vertical_lift(p: &Profile) -> BezierTrajectory {
-    p.trajectory(&DecisionVector::from_mm([
-        0.0, 0.0, 0.0, 120.0, 120.0, 120.0, 10.0, 20.0, 30.0, 30.0, 20.0, 10.0,
-    ]))
-    .unwrap()
+    paper_optimum(p, ftfof_platform::reference::VERTICAL_LIFT_M3F_MM).unwrap()
 }
 
 fn baseline(p: &Profile, kind: BaselineKind) -> Baseline {
