@@ -25,16 +25,25 @@ fn baseline(p: &Profile, kind: BaselineKind) -> Baseline {
     Baseline::new(kind, p.start, p.landing, 0.064, p.durations.total()).unwrap()
 }
 
-/// max F_d, max F_p, max |a| as the importer derives them from the sensed recording.
-fn figures(spec: TrialSpec, p: &Profile, surface: &str, seed: u64) -> (f64, f64, f64) {
+/// max F_d, max F_p, max |a| as the importer derives them from the sensed recording, and the
+/// true force at snap-off from the simulator's metadata.
+fn figures(spec: TrialSpec, p: &Profile, surface: &str, seed: u64) -> [f64; 4] {
     let params = PlatformParams::from_profile(p, surface).unwrap();
     let rec = record_trial(&spec, &params, &RobotInfo::from_profile(p), seed).unwrap();
     let d = derive(&rec, p.samples, 3.0).unwrap();
-    (
+    let snap = rec
+        .meta
+        .simulator
+        .as_ref()
+        .unwrap()
+        .diagnostics
+        .release_tension_n;
+    [
         d.features.max_fd_n,
         d.features.max_fp_n,
         d.features.max_abs_accel_mps2.unwrap(),
-    )
+        snap.unwrap(),
+    ]
 }
 
 fn sim(curve: &dyn FootCurve, p: &Profile, surface: &str, seed: u64) -> Simulation {
@@ -154,11 +163,11 @@ fn static_prepressure_equals_a() {
     }
 }
 
-/// physics-model.md §3.10, painted, T = 1 s, seed 0: (max F_d, max F_p, max jitter).
+/// physics-model.md §3.10, painted, T = 1 s, seed 0: (max F_d, max F_p, max jitter, F at snap).
 #[test]
 fn reference_figures_within_15_percent_and_ranked() {
     let p = m3f(1.0);
-    let rows: Vec<(&str, TrialSpec, [f64; 3])> = vec![
+    let rows: Vec<(&str, TrialSpec, [f64; 4])> = vec![
         (
             "optimum",
             TrialSpec::bezier(
@@ -167,17 +176,17 @@ fn reference_figures_within_15_percent_and_ranked() {
                 None,
                 ftfof_platform::TrajectoryType::FtfofBezier5x3,
             ),
-            [6.90, 5.02, 99.0],
+            [6.90, 5.02, 99.0, 3.81],
         ),
         (
             "polynomial",
             TrialSpec::baseline("poly", baseline(&p, BaselineKind::Polynomial)),
-            [7.24, 5.04, 131.0],
+            [7.24, 5.04, 131.0, 5.10],
         ),
         (
             "cycloid",
             TrialSpec::baseline("cyc", baseline(&p, BaselineKind::Cycloid)),
-            [7.87, 5.10, 154.0],
+            [7.87, 5.10, 154.0, 5.74],
         ),
         (
             "vertical lift",
@@ -187,16 +196,17 @@ fn reference_figures_within_15_percent_and_ranked() {
                 None,
                 ftfof_platform::TrajectoryType::FtfofBezier5x3,
             ),
-            [12.72, 5.06, 284.0],
+            [12.72, 5.06, 284.0, 12.78],
         ),
     ];
     let mut got = Vec::new();
     for (name, spec, reference) in rows {
-        let (fd, fp, j) = figures(spec, &p, "painted", 0);
+        let [fd, fp, j, snap] = figures(spec, &p, "painted", 0);
         for (what, v, r) in [
             ("max F_d", fd, reference[0]),
             ("max F_p", fp, reference[1]),
             ("jitter", j, reference[2]),
+            ("F at snap", snap, reference[3]),
         ] {
             assert!(
                 (v - r).abs() <= 0.15 * r,
