@@ -28,7 +28,14 @@ pub fn star_coordinates_svg(
     }
     let pts = star_coordinates(front)?;
     let (w, h) = (520.0, 560.0);
-    let (cx, cy, r) = (w / 2.0, 300.0, 200.0);
+    // A point can lie beyond the unit circle (several objectives near their maxima): shrink the
+    // axes so that every point stays inside the 200 px radius, clear of the title and footer.
+    let reach = pts
+        .iter()
+        .map(|p| p[0].hypot(p[1]))
+        .filter(|v| v.is_finite())
+        .fold(1.0_f64, f64::max);
+    let (cx, cy, r) = (w / 2.0, 300.0, 200.0 / reach);
     let mut svg = Svg::new(w, h);
     svg.text(w / 2.0, 28.0, 16.0, "middle", title);
     svg.text(
@@ -137,6 +144,17 @@ mod tests {
             star_coordinates_svg(&f, &names, Some(2), "front").unwrap()
         );
         assert!(star_coordinates_svg(&f, &names[..2], None, "x").is_err());
+        // Two objectives at their maxima put a point beyond the unit circle: the axes shrink so
+        // that it stays within 200 px of the centre.
+        let f = Matrix::from_rows(&[vec![0.0, 0.0, 0.0, 0.0], vec![1.0, 1.0, 0.0, 0.0]]).unwrap();
+        let names: Vec<String> = (1..=4).map(|i| format!("f{i}")).collect();
+        let svg = star_coordinates_svg(&f, &names, None, "far").unwrap();
+        // (1, 0) + (0, 1) has length √2: the axis of f1 ends at 260 + 200/√2 = 401.42.
+        assert!(svg.contains(r#"x2="401.42" y2="300.00""#), "{svg}");
+        assert!(
+            svg.contains(r#"<circle cx="401.42" cy="158.58" r="3.00""#),
+            "{svg}"
+        );
         assert!(star_coordinates_svg(&f, &names, Some(3), "x").is_err());
     }
 }
