@@ -356,7 +356,7 @@ pub struct EvaluateArgs {
     pub out: Option<PathBuf>,
 }
 
-fn parse_vector(s: &str, what: &str) -> Result<[f64; N_DECISION]> {
+pub(crate) fn parse_vector(s: &str, what: &str) -> Result<[f64; N_DECISION]> {
     let parts: Vec<&str> = s
         .split(',')
         .map(str::trim)
@@ -429,19 +429,14 @@ fn write_samples(path: &Path, s: &Samples) -> Result<()> {
 }
 
 fn print_constraints(p: &Profile, cv: &ConstraintValues) {
-    let names: Vec<String> = p
-        .constraints
-        .inequality_names()
-        .into_iter()
-        .chain(p.constraints.equality_names())
-        .collect();
-    for (name, v) in names.iter().zip(cv.g.iter().chain(&cv.h)) {
+    let violated = p.constraints.violated(cv);
+    for (name, v) in p.constraints.names().iter().zip(cv.g.iter().chain(&cv.h)) {
         let (status, shown) = if v.is_infinite() {
             ("n/a", String::from("-"))
-        } else if *v <= 0.0 && !(name == "no_bending" && *v != 0.0) {
-            ("ok", format!("{v:+.6e}"))
-        } else {
+        } else if violated.contains(name) {
             ("VIOLATED", format!("{v:+.6e}"))
+        } else {
+            ("ok", format!("{v:+.6e}"))
         };
         crate::say!("  {name:32} {shown:>14}  {status}");
     }
@@ -554,24 +549,7 @@ fn summarise(
     p.constraints
         .evaluate_samples_into(s, cps, &mut cv)
         .map_err(|e| miette!("{e}"))?;
-    let names: Vec<String> = p
-        .constraints
-        .inequality_names()
-        .into_iter()
-        .chain(p.constraints.equality_names())
-        .collect();
-    let violated = names
-        .iter()
-        .zip(cv.g.iter().chain(&cv.h))
-        .filter(|(n, v)| {
-            if *n == "no_bending" {
-                **v != 0.0
-            } else {
-                **v > 0.0
-            }
-        })
-        .map(|(n, _)| n.clone())
-        .collect();
+    let violated = p.constraints.violated(&cv);
     Ok(BaselineSummary {
         name: name.into(),
         lift_height_m: lift,

@@ -120,24 +120,7 @@ fn constraints_of(
     p.constraints
         .evaluate_samples_into(s, cps, &mut cv)
         .map_err(|e| miette!("{e}"))?;
-    let names: Vec<String> = p
-        .constraints
-        .inequality_names()
-        .into_iter()
-        .chain(p.constraints.equality_names())
-        .collect();
-    let violated: Vec<String> = names
-        .iter()
-        .zip(cv.g.iter().chain(&cv.h))
-        .filter(|(n, v)| {
-            if n.as_str() == "no_bending" {
-                **v != 0.0
-            } else {
-                **v > 0.0
-            }
-        })
-        .map(|(n, _)| n.clone())
-        .collect();
+    let violated = p.constraints.violated(&cv);
     Ok((violated.is_empty(), violated))
 }
 

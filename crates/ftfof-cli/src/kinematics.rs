@@ -4,9 +4,7 @@
 use crate::commands::load_profile;
 use crate::output::{num, write_atomic, write_csv, write_json};
 use clap::Args;
-use ftfof_core::{
-    BezierTrajectory, DECISION_VARIABLE_NAMES, DecisionVector, FootCurve, N_DECISION,
-};
+use ftfof_core::{BezierTrajectory, DecisionVector, FootCurve};
 use ftfof_kin::{
     Attained, CartesianSample, FootLimitsReport, IkOptions, Joint, JointKind, LegModel,
     LimitViolation, to_joint_space,
@@ -206,36 +204,8 @@ pub fn limits(a: LimitsArgs) -> Result<()> {
 }
 
 fn parse_decision(s: &str, mm: bool) -> Result<DecisionVector> {
-    let parts: Vec<&str> = s
-        .split(',')
-        .map(str::trim)
-        .filter(|p| !p.is_empty())
-        .collect();
-    if parts.len() != N_DECISION {
-        return Err(miette!(
-            "--decision needs {N_DECISION} comma-separated numbers, got {}",
-            parts.len()
-        ));
-    }
-    let mut v = [0.0; N_DECISION];
-    for (i, p) in parts.iter().enumerate() {
-        let x: f64 = p.parse().map_err(|_| {
-            miette!(
-                "--decision: value {} ({}) `{p}` is not a number",
-                i + 1,
-                DECISION_VARIABLE_NAMES[i]
-            )
-        })?;
-        if !x.is_finite() {
-            return Err(miette!(
-                "--decision: value {} ({}) is not finite",
-                i + 1,
-                DECISION_VARIABLE_NAMES[i]
-            ));
-        }
-        v[i] = if mm { x * 1e-3 } else { x };
-    }
-    Ok(DecisionVector(v))
+    let v = crate::commands::parse_vector(s, "--decision")?;
+    Ok(DecisionVector(if mm { v.map(|x| x * 1e-3) } else { v }))
 }
 
 /// `builtin_interfaces/msg/Duration`.

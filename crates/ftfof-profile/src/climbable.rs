@@ -90,12 +90,7 @@ pub fn sample_climbable(
     max_draws: usize,
 ) -> Result<ClimbableSet, SampleError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let names: Vec<String> = profile
-        .constraints
-        .inequality_names()
-        .into_iter()
-        .chain(profile.constraints.equality_names())
-        .collect();
+    let names = profile.constraints.names();
     let mut counts = vec![0usize; names.len()];
     let mut ev = Evaluator::default();
     let mut kept = Vec::with_capacity(n);

@@ -97,6 +97,29 @@ impl CurveConstraints {
         v
     }
 
+    /// Names of every constraint: the inequalities, then the equalities (the order of
+    /// `g` followed by `h` in [`ConstraintValues`]).
+    pub fn names(&self) -> Vec<String> {
+        let mut v = self.inequality_names();
+        v.extend(self.equality_names());
+        v
+    }
+
+    /// Names of the constraints that `values` break (g > 0, or h ≠ 0).
+    pub fn violated(&self, values: &ConstraintValues) -> Vec<String> {
+        let ineq = self
+            .inequality_names()
+            .into_iter()
+            .zip(&values.g)
+            .filter(|(_, g)| **g > 0.0);
+        let eq = self
+            .equality_names()
+            .into_iter()
+            .zip(&values.h)
+            .filter(|(_, h)| **h != 0.0);
+        ineq.chain(eq).map(|(n, _)| n).collect()
+    }
+
     /// Names of the equality constraints ("no_bending" for f_s6 = 0).
     pub fn equality_names(&self) -> Vec<String> {
         if self.no_bending_phases.is_some() {

@@ -459,3 +459,21 @@ fn analytic_baselines_break_mstq_vertical_detachment_but_not_m3f_box() {
         assert!(cv.is_feasible(), "{kind:?} on MST-M3F: {:?}", cv);
     }
 }
+
+#[test]
+fn violated_names_the_broken_constraints() {
+    let p = m3f();
+    let names = p.constraints.names();
+    assert_eq!(names.last().unwrap(), "no_bending");
+    let mut cv = ConstraintValues {
+        g: vec![-1.0; names.len() - 1],
+        h: vec![0.0],
+    };
+    assert!(p.constraints.violated(&cv).is_empty());
+    cv.g[3] = 1e-9;
+    cv.h[0] = 0.1;
+    assert_eq!(
+        p.constraints.violated(&cv),
+        vec![names[3].clone(), "no_bending".to_string()]
+    );
+}
