@@ -300,7 +300,7 @@ pub struct PlatformParams {
     /// Dynamic sub-steps per sample for landing and IMU (physics-model.md: 20).
     pub substeps: usize,
     /// Iteration cap of the bracketed peel-front solve (physics-model.md budgets a 40-step
-    /// bisection; the Illinois solve used here reaches 1e-12 m in far fewer).
+    /// bisection; the Illinois solve used here reaches a 0.1 nm bracket in far fewer).
     pub bisection_iterations: usize,
     /// Contact damping ratio factor: c_c = factor·2·sqrt(k_c·m_leg) (S/C: 0.2).
     pub contact_damping_factor: f64,

@@ -377,7 +377,7 @@ impl Peel<'_> {
     /// Advances the peel front from `a` for a step of `dt`: the root a' ∈ (a, l_f] of
     /// G_K(a') + G_B(a') = G_c(a', (a' − a)/dt), or l_f when the drive still wins there
     /// (catastrophic). A bracketed solve (Illinois regula falsi, which keeps the bracket like
-    /// bisection but converges superlinearly) to 1e-12 m, at most `iters` iterations.
+    /// bisection but converges superlinearly) to a 0.1 nm bracket, at most `iters` iterations.
     fn advance(&self, a: f64, xh: f64, zh: f64, dt: f64, iters: usize) -> f64 {
         let f = |ap: f64| {
             let s = self.arm(ap, xh, zh);
@@ -392,7 +392,7 @@ impl Peel<'_> {
         let mut f_lo = s0.gk + s0.gb - self.resistance(a, 0.0, s0.cos_t);
         let mut side = 0i8;
         for _ in 0..iters {
-            if hi - lo < 1e-12 {
+            if hi - lo < 1e-10 {
                 break;
             }
             // Regula falsi point, kept inside the bracket; bisection if it degenerates.
