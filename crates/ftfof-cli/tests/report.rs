@@ -135,9 +135,7 @@ fn report_of_a_real_run_folder() {
 
     // The figures: paths + 2 velocity + 3 × (F_d, F_p) + 2 loss + star + scatter + 3 bars + 2 history.
     assert_eq!(n_svg, 1 + 2 + 6 + 2 + 2 + 3 + 2, "figures");
-    assert!(
-        page.contains("optimum&#39;s control points") || page.contains("optimum's control points")
-    );
+    assert!(page.contains(">optimum's control points</text>"));
     for baseline in ["polynomial", "cycloid", "random-bezier"] {
         assert!(page.contains(&format!(">{baseline}</text>")), "{baseline}");
     }

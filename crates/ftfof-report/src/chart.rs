@@ -257,6 +257,9 @@ fn ticks_min_step(lo: f64, hi: f64, target: usize, min_step: f64) -> Ticks {
     let step = nice_num((hi - lo) / (target - 1) as f64, true).max(min_step);
     let k0 = (lo / step).floor();
     let k1 = (hi / step).ceil();
+    if !(step.is_finite() && step > 0.0 && (k1 - k0).is_finite() && k1 - k0 <= 1000.0) {
+        return plain_ticks(lo, hi);
+    }
     let values = ((k0 as i64)..=(k1 as i64))
         .map(|k| k as f64 * step)
         .collect();
@@ -268,12 +271,30 @@ fn ticks_min_step(lo: f64, hi: f64, target: usize, min_step: f64) -> Ticks {
     }
 }
 
+/// Ticks at the two ends only, for ranges too extreme for nice steps (e.g. spanning ±1e308).
+fn plain_ticks(lo: f64, hi: f64) -> Ticks {
+    let (lo, hi) = if lo.is_finite() && hi.is_finite() && lo < hi {
+        (lo, hi)
+    } else {
+        (-1.0, 1.0)
+    };
+    Ticks {
+        lo,
+        hi,
+        step: (hi - lo).min(f64::MAX),
+        values: vec![lo, hi],
+    }
+}
+
 /// Ticks `step` apart inside an axis that runs over [lo, hi] (not snapped to ticks).
 fn ticks_within(lo: f64, hi: f64, target: usize, min_step: f64) -> Ticks {
     let step = nice_num((hi - lo) / (target.max(2) - 1) as f64, true).max(min_step);
     let eps = step * 1e-9;
-    let k0 = ((lo - eps) / step).ceil() as i64;
-    let k1 = ((hi + eps) / step).floor() as i64;
+    let (k0, k1) = (((lo - eps) / step).ceil(), ((hi + eps) / step).floor());
+    if !(step.is_finite() && step > 0.0 && (k1 - k0).is_finite() && k1 - k0 <= 1000.0) {
+        return plain_ticks(lo, hi);
+    }
+    let (k0, k1) = (k0 as i64, k1 as i64);
     Ticks {
         lo,
         hi,
@@ -884,6 +905,14 @@ mod tests {
         let t = ticks_min_step(1.0, 3.0, 8, 1.0);
         assert_eq!(t.values, vec![1.0, 2.0, 3.0]);
         assert_eq!(nice_ticks(1.0, 3.0, 8).step, 0.2);
+        // Extreme ranges give a usable axis, not a hang or a panic.
+        let t = nice_ticks(-1.7e308, 1.7e308, 6);
+        assert!(t.values.len() >= 2 && t.values.len() <= 1001 && t.lo < t.hi);
+        let c = Chart::new("huge", Axis::new("a", ""), Axis::new("b", "")).series(Series::line(
+            "h",
+            vec![(-1.7e308, f64::MIN_POSITIVE), (1.7e308, 1e-300)],
+        ));
+        assert!(line_chart(&c).unwrap().contains("</svg>"));
     }
 
     #[test]

@@ -150,6 +150,16 @@ fn scalar_text(v: &Value) -> Option<String> {
     }
 }
 
+/// A message with the run folder's path removed, so notes name files relative to it (and the
+/// page does not depend on where the folder is).
+fn relative_msg(dir: &Path, msg: &str) -> String {
+    let d = dir.display().to_string();
+    if d.is_empty() {
+        return msg.to_string();
+    }
+    msg.replace(&format!("{d}/"), "").replace(&d, ".")
+}
+
 /// JSON text that is safe inside a `<script>` element (every `<` escaped as `\u003c`).
 fn script_safe(json: &str) -> String {
     json.replace('<', "\\u003c")
@@ -207,7 +217,7 @@ impl<'a> Run<'a> {
                 },
             )
             .map(|r| r.dataset.trials)
-            .map_err(|e| format!("compare/recordings: {e}"))
+            .map_err(|e| format!("compare/recordings: {}", relative_msg(dir, &e.to_string())))
         } else {
             Err("compare/recordings is missing (run `ftfof compare`)".into())
         };
@@ -417,6 +427,11 @@ fn summary(run: &Run<'_>) -> String {
             ));
         }
         _ => s.push_str(&na("the manifest lists no stages")),
+    }
+    if let Err(e) = &run.profile {
+        s.push_str(&na(&format!(
+            "the profile ({e}); the limits and objective names are left out of the figures"
+        )));
     }
     s.push_str("<h3>Chosen trajectory</h3>\n");
     match &run.selected {
@@ -723,7 +738,7 @@ fn force_trials(run: &Run<'_>, pair: &Pair) -> Result<(Dataset, Vec<usize>, Stri
             flag_policy: FlagPolicy::ExcludeInvalid,
         },
     )
-    .map_err(|e| format!("data/: {e}"))?;
+    .map_err(|e| format!("data/: {}", relative_msg(run.dir, &e.to_string())))?;
     // As `ftfof train` does: the climbable set only, baseline runs are for the comparison.
     let ds = Dataset {
         n_steps: report.dataset.n_steps,
@@ -1057,7 +1072,11 @@ fn front(run: &Run<'_>) -> Result<(Matrix, Vec<String>), String> {
         return Err("optimize/pareto.csv has no rows".into());
     }
     let m: Vec<Vec<f64>> = (0..rows.len())
-        .map(|i| cols.iter().map(|c| c[i]).collect())
+        .map(|i| {
+            cols.iter()
+                .map(|c| c.get(i).copied().unwrap_or(f64::NAN))
+                .collect()
+        })
         .collect();
     if m.iter().flatten().any(|v| !v.is_finite()) {
         return Err("optimize/pareto.csv has a non-numeric objective value".into());
@@ -1584,6 +1603,59 @@ mod tests {
         );
         assert!(page.contains("id=\"selected-json\">{\"row\":7}</script>"));
         assert_eq!(page, build_report(d.path()).unwrap());
+    }
+
+    #[test]
+    fn single_row_front_and_odd_files_do_not_panic() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path();
+        std::fs::write(p.join("manifest.json"), "{\"stages\": \"not a list\"}").unwrap();
+        std::fs::write(p.join("profile.toml"), "this is not toml [").unwrap();
+        for sub in ["optimize", "models", "compare/recordings", "data", "export"] {
+            std::fs::create_dir_all(p.join(sub)).unwrap();
+        }
+        std::fs::write(p.join("optimize/pareto.csv"), "row,f_a,f_b\n0,1.5,2.5\n").unwrap();
+        std::fs::write(
+            p.join("optimize/selected.json"),
+            r#"{"row": 0, "rhs": {"levels": [], "chosen": 0, "stop": "SingleRow"}}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            p.join("optimize/history.csv"),
+            "generation,hypervolume\n1,\n2,\n",
+        )
+        .unwrap();
+        std::fs::write(p.join("models/fd.loss.csv"), "epoch,train_loss\n1,NaN\n").unwrap();
+        std::fs::write(p.join("models/fd.safetensors"), b"garbage").unwrap();
+        std::fs::write(
+            p.join("compare/table.json"),
+            r#"{"rows": [{"trajectory": "x"}]}"#,
+        )
+        .unwrap();
+        let page = build_report(p).unwrap();
+        for (id, _) in SECTIONS {
+            assert!(page.contains(&format!("<section id=\"{id}\">")), "{id}");
+        }
+        assert!(page.contains("not available: the profile (profile.toml: invalid profile"));
+        // Notes name files relative to the run folder.
+        assert!(
+            page.contains(
+                "not available: the baselines' paths (compare/recordings: compare/recordings holds no trial"
+            ),
+            "{page}"
+        );
+        assert!(!page.contains(&p.display().to_string()));
+        assert!(page.contains("not available: models/fd.safetensors:"));
+        assert!(page.contains("not available: the manifest lists no stages"));
+        assert!(page.contains("not available: no RHS level was run"));
+        assert!(page.contains("not available: export/ is empty"));
+        assert!(page.contains("lacks the epoch, train_loss or val_loss column"));
+        assert!(page.contains("Hypervolume: no finite data to plot"));
+        assert!(page.contains("max F_d: no finite value to plot"));
+        assert_eq!(
+            page.matches("<svg ").count(),
+            page.matches("</svg>").count()
+        );
     }
 
     #[test]
