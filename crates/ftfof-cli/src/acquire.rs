@@ -248,8 +248,9 @@ pub fn acquire(a: AcquireArgs) -> Result<()> {
     let p = load_profile(&a.profile)?;
     let params = PlatformParams::from_profile(&p, &a.surface).map_err(|e| {
         miette!(
-            help =
-                "surfaces: glass, painted, rough, custom; see `ftfof profile show` for [platform]",
+            help = "surfaces: glass, painted, rough, custom (values in the profile's \
+                    [platform.surface.custom]); the [platform] keys are listed in the \
+                    ftfof-platform README",
             "{e}"
         )
     })?;
