@@ -1005,3 +1005,81 @@ pub fn simulate(
         },
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{FootParams, SurfaceParams};
+
+    #[test]
+    fn quantised_values_round_trip_through_their_shortest_decimal() {
+        for q in [0.005, 0.001, 0.25, 1.0, 0.0125] {
+            let qz = Quantiser::new(q);
+            for i in -2000..2000 {
+                let v = qz.apply(i as f64 * 0.00137 + 0.3);
+                let back: f64 = format!("{v}").parse().unwrap();
+                assert_eq!(back.to_bits(), v.to_bits());
+                let k = v / q;
+                assert!((k - k.round()).abs() < 1e-9);
+                assert!(format!("{v}").len() <= 12, "{v}");
+            }
+        }
+    }
+
+    #[test]
+    fn heterogeneity_has_mean_one_and_the_surface_amplitude() {
+        let mut p = PlatformParams::new(FootParams::mst_m3f(), SurfaceParams::rough());
+        p.heterogeneity_modes = 8;
+        let mut sd_sum = 0.0;
+        for seed in 0..50 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let h = Heterogeneity::new(&mut rng, &p);
+            let n = 2000;
+            let v: Vec<f64> = (0..n).map(|i| h.at(0.05 * i as f64 / n as f64)).collect();
+            let mean = v.iter().sum::<f64>() / n as f64;
+            let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+            assert!((mean - 1.0).abs() < 0.15, "seed {seed}: mean {mean}");
+            assert!(v.iter().all(|x| *x >= 0.05));
+            sd_sum += sd;
+        }
+        let sd = sd_sum / 50.0;
+        assert!((sd - 0.25).abs() < 0.05, "mean sd {sd}, σ_G = 0.25");
+    }
+
+    #[test]
+    fn illinois_solve_finds_the_energy_balance_root() {
+        let p = PlatformParams::new(FootParams::mst_m3f(), SurfaceParams::painted());
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let field = Heterogeneity::new(&mut rng, &p);
+        let f = &p.foot;
+        let peel = Peel {
+            pad_dir: 1.0,
+            l_f: f.pad_length_m,
+            b: f.pad_width_m,
+            ea: f.ea_n,
+            d: f.bending_stiffness_nm,
+            db: f.bending_stiffness_nm * f.pad_width_m,
+            k: f.k_leg_npm,
+            g0: p.surface.g0_npm,
+            v_star: f.rate_v_star_mps,
+            n: f.rate_exponent,
+            beta: f.beta_theta,
+            field: &field,
+        };
+        let (a, xh, zh, dt) = (0.010, 0.004, 0.012, 1e-3);
+        let s = peel.arm(a, xh, zh);
+        assert!(
+            s.gk + s.gb > peel.resistance(a, 0.0, s.cos_t),
+            "the drive wins at a"
+        );
+        let root = peel.advance(a, xh, zh, dt, 40);
+        assert!(root > a && root < f.pad_length_m);
+        let r = peel.arm(root, xh, zh);
+        let residual = r.gk + r.gb - peel.resistance(root, (root - a) / dt, r.cos_t);
+        let scale = peel.resistance(root, (root - a) / dt, r.cos_t);
+        assert!(
+            residual.abs() < 1e-3 * scale,
+            "residual {residual} of {scale} N/m"
+        );
+    }
+}

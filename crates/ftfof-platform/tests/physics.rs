@@ -453,3 +453,46 @@ fn a_1000_sample_climbable_set_detaches_on_every_surface() {
         assert!(q(0.1) > 0.3 && q(0.9) < 20.0);
     }
 }
+
+#[test]
+fn sensor_chain_noise_quantisation_and_tare() {
+    let p = m3f(1.0);
+    let c = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
+    let params = PlatformParams::from_profile(&p, "painted").unwrap();
+    let s = simulate(&c, &params, 4).unwrap();
+    // While the foot is in the air (after the snap, before the landing) the true force is 0:
+    // the sensed force is bias + drift·t + white noise, quantised to 5 mN.
+    let (t0, t1) = (
+        s.events.t_detach.unwrap() + 0.05,
+        s.events.t_touchdown.unwrap() - 0.01,
+    );
+    let idx: Vec<usize> = (0..s.t_s.len())
+        .filter(|&i| s.t_s[i] > t0 && s.t_s[i] < t1)
+        .collect();
+    assert!(idx.len() > 200);
+    for &i in &idx {
+        assert_eq!(s.fz_true_n[i], 0.0);
+        let k = s.fz_n[i] / 0.005;
+        assert!(
+            (k - k.round()).abs() < 1e-9,
+            "{} N is not a multiple of 5 mN",
+            s.fz_n[i]
+        );
+    }
+    let resid: Vec<f64> = idx
+        .iter()
+        .map(|&i| s.fz_n[i] - s.draws.bias_n[2] - s.draws.drift_nps[2] * s.t_s[i])
+        .collect();
+    let mean = resid.iter().sum::<f64>() / resid.len() as f64;
+    let sd = (resid.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / resid.len() as f64).sqrt();
+    assert!(mean.abs() < 0.01, "residual mean {mean} N");
+    assert!(
+        (sd - 0.03).abs() < 0.006,
+        "noise sd {sd} N, expected 0.03 N (+ quantisation)"
+    );
+    // The tare reads the bias (within the averaged noise and one quantisation step).
+    assert!((s.draws.tare_n[2] - s.draws.bias_n[2]).abs() < 0.01);
+    // Delay and cross-talk stay in their ranges.
+    assert!((0.005..=0.025).contains(&s.draws.delay_s));
+    assert!((0.01..=0.02).contains(&s.draws.crosstalk));
+}
