@@ -954,7 +954,20 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
             })
             .fold(0.0, f64::max)
     });
-    let flags = meta.simulator.as_ref().map(|s| s.flags).unwrap_or_default();
+    let flags = match meta.simulator.as_ref() {
+        Some(s) => s.flags,
+        // A real recording: what can be told from the files. (No complete detachment means no
+        // photo switch, which the validation already reports.)
+        None => {
+            let [vxl, vzl] = meta.robot.v_pl_mps;
+            crate::sim::TrialFlags {
+                velocity_limit_exceeded: velocity
+                    .iter()
+                    .any(|v| v[0].abs() > vxl * (1.0 + 1e-9) || v[1].abs() > vzl * (1.0 + 1e-9)),
+                ..Default::default()
+            }
+        }
+    };
     Ok(DatasetTrial {
         id: meta.recording_id.clone(),
         source: meta.source,
@@ -1146,6 +1159,30 @@ pub fn import_dataset(dir: &Path, opts: &ImportOptions) -> Result<ImportReport, 
     let mut excluded = Vec::new();
     for d in &dirs {
         match read_recording(d) {
+            // A well-formed recording of a pad that never detached is a failed trial, not a bad
+            // file: under the default policy it is excluded and listed like a flagged one.
+            Err(problems)
+                if opts.flag_policy == FlagPolicy::ExcludeInvalid
+                    && problems
+                        .iter()
+                        .all(|p| p.kind == ProblemKind::PhotoSwitchNeverFires) =>
+            {
+                let meta = read_meta(&d.join("meta.json")).ok();
+                let mut names = meta
+                    .as_ref()
+                    .and_then(|m| m.simulator.as_ref())
+                    .map(|s| s.flags.names())
+                    .unwrap_or_default();
+                if !names.contains(&"no_complete_detachment") {
+                    names.push("photo_switch_not_fired");
+                }
+                let id = meta.map(|m| m.recording_id).unwrap_or_else(|| {
+                    d.file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default()
+                });
+                excluded.push((id, names));
+            }
             Err(problems) => bad.push(SkippedTrial {
                 dir: d.clone(),
                 problems,

@@ -345,38 +345,58 @@ fn a_bad_trial_refuses_the_data_set_unless_skipped_and_listed() {
 
 #[test]
 fn flagged_trials_are_excluded_and_listed_by_default() {
-    let q = ftfof_profile::builtin("mst-q").unwrap();
-    let mut params = PlatformParams::from_profile(&q, "glass").unwrap();
-    // The MST-Q trajectory with the MST-M3F foot does not detach.
-    params.foot = ftfof_platform::FootParams::mst_m3f();
-    let opt = paper_optimum(&q, ftfof_platform::reference::PAPER_OPTIMUM_Q_MM).unwrap();
-    let specs = vec![TrialSpec::bezier(
-        "q-with-m3f-foot",
-        opt,
+    let p = profile();
+    // A 4 mm lift straight up and back down never peels the pad off: no complete detachment,
+    // no photo switch.
+    let z = [
+        0.0, 0.0, 0.0, 1.0, 2.5, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 2.5, 1.0, 0.0, 0.0, 0.0,
+    ];
+    let low = ftfof_core::BezierTrajectory::new(
+        ftfof_core::ControlPoints(std::array::from_fn(|i| {
+            ftfof_core::Point3::xz(0.0, z[i] * 1e-3)
+        })),
+        p.durations,
+    )
+    .unwrap();
+    let mut specs = specs(&p, 1);
+    specs.push(TrialSpec::bezier(
+        "too-low",
+        low,
         None,
-        TrajectoryType::FtfofBezier5x3,
-    )];
+        TrajectoryType::Custom,
+    ));
     let d = tempfile::tempdir().unwrap();
+    let params = PlatformParams::from_profile(&p, "painted").unwrap();
     let s = build_dataset(
         d.path(),
         &specs,
         &params,
-        &RobotInfo::from_profile(&q),
+        &RobotInfo::from_profile(&p),
         BuildOptions {
             master_seed: 1,
-            threads: 1,
+            threads: 2,
         },
         &|_, _| {},
     )
     .unwrap();
-    assert_eq!(s.flagged.len(), 1);
-    assert!(
-        s.flagged[0]
-            .1
-            .contains(&"no_complete_detachment".to_string())
-    );
-    // Its photo switch never fires, so the importer reports it as bad (with the file named).
-    let e = import_dataset(d.path(), &opts(&q)).unwrap_err();
+    let flagged: Vec<&str> = s.flagged.iter().map(|(id, _)| id.as_str()).collect();
+    assert!(flagged.contains(&"too-low"), "{:?}", s.flagged);
+    let (_, f) = s.flagged.iter().find(|(id, _)| id == "too-low").unwrap();
+    assert!(f.contains(&"no_complete_detachment".to_string()));
+    assert!(s.manifest.flag_policy.contains("excludes"));
+    // Excluded and listed by default, not a bad file.
+    let r = import_dataset(d.path(), &opts(&p)).unwrap();
+    assert_eq!(r.dataset.len(), specs.len() - 1);
+    assert!(r.skipped.is_empty());
+    assert_eq!(r.excluded_flagged.len(), 1);
+    assert_eq!(r.excluded_flagged[0].0, "too-low");
+    assert!(r.excluded_flagged[0].1.contains(&"no_complete_detachment"));
+    // Asked to keep flagged trials, it cannot be derived (no switch), so it is a bad trial.
+    let keep = ImportOptions {
+        flag_policy: FlagPolicy::KeepAll,
+        ..opts(&p)
+    };
+    let e = import_dataset(d.path(), &keep).unwrap_err();
     assert!(e.to_string().contains("photo switch never fires"), "{e}");
 }
 
