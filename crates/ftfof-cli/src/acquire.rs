@@ -307,7 +307,7 @@ pub fn acquire(a: AcquireArgs) -> Result<()> {
     )
     .map_err(|e| miette!("{e}"))?;
     pb.finish_and_clear();
-    println!(
+    crate::say!(
         "acquired {} trials on the virtual platform ({}, surface {}, seed {}) into {}",
         specs.len(),
         p.name,
@@ -322,12 +322,12 @@ pub fn acquire(a: AcquireArgs) -> Result<()> {
         }
     }
     if counts.is_empty() {
-        println!("no trial is flagged");
+        crate::say!("no trial is flagged");
     } else {
         for (f, n) in &counts {
-            println!("  {n:5} trial(s) flagged {f}");
+            crate::say!("  {n:5} trial(s) flagged {f}");
         }
-        println!("flag policy: {}", ftfof_platform::recording::FLAG_POLICY);
+        crate::say!("flag policy: {}", ftfof_platform::recording::FLAG_POLICY);
     }
     if a.baselines {
         print_comparison(&a.out, &p)?;
@@ -346,14 +346,17 @@ fn print_comparison(dir: &Path, p: &Profile) -> Result<()> {
     let report = match import_dataset(dir, &opts) {
         Ok(r) => r,
         Err(e) => {
-            println!("comparison not available: {e}");
+            crate::say!("comparison not available: {e}");
             return Ok(());
         }
     };
-    println!("comparison runs (from the sensed recordings):");
-    println!(
+    crate::say!("comparison runs (from the sensed recordings):");
+    crate::say!(
         "  {:28} {:>10} {:>10} {:>14}",
-        "trajectory", "max F_d N", "max F_p N", "max |a| m/s2"
+        "trajectory",
+        "max F_d N",
+        "max F_p N",
+        "max |a| m/s2"
     );
     for t in report
         .dataset
@@ -362,7 +365,7 @@ fn print_comparison(dir: &Path, p: &Profile) -> Result<()> {
         .filter(|t| t.id.starts_with("baseline-"))
     {
         let f = &t.features;
-        println!(
+        crate::say!(
             "  {:28} {:>10.3} {:>10.3} {:>14.1}",
             &t.id["baseline-".len()..],
             f.max_fd_n,
@@ -371,9 +374,9 @@ fn print_comparison(dir: &Path, p: &Profile) -> Result<()> {
         );
     }
     for s in &report.skipped {
-        println!("  {} could not be derived:", s.dir.display());
+        crate::say!("  {} could not be derived:", s.dir.display());
         for pr in &s.problems {
-            println!("    {pr}");
+            crate::say!("    {pr}");
         }
     }
     Ok(())
@@ -424,31 +427,31 @@ pub fn import(a: ImportArgs) -> Result<()> {
         other => miette!("{other}"),
     })?;
     for w in &report.warnings {
-        println!("warning: {w}");
+        crate::say!("warning: {w}");
     }
     let ds = &report.dataset;
-    println!(
+    crate::say!(
         "imported {} trial(s) from {} onto a {}-sample grid over [0, T]",
         ds.len(),
         a.dir.display(),
         ds.n_steps
     );
     if !report.skipped.is_empty() {
-        println!("skipped {} bad trial(s):", report.skipped.len());
+        crate::say!("skipped {} bad trial(s):", report.skipped.len());
         for s in &report.skipped {
-            println!("  {}", s.dir.display());
+            crate::say!("  {}", s.dir.display());
             for pr in &s.problems {
-                println!("    {pr}");
+                crate::say!("    {pr}");
             }
         }
     }
     if !report.excluded_flagged.is_empty() {
-        println!(
+        crate::say!(
             "excluded {} flagged trial(s) (not valid force measurements; --keep-flagged keeps them):",
             report.excluded_flagged.len()
         );
         for (id, flags) in &report.excluded_flagged {
-            println!("  {id}: {}", flags.join(", "));
+            crate::say!("  {id}: {}", flags.join(", "));
         }
     }
     let out = a.out.clone().unwrap_or_else(|| a.dir.join("derived"));
@@ -483,7 +486,7 @@ pub fn import(a: ImportArgs) -> Result<()> {
         s.sort_by(f64::total_cmp);
         s[((s.len() - 1) as f64 * f).round() as usize]
     };
-    println!(
+    crate::say!(
         "max F_d 10/50/90 %: {:.2} / {:.2} / {:.2} N; max F_p 10/50/90 %: {:.2} / {:.2} / {:.2} N",
         q(&fd, 0.1),
         q(&fd, 0.5),
@@ -492,7 +495,7 @@ pub fn import(a: ImportArgs) -> Result<()> {
         q(&fp, 0.5),
         q(&fp, 0.9)
     );
-    println!(
+    crate::say!(
         "wrote {} (F_d, F_p on the grid), {} and {}",
         out.join("series.csv").display(),
         out.join("features.csv").display(),
