@@ -167,7 +167,8 @@ fn report_of_a_real_run_folder() {
     let cmp = &page[page.find("<section id=\"compare\">").unwrap()
         ..page.find("<section id=\"history\">").unwrap()];
     assert!(
-        cmp.contains("<td>polynomial</td>")
+        cmp.contains("<th>paper (N)</th>")
+            && cmp.contains("<td>polynomial</td>")
             && cmp.contains(">7.49</td>")
             && cmp.contains(">327.3</td>")
     );

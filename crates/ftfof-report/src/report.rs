@@ -13,7 +13,9 @@ use ftfof_model::gru::GruWorkspace;
 use ftfof_model::surrogate::{Surrogate, series_metrics};
 use ftfof_model::train::split_indices;
 use ftfof_moo::Matrix;
-use ftfof_platform::{Dataset, DatasetTrial, FlagPolicy, ImportOptions, Target, import_dataset};
+use ftfof_platform::{
+    Dataset, FlagPolicy, ImportOptions, Meta, Target, import::curve_of, import_dataset,
+};
 use ftfof_profile::{Profile, ProfileOrigin, TrajectoryFile};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -175,7 +177,8 @@ struct Run<'a> {
     selected: Result<Value, String>,
     optimum: Result<BezierTrajectory, String>,
     compare: Result<Value, String>,
-    compare_runs: Result<Vec<DatasetTrial>, String>,
+    /// The comparison's commanded curves, and problems with individual recordings.
+    compare_runs: Result<(Vec<RunCurve>, Vec<String>), String>,
 }
 
 impl<'a> Run<'a> {
@@ -201,26 +204,7 @@ impl<'a> Run<'a> {
                 .map_err(|e| format!("optimize/selected.trajectory.json: {e}"))
         });
         let compare = read_json(dir, "compare/table.json");
-        let jitter_sigma = profile
-            .as_ref()
-            .map(|p| p.jitter_threshold_sigma)
-            .unwrap_or(3.0);
-        let rec = dir.join("compare").join("recordings");
-        let compare_runs = if rec.is_dir() {
-            import_dataset(
-                &rec,
-                &ImportOptions {
-                    skip_bad: true,
-                    n_steps: CURVE_SAMPLES,
-                    jitter_sigma,
-                    flag_policy: FlagPolicy::KeepAll,
-                },
-            )
-            .map(|r| r.dataset.trials)
-            .map_err(|e| format!("compare/recordings: {}", relative_msg(dir, &e.to_string())))
-        } else {
-            Err("compare/recordings is missing (run `ftfof compare`)".into())
-        };
+        let compare_runs = comparison_curves(dir);
         Run {
             dir,
             manifest,
@@ -261,11 +245,11 @@ impl<'a> Run<'a> {
     }
 
     /// The baseline runs of the comparison (not the optimum), in the table's order.
-    fn baselines(&self) -> Vec<&DatasetTrial> {
-        let Ok(runs) = &self.compare_runs else {
+    fn baselines(&self) -> Vec<&RunCurve> {
+        let Ok((runs, _)) = &self.compare_runs else {
             return Vec::new();
         };
-        let mut out: Vec<&DatasetTrial> = Vec::new();
+        let mut out: Vec<&RunCurve> = Vec::new();
         if let Ok(rows) = self.compare.as_ref().map(|c| &c["rows"])
             && let Some(rows) = rows.as_array()
         {
@@ -284,6 +268,84 @@ impl<'a> Run<'a> {
         }
         out
     }
+}
+
+/// One commanded curve of the comparison, sampled.
+struct RunCurve {
+    /// Recording id ("polynomial", …).
+    id: String,
+    /// Times, s.
+    t: Vec<f64>,
+    /// [x, z], m.
+    position: Vec<[f64; 2]>,
+    /// [v_x, v_z], m/s, when the recording defines its curve analytically.
+    velocity: Option<Vec<[f64; 2]>>,
+}
+
+/// The commanded curves of `compare/recordings`: from each recording's `meta.json` (the analytic
+/// curve, as the platform ran it) or, for custom curves, from its `traj.csv`. Recordings that
+/// cannot be read are listed, not fatal. The force files are not read, so runs that did not
+/// detach (which the importer refuses) are drawn too.
+fn comparison_curves(dir: &Path) -> Result<(Vec<RunCurve>, Vec<String>), String> {
+    let rec = dir.join("compare").join("recordings");
+    let rd = std::fs::read_dir(&rec)
+        .map_err(|_| "compare/recordings is missing (run `ftfof compare`)".to_string())?;
+    let mut subdirs: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.join("meta.json").is_file())
+        .collect();
+    subdirs.sort();
+    let (mut curves, mut problems) = (Vec::new(), Vec::new());
+    for sub in subdirs {
+        let name = rel(dir, &sub);
+        let meta: Meta = match read_text(dir, &format!("{name}/meta.json"))
+            .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("meta.json: {e}")))
+        {
+            Ok(m) => m,
+            Err(e) => {
+                problems.push(format!("{name}: {e}"));
+                continue;
+            }
+        };
+        let id = meta.recording_id.clone();
+        match curve_of(&meta) {
+            Ok(Some(c)) => match c.sample(CURVE_SAMPLES) {
+                Ok(smp) => curves.push(RunCurve {
+                    id,
+                    t: smp.t.clone(),
+                    position: smp.position.iter().map(|p| [p.x, p.z]).collect(),
+                    velocity: Some(smp.velocity.iter().map(|v| [v.x, v.z]).collect()),
+                }),
+                Err(e) => problems.push(format!("{name}: {e}")),
+            },
+            Ok(None) => match read_csv(dir, &format!("{name}/traj.csv")) {
+                Ok((h, rows)) => match (
+                    column(&h, &rows, "t_s"),
+                    column(&h, &rows, "x_cmd_m"),
+                    column(&h, &rows, "z_cmd_m"),
+                ) {
+                    (Some(t), Some(x), Some(z)) => {
+                        let step = (t.len() / CURVE_SAMPLES).max(1);
+                        let idx: Vec<usize> = (0..t.len()).step_by(step).collect();
+                        curves.push(RunCurve {
+                            id,
+                            t: idx.iter().map(|&i| t[i]).collect(),
+                            position: idx.iter().map(|&i| [x[i], z[i]]).collect(),
+                            velocity: None,
+                        });
+                    }
+                    _ => problems.push(format!("{name}/traj.csv lacks t_s, x_cmd_m or z_cmd_m")),
+                },
+                Err(e) => problems.push(e),
+            },
+            Err(e) => problems.push(format!("{name}: {e}")),
+        }
+    }
+    if curves.is_empty() && problems.is_empty() {
+        return Err("compare/recordings holds no recording".into());
+    }
+    Ok((curves, problems))
 }
 
 /// The colour of the `k`-th baseline (the optimum's red is skipped).
@@ -518,15 +580,17 @@ fn paths(run: &Run<'_>) -> String {
         }
         Err(e) => notes.push_str(&na(&format!("the position box ({e})"))),
     }
-    let baselines = run.baselines();
-    if baselines.is_empty()
-        && let Err(e) = &run.compare_runs
-    {
-        notes.push_str(&na(&format!("the baselines' paths ({e})")));
+    match &run.compare_runs {
+        Err(e) => notes.push_str(&na(&format!("the baselines' paths ({e})"))),
+        Ok((_, problems)) => {
+            for p in problems {
+                notes.push_str(&na(&format!("a comparison run ({p})")));
+            }
+        }
     }
-    for (k, t) in baselines.iter().enumerate() {
+    for (k, t) in run.baselines().iter().enumerate() {
         chart = chart.series(
-            Series::line(t.id.clone(), mm(t.position_m.iter().map(|p| (p[0], p[1]))))
+            Series::line(t.id.clone(), mm(t.position.iter().map(|p| (p[0], p[1]))))
                 .color(baseline_color(k))
                 .width(1.5),
         );
@@ -584,13 +648,13 @@ fn velocity(run: &Run<'_>) -> String {
     let mut notes = String::new();
     let mut curves: Vec<VelocityCurve<'_>> = Vec::new();
     for (k, t) in run.baselines().iter().enumerate() {
-        curves.push((
-            t.id.clone(),
-            baseline_color(k),
-            1.5,
-            t.t_s.clone(),
-            t.velocity_mps.clone(),
-        ));
+        match &t.velocity {
+            Some(v) => curves.push((t.id.clone(), baseline_color(k), 1.5, t.t.clone(), v.clone())),
+            None => notes.push_str(&na(&format!(
+                "the velocity of {} (a custom curve without an analytic form)",
+                t.id
+            ))),
+        }
     }
     if let Err(e) = &run.compare_runs {
         notes.push_str(&na(&format!("the baselines' velocities ({e})")));
@@ -1329,22 +1393,29 @@ fn comparison(run: &Run<'_>) -> String {
         }
         cats.push(name);
     }
-    s.push_str(&html_table(
-        &[
-            "trajectory",
-            "max F_d (N)",
-            "paper",
-            "max F_p (N)",
-            "paper",
-            "max jitter (m/s²)",
-            "paper",
-            "F_d vs polynomial",
-            "jitter vs polynomial",
-            "profile constraints",
-            "platform flags",
-        ],
-        &table,
-    ));
+    let mut header = vec![
+        "trajectory",
+        "max F_d (N)",
+        "paper (N)",
+        "max F_p (N)",
+        "paper (N)",
+        "max jitter (m/s²)",
+        "paper (m/s²)",
+        "F_d vs polynomial",
+        "jitter vs polynomial",
+        "profile constraints",
+        "platform flags",
+    ];
+    if paper.is_none() {
+        // No paper figures for this profile: drop the empty "paper" columns.
+        for c in [6, 4, 2] {
+            header.remove(c);
+            for r in &mut table {
+                r.remove(c);
+            }
+        }
+    }
+    s.push_str(&html_table(&header, &table));
     if paper.is_none() {
         s.push_str(&na(
             "the paper's figures (the paper reports Table 2 for MST-M3F only)",
@@ -1632,6 +1703,8 @@ mod tests {
             r#"{"rows": [{"trajectory": "x"}]}"#,
         )
         .unwrap();
+        std::fs::create_dir_all(p.join("compare/recordings/broken")).unwrap();
+        std::fs::write(p.join("compare/recordings/broken/meta.json"), "{").unwrap();
         let page = build_report(p).unwrap();
         for (id, _) in SECTIONS {
             assert!(page.contains(&format!("<section id=\"{id}\">")), "{id}");
@@ -1639,9 +1712,7 @@ mod tests {
         assert!(page.contains("not available: the profile (profile.toml: invalid profile"));
         // Notes name files relative to the run folder.
         assert!(
-            page.contains(
-                "not available: the baselines' paths (compare/recordings: compare/recordings holds no trial"
-            ),
+            page.contains("not available: a comparison run (compare/recordings/broken: "),
             "{page}"
         );
         assert!(!page.contains(&p.display().to_string()));
@@ -1652,6 +1723,8 @@ mod tests {
         assert!(page.contains("lacks the epoch, train_loss or val_loss column"));
         assert!(page.contains("Hypervolume: no finite data to plot"));
         assert!(page.contains("max F_d: no finite value to plot"));
+        // No paper figures: no empty "paper" columns.
+        assert!(page.contains("<th>max F_d (N)</th>") && !page.contains("<th>paper (N)</th>"));
         assert_eq!(
             page.matches("<svg ").count(),
             page.matches("</svg>").count()
