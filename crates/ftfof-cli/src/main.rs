@@ -5,6 +5,7 @@ mod acquire;
 mod commands;
 mod compare;
 mod diagnostics;
+mod interrupt;
 mod kinematics;
 mod optimize;
 mod output;
@@ -96,6 +97,7 @@ fn init_logging() {
 
 fn main() -> miette::Result<()> {
     init_logging();
+    interrupt::install();
     let cli = Cli::parse();
     match cli.command {
         Command::Run(a) => pipeline::run(a),

@@ -65,14 +65,14 @@ pub struct OptimizeArgs {
     pub quiet: bool,
 }
 
-/// What `--resume` needs: the optimiser state, the history so far and the fixed bounds of the
-/// hypervolume normalisation, tied to the run's inputs by a fingerprint.
+/// What `--resume` needs: the optimiser state, the history so far and the front snapshots of
+/// the hypervolume history, tied to the run's inputs by a fingerprint.
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {
     fingerprint: String,
     state: Nsga2State,
     history: Vec<Vec<String>>,
-    hv_bounds: Option<(Vec<f64>, Vec<f64>)>,
+    fronts: FrontSnapshots,
 }
 
 #[derive(Serialize)]
@@ -86,8 +86,8 @@ struct OptimizeSummary {
     n_evals: usize,
     feasible: bool,
     front_size: usize,
-    /// Hypervolume of the final front (objectives normalised by the first feasible population's
-    /// min/max, reference point 1.1 on every axis).
+    /// Hypervolume of the final front (objectives normalised by the final front's ideal and
+    /// nadir, reference point 1.1 on every axis).
     hypervolume: Option<f64>,
     wall_time_s: f64,
     evaluations_per_second: f64,
@@ -319,14 +319,17 @@ fn print_selection(
     );
 }
 
-/// Hypervolume of the feasible non-dominated rows of a population, on objectives normalised by
-/// fixed bounds (taken once, from the first population that has a feasible row), with the
-/// reference point 1.1 on every axis; rows beyond the reference do not count.
-struct HvTracker {
-    bounds: Option<(Vec<f64>, Vec<f64>)>,
+/// The fronts (feasible rank-0 objective rows) of every `hv_every`-th generation, so that their
+/// hypervolumes can be computed at the end on one normalisation: the ideal and nadir of the
+/// **final** front, reference point 1.1 on every axis (rows beyond it do not count). Fixing the
+/// bounds early (from the first feasible population) made later fronts fall outside the
+/// reference box; the final front's bounds make the history comparable across generations.
+#[derive(Default, Serialize, Deserialize)]
+struct FrontSnapshots {
+    fronts: Vec<(usize, Vec<Vec<f64>>)>,
 }
 
-impl HvTracker {
+impl FrontSnapshots {
     fn front(state: &Nsga2State) -> Vec<usize> {
         let pop = state.pop();
         (0..pop.len())
@@ -334,45 +337,54 @@ impl HvTracker {
             .collect()
     }
 
-    /// Fixes the normalisation bounds at the first population that has a feasible row.
     fn observe(&mut self, state: &Nsga2State) {
         let pop = state.pop();
-        let feas: Vec<usize> = (0..pop.len()).filter(|&i| pop.cv()[i] <= 0.0).collect();
-        if self.bounds.is_some() || feas.is_empty() {
-            return;
-        }
-        let m = pop.f().cols();
-        let col = |k: usize| feas.iter().map(move |&i| pop.f().get(i, k));
-        let lo: Vec<f64> = (0..m)
-            .map(|k| col(k).fold(f64::INFINITY, f64::min))
+        let rows = Self::front(state)
+            .iter()
+            .map(|&i| pop.f().row(i).to_vec())
             .collect();
-        let hi: Vec<f64> = (0..m)
-            .map(|k| col(k).fold(f64::NEG_INFINITY, f64::max))
-            .collect();
-        self.bounds = Some((lo, hi));
+        self.fronts.push((state.n_gen(), rows));
     }
 
-    fn hv(&self, state: &Nsga2State) -> Option<f64> {
-        let pop = state.pop();
-        let front = Self::front(state);
-        if front.is_empty() {
-            return None;
-        }
-        let m = pop.f().cols();
-        let (lo, hi) = self.bounds.as_ref()?;
-        let rows: Vec<Vec<f64>> = front
+    /// Normalisation bounds from a front: per objective (min, max − min), the range 1 when the
+    /// front is flat in that objective.
+    fn bounds(front: &Matrix) -> (Vec<f64>, Vec<f64>) {
+        let m = front.cols();
+        let lo: Vec<f64> = (0..m)
+            .map(|k| front.column(k).into_iter().fold(f64::INFINITY, f64::min))
+            .collect();
+        let range: Vec<f64> = (0..m)
+            .map(|k| {
+                let hi = front
+                    .column(k)
+                    .into_iter()
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let r = hi - lo[k];
+                if r > 1e-12 * lo[k].abs().max(1.0) {
+                    r
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        (lo, range)
+    }
+
+    fn hv(rows: &[Vec<f64>], lo: &[f64], range: &[f64]) -> Option<f64> {
+        let m = lo.len();
+        let norm: Vec<Vec<f64>> = rows
             .iter()
-            .map(|&i| {
+            .map(|r| {
                 (0..m)
-                    .map(|k| (pop.f().get(i, k) - lo[k]) / (hi[k] - lo[k]).max(1e-12))
+                    .map(|k| (r[k] - lo[k]) / range[k])
                     .collect::<Vec<f64>>()
             })
             .filter(|r| r.iter().all(|v| v.is_finite() && *v < 1.1))
             .collect();
-        if rows.is_empty() {
+        if norm.is_empty() {
             return Some(0.0);
         }
-        let mat = Matrix::from_rows(&rows).ok()?;
+        let mat = Matrix::from_rows(&norm).ok()?;
         ftfof_moo::hypervolume(&mat, &vec![1.1; m]).ok()
     }
 }
@@ -455,44 +467,39 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     let ckpt_path = a.out.join("checkpoint.json");
     let started = Instant::now();
     let hv_every = a.hv_every.max(1);
-    let mut hv = HvTracker { bounds: None };
+    let mut hv = FrontSnapshots::default();
     let mut history: Vec<Vec<String>> = Vec::new();
     let n_obj = profile.objectives.len();
-    let record = |st: &Nsga2State,
-                  hv: &mut HvTracker,
-                  history: &mut Vec<Vec<String>>|
-     -> (usize, Option<f64>) {
-        let popn = st.pop();
-        let feas: Vec<usize> = (0..popn.len()).filter(|&i| popn.cv()[i] <= 0.0).collect();
-        let front = HvTracker::front(st).len();
-        hv.observe(st);
-        // On a fixed schedule (not tied to --generations), so a resumed run writes the same history.
-        let volume = if st.n_gen().is_multiple_of(hv_every) || st.n_gen() == 1 {
-            hv.hv(st)
-        } else {
-            None
+    let record =
+        |st: &Nsga2State, hv: &mut FrontSnapshots, history: &mut Vec<Vec<String>>| -> usize {
+            let popn = st.pop();
+            let feas: Vec<usize> = (0..popn.len()).filter(|&i| popn.cv()[i] <= 0.0).collect();
+            let front = FrontSnapshots::front(st).len();
+            // On a fixed schedule (not tied to --generations), so a resumed run writes the same history.
+            if st.n_gen().is_multiple_of(hv_every) || st.n_gen() == 1 {
+                hv.observe(st);
+            }
+            let mut row = vec![
+                st.n_gen().to_string(),
+                st.n_evals().to_string(),
+                feas.len().to_string(),
+                front.to_string(),
+            ];
+            row.push(String::new()); // hypervolume, filled in at the end
+            for k in 0..n_obj {
+                let best = feas
+                    .iter()
+                    .map(|&i| popn.f().get(i, k))
+                    .fold(f64::INFINITY, f64::min);
+                row.push(if best.is_finite() {
+                    num(best)
+                } else {
+                    String::new()
+                });
+            }
+            history.push(row);
+            front
         };
-        let mut row = vec![
-            st.n_gen().to_string(),
-            st.n_evals().to_string(),
-            feas.len().to_string(),
-            front.to_string(),
-        ];
-        row.push(volume.map(num).unwrap_or_default());
-        for k in 0..n_obj {
-            let best = feas
-                .iter()
-                .map(|&i| popn.f().get(i, k))
-                .fold(f64::INFINITY, f64::min);
-            row.push(if best.is_finite() {
-                num(best)
-            } else {
-                String::new()
-            });
-        }
-        history.push(row);
-        (front, volume)
-    };
     let mut state = if a.resume {
         let text = std::fs::read_to_string(&ckpt_path)
             .into_diagnostic()
@@ -517,7 +524,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
             ck.state.n_gen()
         );
         history = ck.history;
-        hv.bounds = ck.hv_bounds;
+        hv = ck.fronts;
         ck.state
     } else {
         let st = alg.initialize(&problem, seed).map_err(|e| miette!("{e}"))?;
@@ -527,36 +534,41 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
 
     let pb = progress::bar(generations as u64, "NSGA-II", a.quiet);
     pb.set_position(state.n_gen() as u64);
-    let mut last_hv: Option<f64> = None;
     while state.n_gen() < generations {
         let more = alg.step(&problem, &mut state).map_err(|e| miette!("{e}"))?;
-        let (front, volume) = record(&state, &mut hv, &mut history);
+        let front = record(&state, &mut hv, &mut history);
         tracing::debug!(
             generation = state.n_gen(),
             evaluations = state.n_evals(),
             front,
-            hypervolume = volume,
             "NSGA-II generation"
         );
-        last_hv = volume.or(last_hv);
         pb.set_position(state.n_gen() as u64);
-        pb.set_prefix(format!(
-            "front {front}, HV {}",
-            last_hv
-                .map(|v| format!("{v:.4}"))
-                .unwrap_or_else(|| "-".into())
-        ));
+        pb.set_prefix(format!("front {front}"));
+        let interrupted = crate::interrupt::requested();
         if state.n_gen().is_multiple_of(a.checkpoint_every.max(1))
             || state.n_gen() == generations
             || !more
+            || interrupted
         {
             let ck = Checkpoint {
                 fingerprint: fingerprint.clone(),
                 state: state.clone(),
                 history: history.clone(),
-                hv_bounds: hv.bounds.clone(),
+                fronts: FrontSnapshots {
+                    fronts: hv.fronts.clone(),
+                },
             };
             write_atomic(&ckpt_path, &serde_json::to_vec(&ck).into_diagnostic()?)?;
+        }
+        if interrupted {
+            pb.finish_and_clear();
+            return Err(miette!(
+                help = "rerun the same command with --resume (or rerun `ftfof run`) to continue",
+                "interrupted at generation {} of {generations}; checkpoint written to {}",
+                state.n_gen(),
+                ckpt_path.display()
+            ));
         }
         if !more {
             crate::say!(
@@ -569,6 +581,22 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     pb.finish_and_clear();
     let res = state.result();
     let elapsed = started.elapsed().as_secs_f64();
+    // The hypervolume history, on the final front's normalisation.
+    let final_hv = if res.feasible {
+        let (lo, range) = FrontSnapshots::bounds(&res.f);
+        for (generation, rows) in &hv.fronts {
+            if let (Some(v), Some(row)) = (
+                FrontSnapshots::hv(rows, &lo, &range),
+                history.iter_mut().find(|r| r[0] == generation.to_string()),
+            ) {
+                row[4] = num(v);
+            }
+        }
+        let rows: Vec<Vec<f64>> = res.f.iter_rows().map(|r| r.to_vec()).collect();
+        FrontSnapshots::hv(&rows, &lo, &range)
+    } else {
+        None
+    };
 
     let mut header: Vec<String> = [
         "generation",
@@ -606,7 +634,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         n_evals: res.n_evals,
         feasible: res.feasible,
         front_size: res.x.rows(),
-        hypervolume: hv.hv(&state),
+        hypervolume: final_hv,
         wall_time_s: elapsed,
         evaluations_per_second: res.n_evals as f64 / elapsed.max(1e-9),
         objectives: profile

@@ -274,6 +274,7 @@ struct Runner {
     previous: BTreeMap<String, StageRecord>,
     force: bool,
     json: bool,
+    record_while_running: bool,
 }
 
 impl Runner {
@@ -297,6 +298,12 @@ impl Runner {
         outputs: &[&str],
         f: impl FnOnce(bool) -> Result<()>,
     ) -> Result<()> {
+        if crate::interrupt::requested() {
+            return Err(miette!(
+                help = "rerun `ftfof run` with the same options to continue",
+                "interrupted before stage `{name}`"
+            ));
+        }
         let prev = self.previous.get(name).cloned();
         if !self.force
             && let Some(p) = &prev
@@ -336,9 +343,19 @@ impl Runner {
             outputs: BTreeMap::new(),
             message: None,
         });
-        self.save()?;
+        // The running record is what lets an interrupted stage resume. The report stage reads
+        // the manifest itself and is cheap to redo, so it is recorded only once it is done.
+        let mut record = None;
+        if self.record_while_running {
+            self.save()?;
+        } else {
+            record = self.manifest.stages.pop();
+        }
         let t = Instant::now();
         let result = f(resume);
+        if let Some(r) = record {
+            self.manifest.stages.push(r);
+        }
         let rec = self.manifest.stages.last_mut().expect("just pushed");
         rec.wall_time_s = t.elapsed().as_secs_f64();
         match result {
@@ -516,6 +533,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         previous,
         force: a.force,
         json: a.json,
+        record_while_running: true,
     };
     write_atomic(&dir.join("profile.toml"), profile_text.as_bytes())?;
     say!("== profile and foot structure constraint policy");
@@ -694,6 +712,22 @@ pub fn run(a: RunArgs) -> Result<()> {
         runner.save()?;
     }
 
+    // report: the page of the whole run (last, so it sees every stage's outputs and the manifest)
+    let stage_fps: Vec<String> = runner
+        .manifest
+        .stages
+        .iter()
+        .map(|s| s.fingerprint.clone())
+        .collect();
+    let mut parts: Vec<&str> = vec!["report"];
+    parts.extend(stage_fps.iter().map(String::as_str));
+    let fp_report = fingerprint(&parts);
+    runner.manifest.wall_time_s = started.elapsed().as_secs_f64();
+    runner.record_while_running = false;
+    let d = dir.clone();
+    runner.stage("report", &fp_report, &["report.html"], |_| {
+        crate::report::report(crate::report::ReportArgs { run: d, out: None })
+    })?;
     runner.manifest.wall_time_s = started.elapsed().as_secs_f64();
     runner.save()?;
     let table_path = dir.join("compare/table.md");

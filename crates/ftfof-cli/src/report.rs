@@ -30,6 +30,6 @@ pub fn report(a: ReportArgs) -> Result<()> {
         .out
         .unwrap_or_else(|| ftfof_report::default_report_path(&a.run));
     write_atomic(&out, page.as_bytes())?;
-    println!("wrote {} ({} KB)", out.display(), page.len().div_ceil(1024));
+    crate::say!("wrote {} ({} KB)", out.display(), page.len().div_ceil(1024));
     Ok(())
 }

@@ -123,6 +123,7 @@ impl TrainObserver for Observer<'_> {
             .save(self.checkpoint)
             .and_then(|_| write_loss_csv(self.loss_csv, trainer.records()));
         match saved {
+            Ok(()) if crate::interrupt::requested() => Control::Stop,
             Ok(()) => Control::Continue,
             Err(e) => {
                 self.error = Some(format!("cannot save the checkpoint: {e}"));
@@ -285,6 +286,14 @@ pub fn train(a: TrainArgs) -> Result<()> {
         obs.pb.finish_and_clear();
         if let Some(e) = obs.error {
             return Err(miette!("{name}: {e}"));
+        }
+        if crate::interrupt::requested() {
+            return Err(miette!(
+                help = "rerun the same command with --resume (or rerun `ftfof run`) to continue",
+                "{name}: interrupted after epoch {}; checkpoint written to {}",
+                trainer.epoch(),
+                ckpt.display()
+            ));
         }
         let mut manifest = trainer.manifest(name, &FEATURE_NAMES);
         manifest.dataset_hash = Some(hash.clone());

@@ -50,7 +50,7 @@ fn check_run_folder(run: &Path, profile: &str, with_export: bool) {
     assert_eq!(
         names,
         [
-            "sample", "acquire", "train", "optimize", "compare", "export"
+            "sample", "acquire", "train", "optimize", "compare", "export", "report"
         ]
     );
     for (name, status) in &stages {
@@ -83,6 +83,7 @@ fn check_run_folder(run: &Path, profile: &str, with_export: bool) {
         "compare/table.csv",
         "compare/table.md",
         "profile.toml",
+        "report.html",
     ] {
         assert!(run.join(f).is_file(), "{f} missing");
     }
@@ -121,6 +122,8 @@ fn check_run_folder(run: &Path, profile: &str, with_export: bool) {
             assert!(r["max_detachment_force_n"].is_null());
         }
     }
+    let page = std::fs::read_to_string(run.join("report.html")).unwrap();
+    assert!(page.contains("<svg"), "report.html has no figure");
     if with_export {
         for f in [
             "export/trajectory.csv",
@@ -154,7 +157,7 @@ fn quick_run_for_mst_m3f_then_a_rerun_skips_every_stage() {
 
     let so = ok(&ftfof(&["run", "--quick", "--out", "r"], d.path()));
     for stage in [
-        "sample", "acquire", "train", "optimize", "compare", "export",
+        "sample", "acquire", "train", "optimize", "compare", "export", "report",
     ] {
         assert!(
             so.contains(&format!(
