@@ -1,23 +1,9 @@
 //! The `ftfof` binary exercised as a user would.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn ftfof(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ftfof"))
-        .args(args)
-        .current_dir(cwd)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("ftfof runs")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+mod common;
+use common::{ftfof, text};
 
 fn builtin_toml(dir: &Path) -> String {
     let o = ftfof(&["profile", "show", "mst-m3f"], dir);

@@ -4,26 +4,12 @@ use ftfof_core::DecisionVector;
 use ftfof_profile::{TrajectoryFile, builtin};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
+mod common;
+use common::{ftfof, text};
 
 const PAPER_OPT_MM: &str =
     "2.3, 18.3, 31.4, 108.8, 123.7, 124.5, 23.6, 25.5, 29.0, 48.6, 30.5, 11.1";
-
-fn ftfof(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ftfof"))
-        .args(args)
-        .current_dir(cwd)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("ftfof runs")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
 
 /// A diagnostic with miette's line wrapping and gutter removed.
 fn flat(s: &str) -> String {

@@ -4,23 +4,9 @@ use ftfof_model::Gru;
 use ftfof_model::io::{ModelManifest, save_model};
 use ftfof_model::train::{LossKind, Normalisation};
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn ftfof(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ftfof"))
-        .args(args)
-        .current_dir(cwd)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("ftfof runs")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+mod common;
+use common::{ftfof, text};
 
 fn write_model(path: &Path, seed: u64, target: &str, n_steps: usize) {
     let gru = Gru::init(5, 8, seed).unwrap();

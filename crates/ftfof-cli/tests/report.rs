@@ -2,16 +2,10 @@
 //! there, the page is self-contained and deterministic, and missing parts become notes.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn ftfof(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ftfof"))
-        .args(args)
-        .current_dir(cwd)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("ftfof runs")
-}
+mod common;
+use common::ftfof;
 
 /// Stderr with miette's line wrapping and box drawing removed.
 fn err_text(o: &Output) -> String {

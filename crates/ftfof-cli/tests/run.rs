@@ -1,16 +1,10 @@
 //! `ftfof run` end to end through the binary, for both built-in robots.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn ftfof(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ftfof"))
-        .args(args)
-        .current_dir(cwd)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("ftfof runs")
-}
+mod common;
+use common::ftfof;
 
 fn ok(o: &Output) -> String {
     let so = String::from_utf8_lossy(&o.stdout).into_owned();
