@@ -181,7 +181,7 @@ class PathDTW(torch.autograd.Function):
     def backward(ctx, grad_output):
         Qs, Es = ctx.saved_tensors
         Z = grad_output.detach().numpy().astype(np.float64)
-        Qn, En = Qs.numpy().astype(np.float64), Es.numpy().astype(np.float64)
+        Qn, En = Qs.detach().numpy().astype(np.float64), Es.detach().numpy().astype(np.float64)
         B = Qs.shape[0]
         H = torch.zeros((B,) + tuple(grad_output.shape))
         for k in range(B):
