@@ -75,6 +75,8 @@ struct Checkpoint {
     fronts: FrontSnapshots,
 }
 
+/// `optimize.json`. Wall times are not in it (they go to the run manifest and the terminal), so
+/// the file is byte-identical for the same inputs and seed.
 #[derive(Serialize)]
 struct OptimizeSummary {
     profile: String,
@@ -89,8 +91,6 @@ struct OptimizeSummary {
     /// Hypervolume of the final front (objectives normalised by the final front's ideal and
     /// nadir, reference point 1.1 on every axis).
     hypervolume: Option<f64>,
-    wall_time_s: f64,
-    evaluations_per_second: f64,
     objectives: Vec<String>,
     warnings: Vec<String>,
     fingerprint: String,
@@ -635,8 +635,6 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         feasible: res.feasible,
         front_size: res.x.rows(),
         hypervolume: final_hv,
-        wall_time_s: elapsed,
-        evaluations_per_second: res.n_evals as f64 / elapsed.max(1e-9),
         objectives: profile
             .objectives
             .iter()

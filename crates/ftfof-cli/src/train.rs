@@ -306,7 +306,8 @@ pub fn train(a: TrainArgs) -> Result<()> {
         write_loss_csv(&loss_csv, trainer.records()).map_err(|e| miette!("{e}"))?;
         let summary = TrainSummary {
             target: name,
-            model: model_path.display().to_string(),
+            // The file name only: the summary must not depend on where the folder lives.
+            model: format!("{stem}.safetensors"),
             trials: sub.len(),
             train: n_train,
             validation: n_val,

@@ -297,3 +297,54 @@ fn bad_study_files_and_out_of_order_stages_are_clear_errors() {
         !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("unreadable manifest")
     );
 }
+
+#[test]
+fn two_quick_runs_write_byte_identical_outputs() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("small.toml"),
+        "[sample]\nn = 60\n[train]\nepochs = 3\n",
+    )
+    .unwrap();
+    for out in ["a", "b"] {
+        ok(&ftfof(
+            &[
+                "run",
+                "--quick",
+                "--study",
+                "small.toml",
+                "--out",
+                out,
+                "--quiet",
+            ],
+            d.path(),
+        ));
+    }
+    let outputs = |run: &str| -> Vec<(String, serde_json::Value)> {
+        let m = json(&d.path().join(run).join("manifest.json"));
+        m["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["name"] != "report")
+            .map(|s| {
+                (
+                    s["name"].as_str().unwrap().to_string(),
+                    s["outputs"].clone(),
+                )
+            })
+            .collect()
+    };
+    let (a, b) = (outputs("a"), outputs("b"));
+    assert_eq!(a.len(), 6);
+    for ((name, oa), (_, ob)) in a.iter().zip(&b) {
+        assert!(
+            !oa.as_object().unwrap().is_empty() || name == "export",
+            "{name} recorded no outputs"
+        );
+        assert_eq!(
+            oa, ob,
+            "stage {name}: outputs differ between two runs with the same seed"
+        );
+    }
+}

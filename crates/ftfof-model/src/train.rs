@@ -415,7 +415,10 @@ pub struct EpochRecord {
     pub best_val_loss: f64,
     /// Learning rate used in the epoch.
     pub lr: f64,
-    /// Wall time of the epoch, s (not deterministic, informative only).
+    /// Wall time of the epoch, s (not deterministic, informative only). Kept in memory for
+    /// progress reports, but neither serialised nor written to `loss.csv`, so that checkpoints
+    /// and logs are byte-identical for the same inputs and seed.
+    #[serde(skip)]
     pub wall_time_s: f64,
     /// True if this epoch gave the best validation loss so far.
     pub improved: bool,
@@ -426,18 +429,17 @@ pub struct EpochRecord {
 impl EpochRecord {
     /// Header line of `loss.csv`.
     pub const CSV_HEADER: &'static str =
-        "epoch,train_loss,val_loss,best_val_loss,lr,wall_time_s,improved,rolled_back";
+        "epoch,train_loss,val_loss,best_val_loss,lr,improved,rolled_back";
 
     /// This record as a `loss.csv` line (no newline).
     pub fn csv_row(&self) -> String {
         format!(
-            "{},{},{},{},{},{:.6},{},{}",
+            "{},{},{},{},{},{},{}",
             self.epoch,
             self.train_loss,
             self.val_loss,
             self.best_val_loss,
             self.lr,
-            self.wall_time_s,
             u8::from(self.improved),
             u8::from(self.rolled_back)
         )

@@ -193,7 +193,12 @@ fn resume_equals_uninterrupted_run() {
     assert_eq!(lines.len(), 7);
     assert_eq!(lines[0], EpochRecord::CSV_HEADER);
     assert!(lines[6].starts_with("6,"));
-    assert_eq!(lines[3].split(',').count(), 8);
+    assert_eq!(lines[3].split(',').count(), 7);
+    // No wall time in the log or the checkpoint: the same run gives the same bytes.
+    assert!(!lines[0].contains("wall_time"));
+    let again = dir.join("loss-again.csv");
+    ftfof_model::train::write_loss_csv(&again, full.records()).unwrap();
+    assert_eq!(std::fs::read(&csv).unwrap(), std::fs::read(&again).unwrap());
     // Resuming on other data is refused.
     let other = synthetic(4);
     let ck = Checkpoint::load(&path).unwrap();
