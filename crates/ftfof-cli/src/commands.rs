@@ -124,6 +124,23 @@ pub(crate) fn print_profile(p: &Profile) {
         mm(f.detachment_length_m),
         mm(f.detachment_height_m)
     );
+    if let Some(leg) = &p.leg {
+        use ftfof_kin::LegModel;
+        crate::say!(
+            "  leg ({}): {}",
+            leg.label,
+            leg.chain.joint_names().join(", ")
+        );
+        for j in leg.chain.joints() {
+            crate::say!(
+                "    {:12} q in [{:+.3}, {:+.3}] rad, |q_dot| <= {:.3} rad/s",
+                j.name,
+                j.lower,
+                j.upper,
+                j.max_rate
+            );
+        }
+    }
     crate::say!(
         "  decision variables in decode order ({} free):",
         p.free_variables().len()

@@ -115,6 +115,10 @@ fn shown_profile_round_trips_and_unknown_names_are_listed() {
     let (so, se) = text(&o);
     assert!(o.status.success(), "{se}");
     assert!(so.contains("ok: the profile is valid"), "{so}");
+    assert!(
+        so.contains("leg (illustrative") && so.contains("knee_pitch"),
+        "{so}"
+    );
     let o = ftfof(&["profile", "check", "mst-z"], d.path());
     let (_, se) = text(&o);
     assert!(
