@@ -155,16 +155,7 @@ impl ConstraintPolicy {
             let i = spec.index;
             let value = match &spec.kind {
                 VariableKind::Fixed(e) => {
-                    let v = e.eval(env);
-                    if !v.is_finite() {
-                        return Err(DecodeErrorKind::NonFinite {
-                            name: spec.name(),
-                            expr: e.source().to_string(),
-                            value: v,
-                            context: self.context(env, e.slots()),
-                        }
-                        .into());
-                    }
+                    let v = self.eval_finite(spec, e, env)?;
                     if let Some(b) = bounds.as_deref_mut() {
                         b.lower[i] = v;
                         b.upper[i] = v;
@@ -197,6 +188,22 @@ impl ConstraintPolicy {
         Ok(DecisionVector(dv))
     }
 
+    /// Evaluates a bound or fixed value of `spec`; NaN or ±∞ is an error naming the expression
+    /// and the values it read.
+    fn eval_finite(&self, spec: &VariableSpec, e: &Expr, env: &[f64]) -> Result<f64, DecodeError> {
+        let v = e.eval(env);
+        if v.is_finite() {
+            return Ok(v);
+        }
+        Err(DecodeErrorKind::NonFinite {
+            name: spec.name(),
+            expr: e.source().to_string(),
+            value: v,
+            context: self.context(env, e.slots()),
+        }
+        .into())
+    }
+
     fn interval(
         &self,
         spec: &VariableSpec,
@@ -204,19 +211,8 @@ impl ConstraintPolicy {
         upper: &Expr,
         env: &[f64],
     ) -> Result<(f64, f64), DecodeError> {
-        let lo = lower.eval(env);
-        let hi = upper.eval(env);
-        for (e, v) in [(lower, lo), (upper, hi)] {
-            if !v.is_finite() {
-                return Err(DecodeErrorKind::NonFinite {
-                    name: spec.name(),
-                    expr: e.source().to_string(),
-                    value: v,
-                    context: self.context(env, e.slots()),
-                }
-                .into());
-            }
-        }
+        let lo = self.eval_finite(spec, lower, env)?;
+        let hi = self.eval_finite(spec, upper, env)?;
         if lo > hi + EMPTY_INTERVAL_TOLERANCE {
             let mut slots: Vec<usize> =
                 lower.slots().iter().chain(upper.slots()).copied().collect();

@@ -477,3 +477,20 @@ fn violated_names_the_broken_constraints() {
         vec![names[3].clone(), "no_bending".to_string()]
     );
 }
+
+#[test]
+fn a_bound_that_evaluates_to_nan_is_named_with_its_inputs() {
+    let text = m3f_text().replace(
+        "P3z = { lower = \"P5z / P5x * P3x\"",
+        "P3z = { lower = \"sqrt(P5z - 1)\"",
+    );
+    let e = Profile::from_toml(&text, ProfileOrigin::File("x".into())).unwrap_err();
+    assert!(
+        e.message.contains("P3z")
+            && e.message.contains("sqrt(P5z - 1)")
+            && e.message.contains("NaN")
+            && e.message.contains("P5z ="),
+        "{}",
+        e.message
+    );
+}
