@@ -58,12 +58,16 @@ pub struct CompareRow {
     pub max_detachment_force_n: Option<f64>,
     /// Max pre-pressure, N.
     pub max_prepressure_n: Option<f64>,
-    /// Max body jitter |a|, m/s².
+    /// Max body jitter |a| over the whole trial (detachment and landing), m/s².
     pub max_body_jitter_mps2: Option<f64>,
+    /// Max body jitter during detachment only ([0, t_switch + 50 ms]), m/s².
+    pub max_detachment_jitter_mps2: Option<f64>,
     /// Reduction of max F_d against the polynomial baseline, % (positive = lower).
     pub detachment_reduction_pct: Option<f64>,
     /// Reduction of max jitter against the polynomial baseline, %.
     pub jitter_reduction_pct: Option<f64>,
+    /// Reduction of the detachment jitter against the polynomial baseline, %.
+    pub detachment_jitter_reduction_pct: Option<f64>,
     /// Whether the trajectory meets the profile's curve constraints.
     pub meets_profile_constraints: bool,
     /// The constraints it breaks.
@@ -254,8 +258,10 @@ pub fn run_compare(
                 max_detachment_force_n: Some(t.features.max_fd_n),
                 max_prepressure_n: Some(t.features.max_fp_n),
                 max_body_jitter_mps2: t.features.max_abs_accel_mps2,
+                max_detachment_jitter_mps2: t.features.max_abs_accel_detachment_mps2,
                 detachment_reduction_pct: None,
                 jitter_reduction_pct: None,
+                detachment_jitter_reduction_pct: None,
                 meets_profile_constraints: ok,
                 violated,
                 flags: t.flags.names().iter().map(|s| s.to_string()).collect(),
@@ -278,8 +284,10 @@ pub fn run_compare(
                     max_detachment_force_n: None,
                     max_prepressure_n: None,
                     max_body_jitter_mps2: None,
+                    max_detachment_jitter_mps2: None,
                     detachment_reduction_pct: None,
                     jitter_reduction_pct: None,
+                    detachment_jitter_reduction_pct: None,
                     meets_profile_constraints: ok,
                     violated,
                     flags: skipped.problems.iter().map(|p| p.to_string()).collect(),
@@ -298,6 +306,10 @@ pub fn run_compare(
             r.detachment_reduction_pct =
                 reduction(poly.max_detachment_force_n, r.max_detachment_force_n);
             r.jitter_reduction_pct = reduction(poly.max_body_jitter_mps2, r.max_body_jitter_mps2);
+            r.detachment_jitter_reduction_pct = reduction(
+                poly.max_detachment_jitter_mps2,
+                r.max_detachment_jitter_mps2,
+            );
         }
     }
     let paper = (p.name == "MST-M3F").then(|| {
@@ -317,7 +329,8 @@ pub fn run_compare(
         duration_s: duration,
         rows,
         paper,
-        note: "ours: the virtual platform (physics-model.md), sensed force and IMU-mode acceleration of one run each; \
+        note: "ours: the virtual platform (physics-model.md), sensed force and IMU-mode acceleration of one run each \
+(max jitter over the whole trial includes the landing impact; the detachment column stops 50 ms after the photo switch); \
 the paper's: MST-M3F on real hardware (force on the platform, jitter from the robot's body IMU while climbing). \
 Reductions are against the polynomial baseline."
             .into(),
@@ -329,6 +342,7 @@ Reductions are against the polynomial baseline."
         "max_fd_N",
         "max_fp_N",
         "max_jitter_mps2",
+        "max_detachment_jitter_mps2",
         "fd_reduction_pct",
         "jitter_reduction_pct",
         "meets_constraints",
@@ -348,6 +362,7 @@ Reductions are against the polynomial baseline."
                 opt(r.max_detachment_force_n),
                 opt(r.max_prepressure_n),
                 opt(r.max_body_jitter_mps2),
+                opt(r.max_detachment_jitter_mps2),
                 opt(r.detachment_reduction_pct),
                 opt(r.jitter_reduction_pct),
                 r.meets_profile_constraints.to_string(),
@@ -368,7 +383,7 @@ pub fn markdown(t: &CompareTable) -> String {
         "Comparison on the virtual platform ({}, surface {}, T = {} s)\n\n",
         t.profile, t.surface, t.duration_s
     );
-    s.push_str("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | F_d vs polynomial | jitter vs polynomial | profile constraints |\n|---|---|---|---|---|---|---|\n");
+    s.push_str("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | jitter in detachment (m/s²) | F_d vs polynomial | jitter vs polynomial | detachment jitter vs polynomial | profile constraints |\n|---|---|---|---|---|---|---|---|---|\n");
     for r in &t.rows {
         let pct = |v: Option<f64>| {
             // Signed change against the polynomial: −55 % means 55 % lower.
@@ -392,13 +407,15 @@ pub fn markdown(t: &CompareTable) -> String {
             format!("did not detach completely; {cons}")
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.trajectory,
             f(r.max_detachment_force_n, 2),
             f(r.max_prepressure_n, 2),
             f(r.max_body_jitter_mps2, 1),
+            f(r.max_detachment_jitter_mps2, 1),
             pct(r.detachment_reduction_pct),
             pct(r.jitter_reduction_pct),
+            pct(r.detachment_jitter_reduction_pct),
             cons
         ));
     }

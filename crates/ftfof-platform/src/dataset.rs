@@ -25,6 +25,9 @@ pub struct ScalarFeatures {
     pub fd_jitter_fs7: f64,
     /// max |a| of the IMU, m/s², when the recording has one.
     pub max_abs_accel_mps2: Option<f64>,
+    /// max |a| of the IMU during the detachment window [0, t_switch + 50 ms] (the jitter of the
+    /// paper's "when the foot was disengaged", without the landing impact), m/s².
+    pub max_abs_accel_detachment_mps2: Option<f64>,
     /// Photo switch time, s.
     pub t_switch_s: f64,
     /// Plate-ready time, s.

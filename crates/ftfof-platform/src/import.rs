@@ -946,14 +946,19 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         fp.push(if t >= t_ready { -v } else { 0.0 });
     }
     let fs7 = ftfof_core::objectives::jitter(&fd, jitter_sigma).map_err(|e| e.to_string())?;
-    let max_abs_accel = rec.imu.as_ref().map(|imu| {
-        (0..imu.t_s.len())
-            .map(|i| {
-                let [ax, ay, az] = &imu.accel_mps2;
-                (ax[i] * ax[i] + ay[i] * ay[i] + az[i] * az[i]).sqrt()
-            })
-            .fold(0.0, f64::max)
-    });
+    let accel_max_until = |t_until: f64| {
+        rec.imu.as_ref().map(|imu| {
+            (0..imu.t_s.len())
+                .filter(|&i| imu.t_s[i] <= t_until)
+                .map(|i| {
+                    let [ax, ay, az] = &imu.accel_mps2;
+                    (ax[i] * ax[i] + ay[i] * ay[i] + az[i] * az[i]).sqrt()
+                })
+                .fold(0.0, f64::max)
+        })
+    };
+    let max_abs_accel = accel_max_until(f64::INFINITY);
+    let max_abs_accel_detachment = accel_max_until(fd_end);
     let flags = match meta.simulator.as_ref() {
         Some(s) => s.flags,
         // A real recording: what can be told from the files. (No complete detachment means no
@@ -985,6 +990,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
             max_fp_n: max_fp,
             fd_jitter_fs7: fs7,
             max_abs_accel_mps2: max_abs_accel,
+            max_abs_accel_detachment_mps2: max_abs_accel_detachment,
             t_switch_s: t_switch,
             t_plate_ready_s: t_ready,
         },
