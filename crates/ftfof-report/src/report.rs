@@ -1382,8 +1382,10 @@ fn comparison(run: &Run<'_>) -> String {
             f(paper_of(&name, "max_prepressure_n"), 2),
             f(get("max_body_jitter_mps2"), 1),
             f(paper_of(&name, "max_body_jitter_mps2"), 1),
+            f(get("max_detachment_jitter_mps2"), 1),
             pct(get("detachment_reduction_pct")),
             pct(get("jitter_reduction_pct")),
+            pct(get("detachment_jitter_reduction_pct")),
             cons,
             flags.join(", "),
         ]);
@@ -1401,8 +1403,10 @@ fn comparison(run: &Run<'_>) -> String {
         "paper (N)",
         "max jitter (m/s²)",
         "paper (m/s²)",
+        "jitter in detachment (m/s²)",
         "F_d vs polynomial",
         "jitter vs polynomial",
+        "detachment jitter vs polynomial",
         "profile constraints",
         "platform flags",
     ];
