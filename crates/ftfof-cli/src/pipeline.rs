@@ -471,6 +471,44 @@ fn resolve(
     Ok((cfg, profile))
 }
 
+/// Refuses, before the first stage runs, settings that a later stage would refuse (so a NaN
+/// learning rate is not discovered after sampling and acquisition).
+fn check_settings(cfg: &RunConfig) -> Result<()> {
+    ftfof_model::train::TrainConfig {
+        hidden_size: cfg.hidden,
+        loss: ftfof_model::train::LossKind::Dilate {
+            alpha: cfg.alpha,
+            gamma: cfg.gamma,
+        },
+        adam: ftfof_model::adam::AdamConfig {
+            lr: cfg.lr,
+            ..Default::default()
+        },
+        batch_size: cfg.batch,
+        max_epochs: cfg.epochs,
+        patience: cfg.patience,
+        clip_grad_norm: cfg.clip,
+        ..Default::default()
+    }
+    .validate()
+    .map_err(|e| miette!("[train] {e}"))?;
+    if cfg.population == 0 {
+        return Err(miette!("[optimize] population = 0: need at least 1"));
+    }
+    if !(cfg.rate_hz.is_finite() && cfg.rate_hz > 0.0) {
+        return Err(miette!(
+            "[export] rate_hz = {} must be finite and > 0",
+            cfg.rate_hz
+        ));
+    }
+    if let Some(l) = cfg.lift_m
+        && !(l.is_finite() && l > 0.0)
+    {
+        return Err(miette!("[compare] lift_m = {l} must be finite and > 0"));
+    }
+    Ok(())
+}
+
 fn git_revision() -> Option<String> {
     option_env!("FTFOF_GIT_REVISION")
         .map(str::to_string)
@@ -485,6 +523,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         None => Study::default(),
     };
     let (cfg, profile) = resolve(&a, &study, a.study.as_deref().and_then(Path::parent))?;
+    check_settings(&cfg).wrap_err_with(|| match &a.study {
+        Some(p) => format!("invalid setting in study file {}", p.display()),
+        None => "invalid setting".into(),
+    })?;
     let quiet = a.quiet || a.json;
     set_quiet(quiet);
     let dir = a.out.clone().unwrap_or_else(|| {

@@ -3,6 +3,22 @@
 use std::ops::Range;
 use thiserror::Error;
 
+/// A number for a message: shortest round-trip decimal, in exponent form when it is very large
+/// or very small (a `1e300` in a profile is printed as `1e300`, not as 301 digits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-6..1e9).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
 /// A problem with a robot profile, with the byte span in the profile text it refers to (when
 /// known) so that a front end can show file, line and column.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -82,7 +98,9 @@ pub enum DecodeErrorKind {
     },
     /// A variable's interval is empty or not finite for the values decoded before it.
     #[error(
-        "{name}: interval is empty — lower bound `{lower_expr}` = {lower} m exceeds upper bound `{upper_expr}` = {upper} m{context} (rule: {rule})"
+        "{name}: interval is empty — lower bound `{lower_expr}` = {lo} m exceeds upper bound `{upper_expr}` = {hi} m{context} (rule: {rule})",
+        lo = Num(*.lower),
+        hi = Num(*.upper)
     )]
     EmptyInterval {
         /// The rule text of the profile.
@@ -101,7 +119,7 @@ pub enum DecodeErrorKind {
         context: String,
     },
     /// A bound or fixed value evaluated to NaN or infinity.
-    #[error("{name}: `{expr}` evaluates to {value}{context}")]
+    #[error("{name}: `{expr}` evaluates to {}{context}", Num(*.value))]
     NonFinite {
         /// Decision variable name.
         name: &'static str,
@@ -170,4 +188,31 @@ pub struct Exhausted {
     pub top_rule: String,
     /// How many draws broke it.
     pub top_count: usize,
+}
+
+#[cfg(test)]
+mod num_tests {
+    use super::*;
+
+    #[test]
+    fn huge_and_tiny_numbers_are_printed_in_exponent_form() {
+        assert_eq!(Num(1e300).to_string(), "1e300");
+        assert_eq!(Num(-2.5e-9).to_string(), "-2.5e-9");
+        assert_eq!(Num(0.064).to_string(), "0.064");
+        assert_eq!(Num(0.0).to_string(), "0");
+        assert_eq!(Num(f64::NAN).to_string(), "NaN");
+        let e = DecodeErrorKind::EmptyInterval {
+            rule: "r".into(),
+            name: "P10x",
+            lower_expr: "l_f".into(),
+            lower: 1e300,
+            upper_expr: "P_pl_x".into(),
+            upper: 0.16,
+            context: String::new(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "P10x: interval is empty — lower bound `l_f` = 1e300 m exceeds upper bound `P_pl_x` = 0.16 m (rule: r)"
+        );
+    }
 }

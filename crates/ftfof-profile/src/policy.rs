@@ -124,7 +124,7 @@ impl ConstraintPolicy {
         let parts: Vec<String> = slots
             .iter()
             .filter(|s| **s >= k)
-            .map(|s| format!("{} = {}", self.symbols[*s], env[*s]))
+            .map(|s| format!("{} = {}", self.symbols[*s], crate::error::Num(env[*s])))
             .collect();
         if parts.is_empty() {
             String::new()
