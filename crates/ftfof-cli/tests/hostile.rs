@@ -521,3 +521,44 @@ fn a_urdf_joint_without_limit_is_named() {
         ],
     );
 }
+
+/// A URDF path that never ends is refused after 16 MiB (it used to exhaust memory).
+#[cfg(unix)]
+#[test]
+fn an_endless_urdf_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let example =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../ftfof-kin/examples/mst_m3f_leg_limits.toml");
+    let toml = std::fs::read_to_string(example).unwrap().replacen(
+        "urdf = \"mst_m3f_leg.urdf\"",
+        "urdf = \"/dev/zero\"",
+        1,
+    );
+    profile_refused(
+        p,
+        "zero.toml",
+        &toml,
+        &[
+            &format!("zero.toml:{}:", line_of(&toml, "urdf =")),
+            "/dev/zero",
+            "larger than 16 MiB: not a leg description",
+        ],
+    );
+}
+
+#[test]
+fn a_sample_grid_too_large_for_memory_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let bad = replace_line(&builtin_toml(p), "samples", "samples = 1000000000000");
+    profile_refused(
+        p,
+        "grid.toml",
+        &bad,
+        &[
+            &format!("grid.toml:{}:", line_of(&bad, "samples")),
+            "trajectory.samples must be at most 100000",
+        ],
+    );
+}

@@ -79,13 +79,30 @@ pub struct UrdfChainSpec<'a> {
     pub overrides: Vec<(&'a str, JointOverride)>,
 }
 
+/// The largest URDF file [`SerialChain::from_urdf_file`] reads (16 MiB; a leg is a few KiB).
+pub const MAX_URDF_BYTES: u64 = 16 << 20;
+
 impl SerialChain {
     /// Reads a URDF file and builds the chain from `spec.base` to `spec.foot`.
+    ///
+    /// Files larger than [`MAX_URDF_BYTES`] are refused without reading them whole (a path such
+    /// as `/dev/zero` would otherwise exhaust memory).
     pub fn from_urdf_file(path: &Path, spec: &UrdfChainSpec<'_>) -> Result<Self, KinError> {
-        let text = std::fs::read_to_string(path).map_err(|e| KinError::Urdf {
+        use std::io::Read;
+        let err = |message: String| KinError::Urdf {
             path: path.display().to_string(),
-            message: format!("cannot read: {e}"),
-        })?;
+            message,
+        };
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_URDF_BYTES + 1).read_to_string(&mut text))
+            .map_err(|e| err(format!("cannot read: {e}")))?;
+        if text.len() as u64 > MAX_URDF_BYTES {
+            return Err(err(format!(
+                "larger than {} MiB: not a leg description",
+                MAX_URDF_BYTES >> 20
+            )));
+        }
         Self::from_urdf_str(&text, &path.display().to_string(), spec)
     }
 

@@ -631,3 +631,21 @@ fn prismatic_and_tilted_joints_match_finite_differences() {
         }
     }
 }
+
+/// A URDF path that never ends (or a huge file) is refused after 16 MiB instead of exhausting
+/// memory (found by the hostile-input corpus: `[leg] urdf = "/dev/zero"` got the process killed).
+#[cfg(unix)]
+#[test]
+fn an_endless_urdf_file_is_refused_without_reading_it_whole() {
+    let spec = UrdfChainSpec {
+        foot: "foot",
+        base: Some("base_link"),
+        overrides: vec![],
+    };
+    let e = SerialChain::from_urdf_file(std::path::Path::new("/dev/zero"), &spec).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("/dev/zero") && msg.contains("larger than 16 MiB"),
+        "{msg}"
+    );
+}

@@ -78,6 +78,10 @@ pub enum ProfileOrigin {
     File(String),
 }
 
+/// The largest `[trajectory] samples` a profile may ask for: each trajectory, model input and
+/// force series lives on this grid, so a larger one only exhausts memory (the paper uses 100).
+pub const MAX_SAMPLES: usize = 100_000;
+
 /// A validated robot profile.
 #[derive(Debug, Clone)]
 pub struct Profile {
@@ -265,6 +269,14 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
     if n < 3 {
         return Err(ProfileError::at(
             format!("trajectory.samples must be at least 3 (f_s6 needs three points), got {n}"),
+            span_of(&tr.samples),
+        ));
+    }
+    if n > MAX_SAMPLES as i64 {
+        return Err(ProfileError::at(
+            format!(
+                "trajectory.samples must be at most {MAX_SAMPLES} (every trajectory, model input and series is sampled on this grid; the paper uses 100), got {n}"
+            ),
             span_of(&tr.samples),
         ));
     }

@@ -494,3 +494,20 @@ fn a_bound_that_evaluates_to_nan_is_named_with_its_inputs() {
         e.message
     );
 }
+
+#[test]
+fn a_sample_grid_too_large_for_memory_is_refused_at_load() {
+    let text = builtin_text("mst-m3f").unwrap();
+    let bad = text.replacen("samples = 100", "samples = 1000000000000", 1);
+    assert_ne!(bad, text);
+    let e = Profile::from_toml(&bad, ProfileOrigin::File("big.toml".into())).unwrap_err();
+    assert!(
+        e.message
+            .contains("trajectory.samples must be at most 100000")
+            && e.message.contains("got 1000000000000"),
+        "{}",
+        e.message
+    );
+    let span = e.span.clone().unwrap();
+    assert_eq!(&bad[span], "1000000000000");
+}
