@@ -527,7 +527,18 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         hv = ck.fronts;
         ck.state
     } else {
+        let t0 = Instant::now();
         let st = alg.initialize(&problem, seed).map_err(|e| miette!("{e}"))?;
+        // Evaluating the initial population is one generation's work: announce a long run.
+        let per_gen = t0.elapsed().as_secs_f64();
+        let total = per_gen * generations.saturating_sub(1) as f64;
+        if total > progress::ANNOUNCE_AFTER_S {
+            crate::say!(
+                "NSGA-II {pop} x {generations}: one generation takes {:.0} ms, so about {} in all (Ctrl-C writes a checkpoint; --resume continues)",
+                per_gen * 1e3,
+                progress::human_duration(total)
+            );
+        }
         record(&st, &mut hv, &mut history);
         st
     };

@@ -104,6 +104,11 @@ struct Observer<'a> {
     checkpoint: &'a Path,
     loss_csv: &'a Path,
     error: Option<String>,
+    /// For the estimate announced after the first epoch.
+    name: &'a str,
+    max_epochs: usize,
+    started: std::time::Instant,
+    announced: bool,
 }
 
 impl TrainObserver for Observer<'_> {
@@ -117,6 +122,22 @@ impl TrainObserver for Observer<'_> {
             "epoch {} train {:.5} val {:.5} best {:.5}",
             record.epoch, record.train_loss, record.val_loss, record.best_val_loss
         ));
+        // The first epoch's time gives the estimate of the whole run; announced when long.
+        if !self.announced {
+            self.announced = true;
+            let per_epoch = self.started.elapsed().as_secs_f64();
+            let left = self.max_epochs.saturating_sub(record.epoch) as f64 * per_epoch;
+            if left > progress::ANNOUNCE_AFTER_S {
+                self.pb.suspend(|| {
+                    crate::say!(
+                        "{}: one epoch takes {per_epoch:.1} s; up to {} more epochs ≈ {} (early stopping usually ends sooner; Ctrl-C writes a checkpoint)",
+                        self.name,
+                        self.max_epochs.saturating_sub(record.epoch),
+                        progress::human_duration(left)
+                    )
+                });
+            }
+        }
         // A checkpoint and the loss curve after every epoch, so an interrupted run loses at most one.
         let saved = trainer
             .checkpoint()
@@ -220,6 +241,29 @@ pub fn train(a: TrainArgs) -> Result<()> {
         }
         let targets = sub.targets_f32(series);
         let hash = dataset_hash(&inputs, &targets);
+        // A data set too large for memory is refused before training starts.
+        let need = ftfof_model::train::training_memory_bytes(
+            sub.len(),
+            sub.n_steps,
+            FEATURE_NAMES.len(),
+            a.hidden,
+            a.batch,
+            a.threads.max(1),
+            matches!(a.loss, LossArg::Dilate),
+        );
+        if let Some(avail) = progress::available_memory_bytes()
+            && need > avail
+        {
+            return Err(miette!(
+                help = "use fewer trials, a shorter grid ([trajectory] samples), a smaller H or --threads 1 (DILATE keeps (steps + 2)² matrices per thread)",
+                "{name}: training on {} trials × {} steps (H = {}) needs about {} of memory, but only {} is available",
+                sub.len(),
+                sub.n_steps,
+                a.hidden,
+                progress::human_bytes(need),
+                progress::human_bytes(avail)
+            ));
+        }
         let data = Dataset::new(
             inputs.clone(),
             targets,
@@ -276,6 +320,10 @@ pub fn train(a: TrainArgs) -> Result<()> {
             checkpoint: &ckpt,
             loss_csv: &loss_csv,
             error: None,
+            name,
+            max_epochs: a.epochs,
+            started: std::time::Instant::now(),
+            announced: false,
         };
         let stop = trainer.run(&mut obs).map_err(|e| {
             miette!(

@@ -562,3 +562,98 @@ fn a_sample_grid_too_large_for_memory_is_refused() {
         ],
     );
 }
+
+/// A data set whose training would not fit in memory (here: a 100 000-step grid, where DILATE's
+/// (steps + 2)² matrices need terabytes) is refused before training, with the estimate. Linux
+/// only: the available memory is read from /proc/meminfo.
+#[cfg(target_os = "linux")]
+#[test]
+fn training_too_large_for_memory_is_refused_up_front() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(&["sample", "--n", "10", "--seed", "5", "--out", "set"], p);
+    ok(
+        &[
+            "acquire",
+            "--set",
+            "set/trajectories.csv",
+            "--out",
+            "data",
+            "--quiet",
+        ],
+        p,
+    );
+    let grid = replace_line(&builtin_toml(p), "samples", "samples = 100000");
+    std::fs::write(p.join("grid.toml"), grid).unwrap();
+    let se = refused(
+        &[
+            "train",
+            "--profile",
+            "grid.toml",
+            "--data",
+            "data",
+            "--target",
+            "detachment",
+            "--epochs",
+            "1",
+            "--out",
+            "m",
+            "--quiet",
+        ],
+        p,
+        &[
+            "training on 10 trials × 100000 steps (H = 64) needs about",
+            "of memory, but only",
+        ],
+        &["m/fd.safetensors", "m/fd.checkpoint.safetensors"],
+    );
+    assert!(se.contains("TiB"), "{se}");
+}
+
+/// A long NSGA-II run is announced with an estimate from timing the initial population, before
+/// the generations start (then Ctrl-C stops it with a checkpoint).
+#[cfg(unix)]
+#[test]
+fn a_long_optimisation_is_announced_before_it_runs() {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    write_model(&p.join("fd.safetensors"), 1, "detachment");
+    write_model(&p.join("fp.safetensors"), 2, "prepressure");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ftfof"))
+        .args([
+            "optimize",
+            "--fd",
+            "fd.safetensors",
+            "--fp",
+            "fp.safetensors",
+            "--pop",
+            "40",
+            "--generations",
+            "100000000",
+            "--out",
+            "o",
+        ])
+        .current_dir(p)
+        .env("NO_COLOR", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let line = lines
+        .find_map(|l| l.ok().filter(|l| l.starts_with("NSGA-II 40 x 100000000")))
+        .expect("the estimate is announced");
+    assert!(
+        line.contains("one generation takes") && line.contains(" h in all"),
+        "{line}"
+    );
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait().unwrap();
+    assert!(!out.success());
+}

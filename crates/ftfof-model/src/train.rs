@@ -500,6 +500,47 @@ pub trait TrainObserver {
 
 impl TrainObserver for () {}
 
+/// An estimate of the peak memory, in bytes, of training one model on `n_trials` series of
+/// `n_steps` steps with `n_features` inputs (so a data set too large for memory is refused up
+/// front, not discovered by the allocator). It counts what scales with the problem:
+///
+/// * the data set, twice (the caller's [`Dataset`] and the trainer's normalised copy):
+///   `n_trials · n_steps · (n_features + 1)` f32 each;
+/// * the BPTT tape and gradient buffers of one mini-batch: about `batch · n_steps · 20 H` f32;
+/// * with DILATE, per thread, the 13 soft-DTW / TDI matrices of one series pair:
+///   `13 · (n_steps + 2)²` f64 (this dominates long series: 100 000 steps need ≈ 1 TB);
+/// * the model, its best copy, gradients and two Adam moments: 5 × the GRU's parameters, f32.
+///
+/// It saturates at `u64::MAX` instead of overflowing.
+pub fn training_memory_bytes(
+    n_trials: usize,
+    n_steps: usize,
+    n_features: usize,
+    hidden: usize,
+    batch: usize,
+    threads: usize,
+    dilate: bool,
+) -> u64 {
+    // In f64: an estimate, and it cannot overflow (the cast saturates).
+    let (n, t, f, h) = (
+        n_trials as f64,
+        n_steps as f64,
+        n_features as f64,
+        hidden as f64,
+    );
+    let b = batch.min(n_trials.max(1)) as f64;
+    let data = 2.0 * n * t * (f + 1.0) * 4.0;
+    let tape = b * t * 20.0 * h * 4.0;
+    let dilate = if dilate {
+        threads.max(1) as f64 * 13.0 * (t + 2.0) * (t + 2.0) * 8.0
+    } else {
+        0.0
+    };
+    let params = 3.0 * h * (f + h + 2.0) + h + 1.0;
+    let model = 5.0 * params * 4.0;
+    (data + tape + dilate + model) as u64
+}
+
 /// Why [`Trainer::run`] returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StopReason {
