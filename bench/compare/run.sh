@@ -100,10 +100,19 @@ for r in $(seq 1 "$ROUNDS"); do
   merge "$out" "{\"round\": $r, \"impl\": \"pymoo\", \"process_wall_s\": $(elapsed "$t0" "$t1")}" >> "$RES/optimize_times.jsonl"
   tail -2 "$RES/optimize_times.jsonl"
   for loss in dilate mse; do
+    # loss.csv carries no wall times (outputs are deterministic), so ours is timed from outside:
+    # the process with 1 epoch and with EPOCHS + 1 epochs; the difference / EPOCHS is one epoch.
+    t0=$(date +%s.%N)
+    "$FTFOF" train --data "$RES/data" --out "$RES/ours_train1_${loss}_$r" --target detachment --loss "$loss" \
+      --hidden 64 --epochs 1 --patience 1000 --threads "$THREADS" --seed "$r" --quiet > /dev/null
+    t1=$(date +%s.%N)
     "$FTFOF" train --data "$RES/data" --out "$RES/ours_train_${loss}_$r" --target detachment --loss "$loss" \
-      --hidden 64 --epochs "$EPOCHS" --patience 1000 --threads "$THREADS" --seed "$r" --quiet > /dev/null
+      --hidden 64 --epochs "$((EPOCHS + 1))" --patience 1000 --threads "$THREADS" --seed "$r" --quiet > /dev/null
+    t2=$(date +%s.%N)
+    python3 -c 'import json, sys; a, b, c, e = map(float, sys.argv[1:5]); print(json.dumps({"round": int(sys.argv[5]), "loss": sys.argv[6], "epoch_s": ((c - b) - (b - a)) / e}))' \
+      "$t0" "$t1" "$t2" "$EPOCHS" "$r" "$loss" >> "$RES/ours_epoch_times.jsonl"
     (cd "$HERE" && "$PY" train_torch.py "$RES/npy" fd "$RES/torch_train_${loss}_$r" --loss "$loss" \
-      --hidden 64 --epochs "$EPOCHS" --patience 1000 --threads "$THREADS" --seed "$r") > /dev/null
+      --hidden 64 --epochs "$((EPOCHS + 1))" --patience 1000 --threads "$THREADS" --seed "$r") > /dev/null
   done
 done
 

@@ -69,18 +69,21 @@ def epoch_times(pattern):
 
 
 print("## Training epochs (F_d, H = 64, batch 32, same arrays and split)\n")
-print("| loss | round | ours median epoch s | torch median epoch s | ratio |")
+print("ours: (wall of EPOCHS + 1 epochs - wall of 1 epoch) / EPOCHS, from outside the process;")
+print("torch: median of the per-epoch wall times after the first epoch (numba compilation).\n")
+print("| loss | round | ours epoch s | torch median epoch s | ratio |")
 print("|---|---|---|---|---|")
+ours_ep = {(o["loss"], o["round"]): o["epoch_s"] for o in jsonl("ours_epoch_times.jsonl")}
 for loss in ["dilate", "mse"]:
     ratios = []
     for r in rounds:
-        a = epoch_times(f"ours_train_{loss}_{r}/fd.loss.csv")
+        a = ours_ep.get((loss, r))
         b = epoch_times(f"torch_train_{loss}_{r}/fd.loss.csv")
-        if not (a and b):
+        if a is None or not b:
             continue
-        ma, mb = stats.median(a[0]), stats.median(b[0])
-        ratios.append(mb / ma)
-        print(f"| {loss} | {r} | {ma:.3f} | {mb:.3f} | {ratios[-1]:.1f} |")
+        mb = stats.median(b[0][1:] or b[0])
+        ratios.append(mb / a)
+        print(f"| {loss} | {r} | {a:.3f} | {mb:.3f} | {ratios[-1]:.1f} |")
     if ratios:
         print(f"| {loss} | all | | | **{spread(ratios)}** |")
 print()

@@ -274,7 +274,8 @@ def main():
         return dilate_loss(pred, target, a.alpha, a.gamma)
 
     # Compile the numba kernels before timing (the reference pays this once per process).
-    dilate_loss(torch.zeros(1, 4), torch.ones(1, 4), 0.5, 0.01)
+    warm = torch.zeros(1, 4, requires_grad=True)
+    dilate_loss(warm, torch.ones(1, 4), 0.5, 0.01).backward()
     os.makedirs(a.out, exist_ok=True)
     rows, best, best_state, since = [], float("inf"), None, 0
     for epoch in range(1, a.epochs + 1):
