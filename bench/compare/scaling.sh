@@ -7,7 +7,7 @@
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 ROOT="$(cd "$HERE/../.." && pwd)"
-RES="$1"
+RES="$(cd "$1" && pwd)"
 PY="$HERE/.venv/bin/python"
 EX="$ROOT/target/release/examples"
 unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE
