@@ -7,13 +7,10 @@
 //! inputs live in `tests/hostile/`; corrupt variants of valid files are made here from files
 //! the binary itself wrote (the built-in profile, a two-trial data set, an untrained model).
 
-use ftfof_model::Gru;
-use ftfof_model::io::{ModelManifest, save_model};
-use ftfof_model::train::{LossKind, Normalisation};
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::{ftfof, text};
+use common::{ftfof, text, write_untrained_model};
 
 /// The stored corpus of hand-written hostile inputs.
 fn corpus(name: &str) -> PathBuf {
@@ -386,29 +383,12 @@ fn corrupt_recordings_are_refused_with_file_and_line() {
     );
 }
 
-fn write_model(path: &Path, seed: u64, target: &str) {
-    let gru = Gru::init(5, 8, seed).unwrap();
-    let manifest = ModelManifest::for_trajectory_features(
-        target,
-        8,
-        100,
-        Normalisation {
-            input_mean: vec![0.05, 0.02, 0.0, 0.0, 0.5],
-            input_std: vec![0.04, 0.02, 0.3, 0.3, 0.3],
-            output_mean: 3.0,
-            output_std: 2.0,
-        },
-        LossKind::Mse,
-    );
-    save_model(path, &gru, &manifest).unwrap();
-}
-
 #[test]
 fn broken_models_are_refused_before_optimising() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    write_model(&p.join("fd.safetensors"), 1, "detachment");
-    write_model(&p.join("fp.safetensors"), 2, "prepressure");
+    write_untrained_model(&p.join("fd.safetensors"), 1, "detachment", 100);
+    write_untrained_model(&p.join("fp.safetensors"), 2, "prepressure", 100);
     let optimize = |fd: &str, expect: &[&str]| {
         refused(
             &[
@@ -619,8 +599,8 @@ fn a_long_optimisation_is_announced_before_it_runs() {
     use std::process::{Command, Stdio};
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    write_model(&p.join("fd.safetensors"), 1, "detachment");
-    write_model(&p.join("fp.safetensors"), 2, "prepressure");
+    write_untrained_model(&p.join("fd.safetensors"), 1, "detachment", 100);
+    write_untrained_model(&p.join("fp.safetensors"), 2, "prepressure", 100);
     let mut child = Command::new(env!("CARGO_BIN_EXE_ftfof"))
         .args([
             "optimize",

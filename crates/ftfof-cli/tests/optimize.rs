@@ -1,35 +1,13 @@
 //! `ftfof optimize` and `ftfof select` on small runs with untrained (random) models.
 
-use ftfof_model::Gru;
-use ftfof_model::io::{ModelManifest, save_model};
-use ftfof_model::train::{LossKind, Normalisation};
-use std::path::Path;
-
 mod common;
-use common::{ftfof, text};
-
-fn write_model(path: &Path, seed: u64, target: &str, n_steps: usize) {
-    let gru = Gru::init(5, 8, seed).unwrap();
-    let manifest = ModelManifest::for_trajectory_features(
-        target,
-        8,
-        n_steps,
-        Normalisation {
-            input_mean: vec![0.05, 0.02, 0.0, 0.0, 0.5],
-            input_std: vec![0.04, 0.02, 0.3, 0.3, 0.3],
-            output_mean: 3.0,
-            output_std: 2.0,
-        },
-        LossKind::Mse,
-    );
-    save_model(path, &gru, &manifest).unwrap();
-}
+use common::{ftfof, text, write_untrained_model};
 
 #[test]
 fn optimize_resume_and_select() {
     let d = tempfile::tempdir().unwrap();
-    write_model(&d.path().join("fd.safetensors"), 1, "detachment", 100);
-    write_model(&d.path().join("fp.safetensors"), 2, "prepressure", 100);
+    write_untrained_model(&d.path().join("fd.safetensors"), 1, "detachment", 100);
+    write_untrained_model(&d.path().join("fp.safetensors"), 2, "prepressure", 100);
     let base = [
         "optimize",
         "--fd",
@@ -134,8 +112,8 @@ fn optimize_resume_and_select() {
 #[test]
 fn bad_models_are_refused_with_the_reason() {
     let d = tempfile::tempdir().unwrap();
-    write_model(&d.path().join("fd.safetensors"), 1, "detachment", 50);
-    write_model(&d.path().join("fp.safetensors"), 2, "prepressure", 100);
+    write_untrained_model(&d.path().join("fd.safetensors"), 1, "detachment", 50);
+    write_untrained_model(&d.path().join("fp.safetensors"), 2, "prepressure", 100);
     let o = ftfof(
         &[
             "optimize",

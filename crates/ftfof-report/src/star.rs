@@ -57,19 +57,20 @@ pub fn star_coordinates_svg(
         let (lx, ly) = (cx + (r + 18.0) * a.cos(), cy - (r + 18.0) * a.sin() + 4.0);
         svg.text(lx, ly, 13.0, "middle", name);
     }
+    // Tooltip text: a row's objective values.
+    let values = |i: usize| {
+        front
+            .row(i)
+            .iter()
+            .map(|v| format!("{v:.4}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     for (i, p) in pts.iter().enumerate() {
         if Some(i) == chosen {
             continue;
         }
-        let label = format!(
-            "row {i}: {}",
-            front
-                .row(i)
-                .iter()
-                .map(|v| format!("{v:.4}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+        let label = format!("row {i}: {}", values(i));
         svg.circle(
             cx + r * p[0],
             cy - r * p[1],
@@ -81,15 +82,7 @@ pub fn star_coordinates_svg(
     }
     if let Some(c) = chosen {
         let p = pts[c];
-        let label = format!(
-            "chosen (row {c}): {}",
-            front
-                .row(c)
-                .iter()
-                .map(|v| format!("{v:.4}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+        let label = format!("chosen (row {c}): {}", values(c));
         svg.circle(
             cx + r * p[0],
             cy - r * p[1],
