@@ -341,6 +341,19 @@ pub struct TrainConfig {
     pub nan_policy: NanPolicy,
     /// Threads for DILATE (1); results do not depend on it.
     pub threads: usize,
+    /// Seed of the train/validation split (`None`: [`seed`](Self::seed)). Ensemble members share
+    /// one split, so their validation metrics are comparable, and differ in `seed`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split_seed: Option<u64>,
+    /// Bootstrap: train on a resample (with replacement, of the same size) of the training split,
+    /// drawn from this seed (`None`: the training split as it is). The normalisation is still
+    /// fitted on the split itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bootstrap_seed: Option<u64>,
+    /// Keep these normalisation constants instead of fitting them on the training split: a warm
+    /// start ([`Trainer::warm_start`]) continues from weights that assume them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normalisation: Option<Normalisation>,
 }
 
 impl Default for TrainConfig {
@@ -358,6 +371,9 @@ impl Default for TrainConfig {
             seed: 0,
             nan_policy: NanPolicy::Stop,
             threads: 1,
+            split_seed: None,
+            bootstrap_seed: None,
+            normalisation: None,
         }
     }
 }
@@ -758,6 +774,17 @@ pub fn split_indices(n: usize, val_fraction: f64, seed: u64) -> Result<(Vec<usiz
     Ok((perm, val))
 }
 
+/// A resample with replacement of `rows`, of the same length, drawn from `seed` (the bootstrap of
+/// an ensemble member), sorted so that the epoch shuffle alone decides the batch order.
+pub fn bootstrap_resample(rows: &[usize], seed: u64) -> Vec<usize> {
+    let mut rng = stream(seed, 3);
+    let mut out: Vec<usize> = (0..rows.len())
+        .map(|_| rows[rng.random_range(0..rows.len())])
+        .collect();
+    out.sort_unstable();
+    out
+}
+
 /// Mini-batch trainer of one model.
 pub struct Trainer {
     config: TrainConfig,
@@ -827,6 +854,41 @@ impl Trainer {
         Self::resume(data, checkpoint)
     }
 
+    /// A trainer that starts from the weights `init` instead of random ones (closed-loop
+    /// refinement retrains on a grown data set). `init` must match the data set's features and
+    /// `config.hidden_size`; `config.normalisation` should hold the constants `init` was trained
+    /// with, or its weights start out of scale. Adam starts afresh.
+    pub fn warm_start(data: &Dataset, config: TrainConfig, init: &Gru) -> Result<Self> {
+        config.validate()?;
+        if init.input_size() != data.n_features || init.hidden_size() != config.hidden_size {
+            return Err(invalid(
+                "warm start",
+                format!(
+                    "the initial model has {} inputs and H = {}, the data set {} features and the configuration H = {}",
+                    init.input_size(),
+                    init.hidden_size(),
+                    data.n_features,
+                    config.hidden_size
+                ),
+            ));
+        }
+        let adam = Adam::new(config.adam, init.num_params())?;
+        let checkpoint = Checkpoint {
+            dataset_fingerprint: data.fingerprint(),
+            epoch: 0,
+            best_model: init.clone(),
+            model: init.clone(),
+            best_val_loss: f64::INFINITY,
+            epochs_since_best: 0,
+            adam,
+            rng_word_pos: stream(config.seed, 2).get_word_pos(),
+            rollbacks: 0,
+            records: Vec::new(),
+            config,
+        };
+        Self::resume(data, checkpoint)
+    }
+
     /// Resumes from a checkpoint taken on the same data set (checked by fingerprint).
     pub fn resume(data: &Dataset, ck: Checkpoint) -> Result<Self> {
         let config = ck.config.clone();
@@ -847,8 +909,21 @@ impl Trainer {
                 "model, best model or Adam state do not match the data set / configuration".into(),
             ));
         }
-        let (train_idx, val_idx) = split_indices(data.n_samples, config.val_fraction, config.seed)?;
-        let norm = Normalisation::fit(data, &train_idx)?;
+        let (mut train_idx, val_idx) = split_indices(
+            data.n_samples,
+            config.val_fraction,
+            config.split_seed.unwrap_or(config.seed),
+        )?;
+        let norm = match &config.normalisation {
+            Some(n) => {
+                n.validate(data.n_features)?;
+                n.clone()
+            }
+            None => Normalisation::fit(data, &train_idx)?,
+        };
+        if let Some(b) = config.bootstrap_seed {
+            train_idx = bootstrap_resample(&train_idx, b);
+        }
         let mut x = data.inputs.clone();
         let mut y = data.targets.clone();
         norm.normalise_inputs(&mut x)?;

@@ -417,3 +417,90 @@ fn series_metrics_hand_case() {
     assert!(series_metrics(&[0.0; 3], &[0.0; 4], 1, 4, 0.5, 0.01).is_err());
     assert!(series_metrics(&[0.0; 4], &[0.0; 4], 1, 4, 0.0, 0.01).is_err());
 }
+
+#[test]
+fn ensemble_members_share_the_split_and_bootstrap_their_training_rows() {
+    let data = synthetic(3);
+    let plain = Trainer::new(&data, config(LossKind::Mse, 1)).unwrap();
+    let member = Trainer::new(
+        &data,
+        TrainConfig {
+            seed: 99,
+            split_seed: Some(7),
+            bootstrap_seed: Some(1234),
+            ..config(LossKind::Mse, 1)
+        },
+    )
+    .unwrap();
+    // Same validation rows (split seed 7 = the plain trainer's seed), same normalisation (fitted
+    // on the split, not on the resample).
+    assert_eq!(plain.split().1, member.split().1);
+    assert_eq!(plain.normalisation(), member.normalisation());
+    // The resample draws from the training split, keeps its size and repeats some rows: with
+    // n = 51 rows, P(no repeat) = 51!/51^51 ≈ 1e-21.
+    let (train, val) = member.split();
+    assert_eq!(train.len(), plain.split().0.len());
+    let mut plain_rows = plain.split().0.to_vec();
+    plain_rows.sort_unstable();
+    assert!(train.iter().all(|r| plain_rows.binary_search(r).is_ok()));
+    assert!(train.iter().all(|r| !val.contains(r)));
+    let mut distinct = train.to_vec();
+    distinct.dedup();
+    assert!(distinct.len() < train.len(), "no row repeated");
+    // Different seed → different initial weights.
+    assert_ne!(plain.model(), member.model());
+    // The resample is a function of its seed.
+    assert_eq!(
+        ftfof_model::train::bootstrap_resample(&plain_rows, 5),
+        ftfof_model::train::bootstrap_resample(&plain_rows, 5)
+    );
+    assert_ne!(
+        ftfof_model::train::bootstrap_resample(&plain_rows, 5),
+        ftfof_model::train::bootstrap_resample(&plain_rows, 6)
+    );
+}
+
+#[test]
+fn warm_start_continues_from_the_given_weights_and_normalisation() {
+    let data = synthetic(3);
+    let mut first = Trainer::new(&data, config(LossKind::Mse, 40)).unwrap();
+    first.run(&mut ()).unwrap();
+    let trained = first.best_model().clone();
+    let norm = first.normalisation().clone();
+    // A grown data set: the same trials plus others.
+    let more = synthetic(4);
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for d in [&data, &more] {
+        for r in 0..d.n_samples() {
+            x.extend_from_slice(d.input(r).unwrap());
+            y.extend_from_slice(d.target(r).unwrap());
+        }
+    }
+    let grown = Dataset::new(x, y, 2 * N, T, F).unwrap();
+    let cfg = TrainConfig {
+        normalisation: Some(norm.clone()),
+        ..config(LossKind::Mse, 5)
+    };
+    let warm = Trainer::warm_start(&grown, cfg.clone(), &trained).unwrap();
+    assert_eq!(warm.model(), &trained);
+    assert_eq!(warm.normalisation(), &norm);
+    let cold = Trainer::new(&grown, config(LossKind::Mse, 5)).unwrap();
+    // One epoch from the trained weights is far better than one from random weights.
+    let mut warm = warm;
+    let mut cold = cold;
+    let w = warm.run_epoch(&mut ()).unwrap().val_loss;
+    let c = cold.run_epoch(&mut ()).unwrap().val_loss;
+    assert!(w < 0.5 * c, "warm {w} vs cold {c}");
+    // A model of the wrong shape is refused.
+    let small = Trainer::new(
+        &grown,
+        TrainConfig {
+            hidden_size: 4,
+            ..config(LossKind::Mse, 1)
+        },
+    )
+    .unwrap();
+    let e = Trainer::warm_start(&grown, cfg, small.model()).unwrap_err();
+    assert!(e.to_string().contains("H = 4"), "{e}");
+}
