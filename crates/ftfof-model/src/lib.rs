@@ -18,6 +18,8 @@
 //!   [`train::TrainObserver`].
 //! * [`features`] — the documented per-time-step input features of a sampled trajectory.
 //! * [`surrogate`] — a trained model ready for the optimiser: raw features in, physical force out.
+//! * [`coverage`] — the foot curves a model was trained on, and a candidate's distance to the
+//!   nearest of them (the distance-to-data guard).
 //!
 //! ## Conventions
 //!
@@ -65,6 +67,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod adam;
+pub mod coverage;
 pub mod dilate;
 pub mod error;
 pub mod features;
