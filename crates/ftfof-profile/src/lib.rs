@@ -36,7 +36,9 @@ pub use constraints::{ConstraintValues, CurveConstraints, Phase};
 pub use error::{DecodeError, DecodeErrorKind, ProfileError, SampleError};
 pub use leg::{LegSource, ProfileLeg};
 pub use policy::{ConstraintPolicy, VariableKind, VariableSpec};
-pub use profile::{FootConstants, FootLimits, OptimizerSettings, Profile, ProfileOrigin};
+pub use profile::{
+    FootConstants, FootLimits, OptimizerSettings, Profile, ProfileOrigin, UncertaintySettings,
+};
 pub use trajectory_file::{TRAJECTORY_FORMAT, TRAJECTORY_VERSION, TrajectoryFile};
 
 #[cfg(test)]

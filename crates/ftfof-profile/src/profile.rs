@@ -69,6 +69,15 @@ pub struct OptimizerSettings {
     pub eliminate_duplicates: bool,
 }
 
+/// `[uncertainty]` settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct UncertaintySettings {
+    /// κ of the pessimistic estimate `mean + κ·spread` over ensemble members (≥ 0).
+    pub kappa: f64,
+    /// Maximum RMS distance to the nearest training curve, m (a constraint when set).
+    pub max_data_distance_m: Option<f64>,
+}
+
 /// Where a profile came from.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum ProfileOrigin {
@@ -121,6 +130,8 @@ pub struct Profile {
     pub rhs_beta: f64,
     /// NSGA-II settings.
     pub optimizer: OptimizerSettings,
+    /// Ensemble pessimism and the distance-to-data guard.
+    pub uncertainty: UncertaintySettings,
     /// The raw `[platform]` table (virtual platform parameters), if the profile has one.
     pub platform: Option<toml::Table>,
     /// The leg model and its stance, if the profile has a `[leg]` table.
@@ -569,6 +580,24 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
         ));
     }
 
+    let unc = &file.uncertainty;
+    let kappa = *unc.kappa.get_ref();
+    if !(kappa.is_finite() && kappa >= 0.0) {
+        return Err(ProfileError::at(
+            format!("uncertainty.kappa must be finite and ≥ 0, got {kappa}"),
+            span_of(&unc.kappa),
+        ));
+    }
+    if let Some(d) = &unc.max_data_distance_m {
+        let v = *d.get_ref();
+        if !(v.is_finite() && v > 0.0) {
+            return Err(ProfileError::at(
+                format!("uncertainty.max_data_distance_m must be finite and > 0, got {v}"),
+                span_of(d),
+            ));
+        }
+    }
+
     let profile = Profile {
         name: file.robot.name.clone(),
         description: file.robot.description.clone(),
@@ -609,6 +638,10 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             sbx_prob: p,
             pm_eta: opt.pm_eta,
             eliminate_duplicates: opt.eliminate_duplicates,
+        },
+        uncertainty: UncertaintySettings {
+            kappa,
+            max_data_distance_m: unc.max_data_distance_m.as_ref().map(|d| *d.get_ref()),
         },
         platform: file.platform.clone(),
         leg,

@@ -52,6 +52,9 @@ pub struct ProfileFile {
     /// `[optimizer]`: NSGA-II settings.
     #[serde(default)]
     pub optimizer: OptimizerSection,
+    /// `[uncertainty]`: how the optimiser treats model disagreement and distance to the data.
+    #[serde(default)]
+    pub uncertainty: UncertaintySection,
     /// `[platform]`: virtual acquisition platform parameters (foot, surface, sensor), checked
     /// by the platform crate, which owns their meaning.
     #[serde(default)]
@@ -350,6 +353,34 @@ impl Default for SelectionSection {
 
 fn nine_tenths() -> Spanned<f64> {
     Spanned::new(0..0, 0.9)
+}
+
+/// `[uncertainty]`: beyond the paper — pessimism over an ensemble of surrogates and a guard
+/// against trajectories far from the training data.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySection {
+    /// κ of the pessimistic objective estimate `mean + κ·spread` over ensemble members (1.0;
+    /// no effect with a single model pair).
+    #[serde(default = "one_f")]
+    pub kappa: Spanned<f64>,
+    /// If set, a candidate whose foot curve is farther than this (RMS, m) from every training
+    /// curve is infeasible (constraint `data_distance`). Unset: the distance is only reported.
+    #[serde(default)]
+    pub max_data_distance_m: Option<Spanned<f64>>,
+}
+
+impl Default for UncertaintySection {
+    fn default() -> Self {
+        UncertaintySection {
+            kappa: one_f(),
+            max_data_distance_m: None,
+        }
+    }
+}
+
+fn one_f() -> Spanned<f64> {
+    Spanned::new(0..0, 1.0)
 }
 
 /// `[optimizer]`: NSGA-II settings (defaults from the paper and pymoo).

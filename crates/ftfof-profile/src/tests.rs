@@ -511,3 +511,34 @@ fn a_sample_grid_too_large_for_memory_is_refused_at_load() {
     let span = e.span.clone().unwrap();
     assert_eq!(&bad[span], "1000000000000");
 }
+
+#[test]
+fn uncertainty_section_defaults_and_checks() {
+    let p = m3f();
+    assert_eq!(p.uncertainty.kappa, 1.0);
+    assert_eq!(p.uncertainty.max_data_distance_m, None);
+    let text = m3f_text().replace("kappa = 1.0", "kappa = 2.5\nmax_data_distance_m = 0.004");
+    let p = Profile::from_toml(&text, ProfileOrigin::File("u.toml".into())).unwrap();
+    assert_eq!(p.uncertainty.kappa, 2.5);
+    assert_eq!(p.uncertainty.max_data_distance_m, Some(0.004));
+    for (bad, needle) in [
+        (
+            "kappa = -1.0",
+            "uncertainty.kappa must be finite and ≥ 0, got -1",
+        ),
+        (
+            "kappa = nan",
+            "uncertainty.kappa must be finite and ≥ 0, got NaN",
+        ),
+        (
+            "max_data_distance_m = 0.0",
+            "uncertainty.max_data_distance_m must be finite and > 0",
+        ),
+    ] {
+        let text = m3f_text().replace("kappa = 1.0", bad);
+        let e = Profile::from_toml(&text, ProfileOrigin::File("u.toml".into())).unwrap_err();
+        assert!(e.message.contains(needle), "{}", e.message);
+        let (line, _) = line_col(&text, e.span.unwrap().start);
+        assert_eq!(text.lines().nth(line - 1).unwrap(), bad);
+    }
+}
