@@ -71,24 +71,45 @@ pub struct DilateValue {
     pub temporal: f64,
 }
 
-/// Reusable buffers for one series length `N` (about `11·(N+2)²` f64 values; 3.6 MB at N = 200).
+/// Reusable buffers for one series length `N` (nine `(N+2)²` f64 matrices, 0.75 MB at N = 100,
+/// 2.9 MB at N = 200, plus a few `N`-long rows).
 ///
 /// One workspace serves one thread; give [`dilate_loss`] several to spread the batch over threads.
+///
+/// The padded `(N+2) × (N+2)` matrices are stored **by anti-diagonal**: cell `(i, j)` lives at
+/// `off[i + j] + i`. Every cell of an anti-diagonal depends only on the two previous ones (forward)
+/// or the two next ones (backward), and its three neighbours sit at the same or the previous `i`
+/// of those diagonals, so each recursion becomes a sweep over contiguous, independent cells that
+/// the compiler vectorises (Maghoumi's CUDA soft-DTW uses the same order for its threads).
 #[derive(Debug, Clone, Default)]
 pub struct DilateWorkspace {
     n: usize,
+    /// `off[d] + i` is the storage index of padded cell `(i, d − i)`.
+    off: Vec<usize>,
+    /// Soft-DTW table `R` (borders +∞, `R[0,0] = 0`).
     r: Vec<f64>,
+    /// Soft-min weights towards the left, diagonal and upper neighbour.
     pl: Vec<f64>,
     pd: Vec<f64>,
     pu: Vec<f64>,
+    /// Expected alignment `E = ∂sdtw/∂Δ`.
     e: Vec<f64>,
+    /// Forward tangent `V̇` of the Hessian-vector product along `Ω`.
     vdot: Vec<f64>,
-    pdl: Vec<f64>,
-    pdd: Vec<f64>,
-    pdu: Vec<f64>,
+    /// `Σ P·V̇` of the predecessors of each cell (kept so that the backward sweep rebuilds `Ṗ`
+    /// with exactly the forward's rounding instead of storing three more matrices).
+    sv: Vec<f64>,
+    /// Backward tangent `Ė = ∂⟨E, Ω⟩/∂Δ`.
     edot: Vec<f64>,
+    /// `Ω[i,j] = (i−j)²/N²` (0 on the padding).
     omega: Vec<f64>,
-    delta: Vec<f64>,
+    /// The prediction reversed: along an anti-diagonal `i` rises while `j` falls.
+    prev: Vec<f64>,
+    /// The gradient with respect to the reversed prediction.
+    grev: Vec<f64>,
+    /// Per-row partial sums of `tdi = ⟨E, Ω⟩` (one accumulator per `i` keeps the sweep free of a
+    /// loop-carried sum).
+    tdi_row: Vec<f64>,
 }
 
 impl DilateWorkspace {
@@ -104,7 +125,17 @@ impl DilateWorkspace {
             return;
         }
         self.n = n;
-        let m = (n + 2) * (n + 2);
+        let w = n + 2;
+        let m = w * w;
+        self.off.clear();
+        let mut base = 0;
+        for d in 0..2 * w - 1 {
+            let lo = d.saturating_sub(w - 1);
+            let hi = d.min(w - 1);
+            self.off.push(base - lo);
+            base += hi - lo + 1;
+        }
+        debug_assert_eq!(base, m);
         for v in [
             &mut self.r,
             &mut self.pl,
@@ -112,34 +143,44 @@ impl DilateWorkspace {
             &mut self.pu,
             &mut self.e,
             &mut self.vdot,
-            &mut self.pdl,
-            &mut self.pdd,
-            &mut self.pdu,
+            &mut self.sv,
             &mut self.edot,
+            &mut self.omega,
         ] {
             v.clear();
             v.resize(m, 0.0);
         }
-        let w = n + 2;
-        // Padding: R borders +∞ (except R[0,0] = 0); P[N+1,N+1,·] = 1 and E[N+1,N+1] = 1.
+        // Padding: R borders +∞ (except R[0,0] = 0); P[N+1,N+1,·] = 1 and E[N+1,N+1] = 1. Every
+        // other padding value stays 0 and is never written.
         for i in 0..w {
-            self.r[i * w] = f64::INFINITY;
-            self.r[i] = f64::INFINITY;
+            let (col0, row0) = (self.idx(i, 0), self.idx(0, i));
+            self.r[col0] = f64::INFINITY;
+            self.r[row0] = f64::INFINITY;
         }
         self.r[0] = 0.0;
-        let last = (n + 1) * w + (n + 1);
+        let last = self.idx(n + 1, n + 1);
         self.pl[last] = 1.0;
         self.pd[last] = 1.0;
         self.pu[last] = 1.0;
         self.e[last] = 1.0;
         let nn = (n * n) as f64;
-        self.omega = (0..n * n)
-            .map(|k| {
-                let (i, j) = ((k / n) as f64, (k % n) as f64);
-                (i - j) * (i - j) / nn
-            })
-            .collect();
-        self.delta = vec![0.0; n * n];
+        for i in 1..=n {
+            for j in 1..=n {
+                let k = self.idx(i, j);
+                let (fi, fj) = (i as f64, j as f64);
+                self.omega[k] = (fi - fj) * (fi - fj) / nn;
+            }
+        }
+        for v in [&mut self.prev, &mut self.grev, &mut self.tdi_row] {
+            v.clear();
+            v.resize(w, 0.0);
+        }
+    }
+
+    /// Storage index of padded cell `(i, j)`.
+    #[inline(always)]
+    fn idx(&self, i: usize, j: usize) -> usize {
+        self.off[i + j] + i
     }
 
     /// Series length this workspace is currently sized for.
@@ -155,91 +196,7 @@ impl DilateWorkspace {
     /// The expected alignment `E[i,j]` (i: target index, j: prediction index, both 0-based) of the
     /// last sample evaluated; `None` outside `0..N`.
     pub fn alignment(&self, i: usize, j: usize) -> Option<f64> {
-        (i < self.n && j < self.n).then(|| self.e[(i + 1) * (self.n + 2) + j + 1])
-    }
-
-    /// Soft-DTW forward and expected alignment for one sample; returns `(sdtw, tdi)`.
-    fn forward(&mut self, pred: &[f64], target: &[f64], gamma: f64) -> (f64, f64) {
-        let n = self.n;
-        let w = n + 2;
-        for i in 0..n {
-            for j in 0..n {
-                let d = target[i] - pred[j];
-                self.delta[i * n + j] = d * d;
-            }
-        }
-        let inv_g = 1.0 / gamma;
-        for i in 1..=n {
-            for j in 1..=n {
-                let k = i * w + j;
-                let a = [self.r[k - 1], self.r[k - w - 1], self.r[k - w]];
-                let u = [-a[0] * inv_g, -a[1] * inv_g, -a[2] * inv_g];
-                let m = u[0].max(u[1]).max(u[2]);
-                // e^(u − m), skipping `exp` for +∞ neighbours (0) and for the maximum (exactly 1).
-                let w = |ul: f64, al: f64| {
-                    if !al.is_finite() {
-                        0.0
-                    } else if ul == m {
-                        1.0
-                    } else {
-                        (ul - m).exp()
-                    }
-                };
-                let ex = [w(u[0], a[0]), w(u[1], a[1]), w(u[2], a[2])];
-                let s = ex[0] + ex[1] + ex[2];
-                let softmin = -gamma * (m + s.ln());
-                self.r[k] = self.delta[(i - 1) * n + (j - 1)] + softmin;
-                let inv_s = 1.0 / s;
-                self.pl[k] = ex[0] * inv_s;
-                self.pd[k] = ex[1] * inv_s;
-                self.pu[k] = ex[2] * inv_s;
-            }
-        }
-        let sdtw = self.r[n * w + n];
-        let mut tdi = 0.0;
-        for i in (1..=n).rev() {
-            for j in (1..=n).rev() {
-                let k = i * w + j;
-                let e = self.pl[k + 1] * self.e[k + 1]
-                    + self.pd[k + w + 1] * self.e[k + w + 1]
-                    + self.pu[k + w] * self.e[k + w];
-                self.e[k] = e;
-                tdi += e * self.omega[(i - 1) * n + (j - 1)];
-            }
-        }
-        (sdtw, tdi)
-    }
-
-    /// Hessian-vector product `∂⟨E(Δ), Z⟩/∂Δ` for `Z = Ω`, into `edot` (padded layout).
-    /// Requires [`Self::forward`] to have run on the same sample.
-    fn hvp_omega(&mut self, gamma: f64) {
-        let n = self.n;
-        let w = n + 2;
-        let inv_g = 1.0 / gamma;
-        for i in 1..=n {
-            for j in 1..=n {
-                let k = i * w + j;
-                let (vl, vd, vu) = (self.vdot[k - 1], self.vdot[k - w - 1], self.vdot[k - w]);
-                let (pl, pd, pu) = (self.pl[k], self.pd[k], self.pu[k]);
-                let s = pl * vl + pd * vd + pu * vu;
-                self.vdot[k] = self.omega[(i - 1) * n + (j - 1)] + s;
-                self.pdl[k] = -pl * (vl - s) * inv_g;
-                self.pdd[k] = -pd * (vd - s) * inv_g;
-                self.pdu[k] = -pu * (vu - s) * inv_g;
-            }
-        }
-        for i in (1..=n).rev() {
-            for j in (1..=n).rev() {
-                let k = i * w + j;
-                let (kl, kd, ku) = (k + 1, k + w + 1, k + w);
-                self.edot[k] = self.pdl[kl] * self.e[kl]
-                    + self.pl[kl] * self.edot[kl]
-                    + self.pdd[kd] * self.e[kd]
-                    + self.pd[kd] * self.edot[kd]
-                    + self.pdu[ku] * self.e[ku]
-                    + self.pu[ku] * self.edot[ku];
-            }
-        }
+        (i < self.n && j < self.n).then(|| self.e[self.idx(i + 1, j + 1)])
     }
 
     /// Evaluates one sample: returns `(sdtw, tdi)` and, if `grad` is given, writes
@@ -254,27 +211,306 @@ impl DilateWorkspace {
     ) -> (f64, f64) {
         let n = pred.len();
         self.resize(n);
-        let (sdtw, tdi) = self.forward(pred, target, gamma);
+        for (r, p) in self.prev.iter_mut().zip(pred.iter().rev()) {
+            *r = *p;
+        }
+        let out = match (&grad, weights.1 != 0.0) {
+            (None, _) => sweeps::<false, false>(self, target, gamma, weights),
+            (Some(_), false) => sweeps::<false, true>(self, target, gamma, weights),
+            (Some(_), true) => sweeps::<true, true>(self, target, gamma, weights),
+        };
         if let Some(g) = grad {
-            let (wa, wt) = weights;
-            if wt != 0.0 {
-                self.hvp_omega(gamma);
-            }
-            let w = n + 2;
-            g.fill(0.0);
-            for i in 0..n {
-                let row = (i + 1) * w + 1;
-                for j in 0..n {
-                    let mut gij = wa * self.e[row + j];
-                    if wt != 0.0 {
-                        gij += wt * self.edot[row + j];
-                    }
-                    g[j] += gij * 2.0 * (pred[j] - target[i]);
-                }
+            for (g, r) in g.iter_mut().zip(self.grev[..n].iter().rev()) {
+                *g = *r;
             }
         }
-        (sdtw, tdi)
+        out
     }
+}
+
+/// Runs both sweeps of one sample with the widest vector instructions the CPU has (runtime
+/// detection). Every build performs the same IEEE operations in the same order (Rust never
+/// contracts `a * b + c` into an FMA), so the results are bit-identical whatever the CPU.
+fn sweeps<const HVP: bool, const GRAD: bool>(
+    ws: &mut DilateWorkspace,
+    target: &[f64],
+    gamma: f64,
+    weights: (f64, f64),
+) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f")]
+        fn avx512<const HVP: bool, const GRAD: bool>(
+            ws: &mut DilateWorkspace,
+            target: &[f64],
+            gamma: f64,
+            weights: (f64, f64),
+        ) -> (f64, f64) {
+            sweeps_kernel::<HVP, GRAD>(ws, target, gamma, weights)
+        }
+        #[target_feature(enable = "avx2,fma")]
+        fn avx2<const HVP: bool, const GRAD: bool>(
+            ws: &mut DilateWorkspace,
+            target: &[f64],
+            gamma: f64,
+            weights: (f64, f64),
+        ) -> (f64, f64) {
+            sweeps_kernel::<HVP, GRAD>(ws, target, gamma, weights)
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: AVX-512F was detected at run time.
+            return unsafe { avx512::<HVP, GRAD>(ws, target, gamma, weights) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: AVX2 and FMA were detected at run time.
+            return unsafe { avx2::<HVP, GRAD>(ws, target, gamma, weights) };
+        }
+    }
+    sweeps_kernel::<HVP, GRAD>(ws, target, gamma, weights)
+}
+
+/// Interior cells `(i, d − i)` of anti-diagonal `d`: `i ∈ lo..=hi` with `1 ≤ i, d − i ≤ n`.
+#[inline(always)]
+fn interior(d: usize, n: usize) -> (usize, usize) {
+    (d.saturating_sub(n).max(1), n.min(d - 1))
+}
+
+/// The two sweeps of `dilate.md` §3.3, fused:
+///
+/// * forward (anti-diagonals `2..=2N`): `R`, the soft-min weights `P`, and with `HVP` the tangent
+///   `V̇ = Ω + Σ P·V̇(pred)` of the Hessian-vector product;
+/// * backward (`2N..=2`): `E`, `tdi = ⟨E, Ω⟩`, with `HVP` the tangent
+///   `Ė = Σ (Ṗ·E + P·Ė)(succ)` where `Ṗ = −P·(V̇ − ΣPV̇)/γ` is rebuilt from `V̇` and `sv`, and with
+///   `GRAD` the gradient `Σ_i (wa·E + wt·Ė)·2(ŷ_j − y_i)` accumulated per column.
+///
+/// The soft-min uses [`exp_nonpos`] and [`ln_1_to_3`] instead of libm: their arguments are bounded
+/// (`u − max u ≤ 0`, and the sum of three weights of which the largest is 1 lies in [1, 3]).
+#[inline(always)]
+fn sweeps_kernel<const HVP: bool, const GRAD: bool>(
+    ws: &mut DilateWorkspace,
+    target: &[f64],
+    gamma: f64,
+    (wa, wt): (f64, f64),
+) -> (f64, f64) {
+    let n = ws.n;
+    let inv_g = 1.0 / gamma;
+    let DilateWorkspace {
+        off,
+        r,
+        pl,
+        pd,
+        pu,
+        e,
+        vdot,
+        sv,
+        edot,
+        omega,
+        prev,
+        grev,
+        tdi_row,
+        ..
+    } = ws;
+    let off = &off[..];
+    for d in 2..=2 * n {
+        let (lo, hi) = interior(d, n);
+        let len = hi + 1 - lo;
+        let c = off[d] + lo;
+        // Left (i, j−1) and up (i−1, j) are on diagonal d−1, the diagonal (i−1, j−1) on d−2:
+        // all stored before `c`.
+        let (left, up, diag) = (off[d - 1] + lo, off[d - 1] + lo - 1, off[d - 2] + lo - 1);
+        let tg = &target[lo - 1..][..len];
+        let pr = &prev[n + lo - d..][..len];
+        let om = &omega[c..][..len];
+        let (past, cur) = r.split_at_mut(c);
+        let (rl, ru, rd) = (
+            &past[left..][..len],
+            &past[up..][..len],
+            &past[diag..][..len],
+        );
+        let ro = &mut cur[..len];
+        let (plo, pdo, puo) = (
+            &mut pl[c..][..len],
+            &mut pd[c..][..len],
+            &mut pu[c..][..len],
+        );
+        let (vpast, vcur) = vdot.split_at_mut(c);
+        let (vl, vu, vd) = (
+            &vpast[left..][..len],
+            &vpast[up..][..len],
+            &vpast[diag..][..len],
+        );
+        let vo = &mut vcur[..len];
+        let svo = &mut sv[c..][..len];
+        for q in 0..len {
+            let (u0, u1, u2) = (-rl[q] * inv_g, -rd[q] * inv_g, -ru[q] * inv_g);
+            let m = u0.max(u1).max(u2);
+            // A +∞ neighbour gives u = −∞ and a weight of exactly 0; the maximum a weight of
+            // exactly 1.
+            let (e0, e1, e2) = (exp_nonpos(u0 - m), exp_nonpos(u1 - m), exp_nonpos(u2 - m));
+            let s = e0 + e1 + e2;
+            let softmin = -gamma * (m + ln_1_to_3(s));
+            let dlt = tg[q] - pr[q];
+            ro[q] = dlt * dlt + softmin;
+            let inv_s = 1.0 / s;
+            let (p0, p1, p2) = (e0 * inv_s, e1 * inv_s, e2 * inv_s);
+            plo[q] = p0;
+            pdo[q] = p1;
+            puo[q] = p2;
+            if HVP {
+                let s = p0 * vl[q] + p1 * vd[q] + p2 * vu[q];
+                vo[q] = om[q] + s;
+                svo[q] = s;
+            }
+        }
+    }
+    let last = off[2 * n + 2] + n + 1;
+    let sdtw = r[off[2 * n] + n];
+    if HVP {
+        // The final padding cell's P = 1 is a constant, so its Ṗ must vanish: with ΣPV̇ equal to
+        // the V̇ of its one predecessor, −P·(V̇ − ΣPV̇)/γ is exactly 0.
+        sv[last] = vdot[off[2 * n] + n];
+    }
+    tdi_row.fill(0.0);
+    grev.fill(0.0);
+    for d in (2..=2 * n).rev() {
+        let (lo, hi) = interior(d, n);
+        let len = hi + 1 - lo;
+        let c = off[d] + lo;
+        let split = c + len;
+        // Successors (i, j+1) and (i+1, j) are on diagonal d+1, (i+1, j+1) on d+2: all stored
+        // after this diagonal's interior.
+        let (sl, su, sd) = (
+            off[d + 1] + lo - split,
+            off[d + 1] + lo + 1 - split,
+            off[d + 2] + lo + 1 - split,
+        );
+        let (plk, pdk, puk) = (
+            &pl[split + sl..][..len],
+            &pd[split + sd..][..len],
+            &pu[split + su..][..len],
+        );
+        let (ecur, efut) = e.split_at_mut(split);
+        let eo = &mut ecur[c..];
+        let (el, ed, eu) = (&efut[sl..][..len], &efut[sd..][..len], &efut[su..][..len]);
+        let (dcur, dfut) = edot.split_at_mut(split);
+        let edo = &mut dcur[c..];
+        let (edl, edd, edu) = (&dfut[sl..][..len], &dfut[sd..][..len], &dfut[su..][..len]);
+        let (svl, svd, svu) = (
+            &sv[split + sl..][..len],
+            &sv[split + sd..][..len],
+            &sv[split + su..][..len],
+        );
+        let vk = &vdot[c..][..len];
+        let om = &omega[c..][..len];
+        let tr = &mut tdi_row[lo..][..len];
+        let tg = &target[lo - 1..][..len];
+        let pr = &prev[n + lo - d..][..len];
+        let gr = &mut grev[n + lo - d..][..len];
+        for q in 0..len {
+            let (p0, p1, p2) = (plk[q], pdk[q], puk[q]);
+            let (e0, e1, e2) = (el[q], ed[q], eu[q]);
+            let ev = p0 * e0 + p1 * e1 + p2 * e2;
+            eo[q] = ev;
+            tr[q] += ev * om[q];
+            let mut edv = 0.0;
+            if HVP {
+                let v = vk[q];
+                let (d0, d1, d2) = (
+                    -p0 * (v - svl[q]) * inv_g,
+                    -p1 * (v - svd[q]) * inv_g,
+                    -p2 * (v - svu[q]) * inv_g,
+                );
+                edv = d0 * e0 + p0 * edl[q] + d1 * e1 + p1 * edd[q] + d2 * e2 + p2 * edu[q];
+                edo[q] = edv;
+            }
+            if GRAD {
+                let mut gij = wa * ev;
+                if HVP {
+                    gij += wt * edv;
+                }
+                gr[q] += gij * 2.0 * (pr[q] - tg[q]);
+            }
+        }
+    }
+    let tdi = tdi_row[1..=n].iter().sum();
+    (sdtw, tdi)
+}
+
+/// `e^x` for `x ≤ 0` (including −∞), branch-free so that the soft-min loop vectorises.
+///
+/// Cody–Waite reduction `x = k·ln 2 + t`, |t| ≤ ln 2 / 2, with fdlibm's two-part ln 2 (k·LN2_HI is
+/// exact), `k` rounded with the 1.5·2⁵² trick, then the Taylor polynomial of degree 13 (its
+/// truncation error, t¹⁴/14! < 5e-18, is far below an ulp) and `2^k` through the exponent bits.
+/// Results below e^−708 (subnormal; the soft-min adds them to a sum ≥ 1) are returned as 0.
+/// Worst relative error against libm over [−708, 0]: ≈ 2 ulp (tested).
+#[inline(always)]
+fn exp_nonpos(x: f64) -> f64 {
+    const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1; // 0x3fe62e42_fee00000
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10; // 0x3dea39ef_35793c76
+    const C: [f64; 12] = [
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let xc = x.max(-708.0);
+    let big = xc * std::f64::consts::LOG2_E + ROUND;
+    let k = big - ROUND;
+    let ki = (big.to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64);
+    let t = (xc - k * LN2_HI) - k * LN2_LO;
+    let mut p = C[11];
+    for &c in C[..11].iter().rev() {
+        p = p * t + c;
+    }
+    let y = 1.0 + t + t * t * p;
+    let scale = f64::from_bits(((ki + 1023) as u64) << 52);
+    if x < -708.0 { 0.0 } else { y * scale }
+}
+
+/// `ln s` for `s ∈ [1, 3]` (the soft-min's sum of weights), branch-free: fdlibm's `e_log.c`
+/// kernel (`s = 2^k·(1+f)`, `1+f ∈ [√2/2, √2)`, `ln(1+f)` from the degree-14 minimax polynomial
+/// in `f/(2+f)`) with `k ∈ {0, 1, 2}`. Worst absolute error against libm over [1, 3]: ≈ 1 ulp
+/// (tested).
+#[inline(always)]
+fn ln_1_to_3(s: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LG: [f64; 7] = [
+        6.666_666_666_666_735_130e-1,
+        3.999_999_999_940_941_908e-1,
+        2.857_142_874_366_239_149e-1,
+        2.222_219_843_214_978_396e-1,
+        1.818_357_216_161_805_012e-1,
+        1.531_383_769_920_937_332e-1,
+        1.479_819_860_511_658_591e-1,
+    ];
+    // k = 0, 1 or 2 so that s / 2^k ∈ [√2/2, √2] (where the polynomial is minimax).
+    let (k, m) = if s > 2.0 * std::f64::consts::SQRT_2 {
+        (2.0, s * 0.25)
+    } else if s > std::f64::consts::SQRT_2 {
+        (1.0, s * 0.5)
+    } else {
+        (0.0, s)
+    };
+    let f = m - 1.0;
+    let hfsq = 0.5 * f * f;
+    let r = f / (2.0 + f);
+    let z = r * r;
+    let w = z * z;
+    let t1 = w * (LG[1] + w * (LG[3] + w * LG[5]));
+    let t2 = z * (LG[0] + w * (LG[2] + w * (LG[4] + w * LG[6])));
+    let q = t2 + t1;
+    k * LN2_HI - ((hfsq - (r * (hfsq + q) + k * LN2_LO)) - f)
 }
 
 fn validate_batch(pred: &[f64], target: &[f64], batch: usize, n: usize) -> Result<()> {
@@ -430,4 +666,45 @@ pub fn dtw(pred: &[f64], target: &[f64]) -> Result<f64> {
         }
     }
     Ok(r[n * w + n])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{exp_nonpos, ln_1_to_3};
+
+    fn ulps(got: f64, want: f64) -> f64 {
+        ((got - want) / (want.abs() * f64::EPSILON)).abs()
+    }
+
+    #[test]
+    fn exp_nonpos_is_within_two_ulp_of_libm() {
+        let mut worst = 0.0f64;
+        let mut x = -708.0;
+        while x <= 0.0 {
+            worst = worst.max(ulps(exp_nonpos(x), x.exp()));
+            x += 0.000_713;
+        }
+        // Near 0, where most soft-min weights are.
+        for k in 0..200_000 {
+            let x = -(k as f64) * 1.7e-5;
+            worst = worst.max(ulps(exp_nonpos(x), x.exp()));
+        }
+        assert!(worst <= 2.0, "worst error {worst} ulp");
+        assert_eq!(exp_nonpos(0.0), 1.0);
+        assert_eq!(exp_nonpos(-0.0), 1.0);
+        assert_eq!(exp_nonpos(f64::NEG_INFINITY), 0.0);
+        assert_eq!(exp_nonpos(-708.5), 0.0);
+    }
+
+    #[test]
+    fn ln_1_to_3_is_within_one_ulp_of_libm() {
+        let mut worst = 0.0f64;
+        for k in 1..=2_000_000u32 {
+            let s = 1.0 + f64::from(k) * 1e-6;
+            worst = worst.max(ulps(ln_1_to_3(s), s.ln()));
+        }
+        assert!(worst <= 1.0, "worst error {worst} ulp");
+        assert_eq!(ln_1_to_3(1.0), 0.0);
+        assert_eq!(ln_1_to_3(2.0), std::f64::consts::LN_2);
+    }
 }
