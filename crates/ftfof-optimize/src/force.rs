@@ -7,7 +7,8 @@ use ftfof_model::features::{FEATURE_NAMES, N_FEATURES, trajectory_features};
 use ftfof_model::surrogate::Surrogate;
 use std::sync::Mutex;
 
-/// Force series of a batch of trajectories, row-major `[batch, steps]`, in N.
+/// Force series of a batch of trajectories, in N: row-major `[members, batch, steps]`, one block
+/// per ensemble member (a single model pair is one member).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ForceSeries {
     /// Detachment force F_d.
@@ -16,24 +17,80 @@ pub struct ForceSeries {
     pub prepressure_n: Vec<f64>,
     /// Steps per trajectory.
     pub steps: usize,
+    /// Trajectories in the batch.
+    pub batch: usize,
+    /// Ensemble members (≥ 1 once sized).
+    pub members: usize,
 }
 
 impl ForceSeries {
-    /// F_d of trajectory `i`.
+    fn range(&self, member: usize, i: usize) -> std::ops::Range<usize> {
+        let start = (member * self.batch + i) * self.steps;
+        start..start + self.steps
+    }
+
+    /// F_d of trajectory `i` from member 0 (the only one of a single model pair).
     pub fn detachment(&self, i: usize) -> &[f64] {
-        &self.detachment_n[i * self.steps..(i + 1) * self.steps]
+        self.member_detachment(0, i)
     }
 
-    /// F_p of trajectory `i`.
+    /// F_p of trajectory `i` from member 0.
     pub fn prepressure(&self, i: usize) -> &[f64] {
-        &self.prepressure_n[i * self.steps..(i + 1) * self.steps]
+        self.member_prepressure(0, i)
     }
 
-    /// Resizes for `batch` trajectories of `steps` samples (contents unspecified).
+    /// F_d of trajectory `i` from ensemble member `member`.
+    pub fn member_detachment(&self, member: usize, i: usize) -> &[f64] {
+        &self.detachment_n[self.range(member, i)]
+    }
+
+    /// F_p of trajectory `i` from ensemble member `member`.
+    pub fn member_prepressure(&self, member: usize, i: usize) -> &[f64] {
+        &self.prepressure_n[self.range(member, i)]
+    }
+
+    /// Resizes for one member, `batch` trajectories of `steps` samples (contents unspecified).
     pub fn resize(&mut self, batch: usize, steps: usize) {
+        self.resize_members(1, batch, steps);
+    }
+
+    /// Resizes for `members` members of `batch` trajectories of `steps` samples.
+    pub fn resize_members(&mut self, members: usize, batch: usize, steps: usize) {
         self.steps = steps;
-        self.detachment_n.resize(batch * steps, 0.0);
-        self.prepressure_n.resize(batch * steps, 0.0);
+        self.batch = batch;
+        self.members = members;
+        self.detachment_n.resize(members * batch * steps, 0.0);
+        self.prepressure_n.resize(members * batch * steps, 0.0);
+    }
+
+    /// Per-step ensemble mean and spread (sample standard deviation over the members, 0 for a
+    /// single member) of trajectory `i`: `(fd_mean, fd_spread, fp_mean, fp_spread)`.
+    pub fn mean_and_spread(&self, i: usize) -> [Vec<f64>; 4] {
+        let (fd_mean, fd_spread) = self.stats(&self.detachment_n, i);
+        let (fp_mean, fp_spread) = self.stats(&self.prepressure_n, i);
+        [fd_mean, fd_spread, fp_mean, fp_spread]
+    }
+
+    fn stats(&self, series: &[f64], i: usize) -> (Vec<f64>, Vec<f64>) {
+        let k = self.members.max(1);
+        let mut mean = vec![0.0; self.steps];
+        let mut spread = vec![0.0; self.steps];
+        for m in 0..k {
+            for (a, v) in mean.iter_mut().zip(&series[self.range(m, i)]) {
+                *a += v / k as f64;
+            }
+        }
+        if k > 1 {
+            for m in 0..k {
+                for ((s, v), mu) in spread.iter_mut().zip(&series[self.range(m, i)]).zip(&mean) {
+                    *s += (v - mu) * (v - mu) / (k - 1) as f64;
+                }
+            }
+            for s in spread.iter_mut() {
+                *s = s.sqrt();
+            }
+        }
+        (mean, spread)
     }
 }
 
@@ -46,7 +103,7 @@ pub trait ForceModel: Sync {
     fn describe(&self) -> String;
 
     /// Predicts the series of every trajectory in `batch` (all sampled on the same grid) into
-    /// `out` (resized by the implementation).
+    /// `out` (resized by the implementation, with one block per ensemble member).
     fn predict(&self, batch: &[&Samples], out: &mut ForceSeries) -> Result<(), OptimizeError>;
 }
 
@@ -58,19 +115,21 @@ struct Buffers {
     vxz: Vec<[f64; 2]>,
 }
 
-/// The paper's pair of GRU surrogates: F_d from one model, F_p from the other, one batched
-/// forward pass each.
+/// The paper's pair of GRU surrogates — F_d from one model, F_p from the other, one batched
+/// forward pass each — or an ensemble of such pairs (member `k` = the `k`-th F_d model and the
+/// `k`-th F_p model).
 pub struct SurrogateForces {
-    detachment: Surrogate,
-    prepressure: Surrogate,
+    detachment: Vec<Surrogate>,
+    prepressure: Vec<Surrogate>,
     buffers: Mutex<Buffers>,
 }
 
 impl std::fmt::Debug for SurrogateForces {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SurrogateForces")
-            .field("detachment", &self.detachment.manifest().target)
-            .field("prepressure", &self.prepressure.manifest().target)
+            .field("members", &self.detachment.len())
+            .field("detachment", &self.detachment[0].manifest().target)
+            .field("prepressure", &self.prepressure[0].manifest().target)
             .finish()
     }
 }
@@ -109,8 +168,35 @@ impl SurrogateForces {
         steps: usize,
         threads: usize,
     ) -> Result<Self, OptimizeError> {
-        check_model("F_d", &detachment, steps)?;
-        check_model("F_p", &prepressure, steps)?;
+        Self::ensemble(vec![detachment], vec![prepressure], steps, threads)
+    }
+
+    /// An ensemble of `K ≥ 1` model pairs (as many F_d as F_p models), with the checks of
+    /// [`new`](Self::new) on every member.
+    pub fn ensemble(
+        detachment: Vec<Surrogate>,
+        prepressure: Vec<Surrogate>,
+        steps: usize,
+        threads: usize,
+    ) -> Result<Self, OptimizeError> {
+        if detachment.is_empty() || detachment.len() != prepressure.len() {
+            return Err(OptimizeError::Invalid(format!(
+                "an ensemble needs as many F_d as F_p models, at least one each (got {} and {})",
+                detachment.len(),
+                prepressure.len()
+            )));
+        }
+        for (k, (d, p)) in detachment.iter().zip(&prepressure).enumerate() {
+            let tag = |t: &str| {
+                if detachment.len() == 1 {
+                    t.to_string()
+                } else {
+                    format!("{t} member {k}")
+                }
+            };
+            check_model(&tag("F_d"), d, steps)?;
+            check_model(&tag("F_p"), p, steps)?;
+        }
         let threads = threads.max(1);
         Ok(SurrogateForces {
             detachment,
@@ -125,31 +211,43 @@ impl SurrogateForces {
         })
     }
 
-    /// The F_d model.
+    /// The F_d model (of member 0).
     pub fn detachment_model(&self) -> &Surrogate {
-        &self.detachment
+        &self.detachment[0]
     }
 
-    /// The F_p model.
+    /// The F_p model (of member 0).
     pub fn prepressure_model(&self) -> &Surrogate {
-        &self.prepressure
+        &self.prepressure[0]
+    }
+
+    /// Number of ensemble members.
+    pub fn members(&self) -> usize {
+        self.detachment.len()
     }
 }
 
 impl ForceModel for SurrogateForces {
     fn describe(&self) -> String {
-        let d = self.detachment.manifest();
-        let p = self.prepressure.manifest();
+        let d = self.detachment[0].manifest();
+        let p = self.prepressure[0].manifest();
+        let k = self.detachment.len();
         format!(
-            "GRU surrogates (F_d: H = {}, F_p: H = {})",
-            d.hidden_size, p.hidden_size
+            "GRU surrogates (F_d: H = {}, F_p: H = {}){}",
+            d.hidden_size,
+            p.hidden_size,
+            if k > 1 {
+                format!(", ensemble of {k}")
+            } else {
+                String::new()
+            }
         )
     }
 
     fn predict(&self, batch: &[&Samples], out: &mut ForceSeries) -> Result<(), OptimizeError> {
         let b = batch.len();
         let steps = batch.first().map(|s| s.len()).unwrap_or(0);
-        out.resize(b, steps);
+        out.resize_members(self.detachment.len(), b, steps);
         if b == 0 {
             return Ok(());
         }
@@ -182,15 +280,22 @@ impl ForceModel for SurrogateForces {
                 &mut features[i * steps * N_FEATURES..(i + 1) * steps * N_FEATURES],
             )?;
         }
-        self.detachment
-            .predict(features, b, steps, output, workspaces)?;
-        for (o, v) in out.detachment_n.iter_mut().zip(output.iter()) {
-            *o = f64::from(*v);
-        }
-        self.prepressure
-            .predict(features, b, steps, output, workspaces)?;
-        for (o, v) in out.prepressure_n.iter_mut().zip(output.iter()) {
-            *o = f64::from(*v);
+        let block = b * steps;
+        for (k, (d, p)) in self.detachment.iter().zip(&self.prepressure).enumerate() {
+            d.predict(features, b, steps, output, workspaces)?;
+            for (o, v) in out.detachment_n[k * block..(k + 1) * block]
+                .iter_mut()
+                .zip(output.iter())
+            {
+                *o = f64::from(*v);
+            }
+            p.predict(features, b, steps, output, workspaces)?;
+            for (o, v) in out.prepressure_n[k * block..(k + 1) * block]
+                .iter_mut()
+                .zip(output.iter())
+            {
+                *o = f64::from(*v);
+            }
         }
         Ok(())
     }

@@ -1,5 +1,6 @@
 //! The profile's objectives of one trajectory from its samples and force series.
 
+use crate::force::ForceSeries;
 use ftfof_core::objectives::{
     adhesion_path_length, bending, jitter, max_detachment_force, mean_detachment_force,
     mean_lift_height, prepressure_error,
@@ -30,6 +31,58 @@ pub fn objective_values(
             Objective::AdhesionPathLength => adhesion_path_length(trajectory),
             Objective::Bending => bending(&samples.position)?,
             Objective::Jitter => jitter(detachment_n, profile.jitter_threshold_sigma)?,
+        };
+    }
+    Ok(())
+}
+
+/// Objective statistics of trajectory `i` of `forces` over its ensemble members: the mean and
+/// the spread (sample standard deviation, 0 for a single member) of each of
+/// `profile.objectives`, written into `mean` and `spread`.
+///
+/// The pessimistic estimate the optimiser minimises is `mean + κ·spread`: applied to the
+/// objective values rather than to the force series, because for f_s3 (the distance of the
+/// peak pre-pressure from its optimum) an upper band of the series is not the pessimistic case.
+#[allow(clippy::too_many_arguments)]
+pub fn ensemble_objective_values(
+    profile: &Profile,
+    trajectory: &BezierTrajectory,
+    samples: &Samples,
+    forces: &ForceSeries,
+    i: usize,
+    member_row: &mut [f64],
+    mean: &mut [f64],
+    spread: &mut [f64],
+) -> Result<(), CoreError> {
+    let k = forces.members.max(1);
+    mean.fill(0.0);
+    spread.fill(0.0);
+    // Welford's update: one pass, no per-member storage.
+    for m in 0..k {
+        objective_values(
+            profile,
+            trajectory,
+            samples,
+            forces.member_detachment(m, i),
+            forces.member_prepressure(m, i),
+            member_row,
+        )?;
+        let n = (m + 1) as f64;
+        for ((mu, m2), &v) in mean
+            .iter_mut()
+            .zip(spread.iter_mut())
+            .zip(member_row.iter())
+        {
+            let d = v - *mu;
+            *mu += d / n;
+            *m2 += d * (v - *mu);
+        }
+    }
+    for s in spread.iter_mut() {
+        *s = if k > 1 {
+            (*s / (k - 1) as f64).max(0.0).sqrt()
+        } else {
+            0.0
         };
     }
     Ok(())

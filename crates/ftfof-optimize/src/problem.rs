@@ -2,8 +2,9 @@
 
 use crate::error::OptimizeError;
 use crate::force::{ForceModel, ForceSeries};
-use crate::objectives::objective_values;
+use crate::objectives::{ensemble_objective_values, objective_values};
 use ftfof_core::{BezierTrajectory, DecisionVector, FootCurve, N_DECISION, Samples};
+use ftfof_model::coverage::{Nearest, TrainingCurves};
 use ftfof_moo::{EvalError, Evaluation, Matrix, Problem};
 use ftfof_profile::{ConstraintValues, Profile};
 use std::sync::Mutex;
@@ -27,6 +28,9 @@ struct Scratch {
     values: ConstraintValues,
     forces: ForceSeries,
     objective_row: Vec<f64>,
+    mean: Vec<f64>,
+    spread: Vec<f64>,
+    xz: Vec<[f64; 2]>,
 }
 
 /// The FTFOF problem of a robot profile with a force model.
@@ -36,12 +40,20 @@ struct Scratch {
 /// order; inequality constraints are its curve constraints (`g ≤ 0`), equality constraints its
 /// `no_bending` (f_s6 = 0). A row that cannot be decoded or scored gets NaN objectives, which
 /// the optimiser treats as infeasible (with a warning) instead of aborting the run.
+///
+/// With an ensemble force model, each objective is the pessimistic estimate
+/// `mean + κ·spread` over the members (κ = `profile.uncertainty.kappa`). With training curves
+/// ([`with_training_curves`](Self::with_training_curves)) and
+/// `profile.uncertainty.max_data_distance_m` set, one more inequality constraint, last,
+/// `data_distance`: `d − d_max ≤ 0`, where `d` is the RMS distance of the foot curve to the
+/// nearest training curve.
 pub struct FtfofProblem<'a> {
     profile: &'a Profile,
     forces: &'a dyn ForceModel,
     free: Vec<usize>,
     n_ieq: usize,
     n_eq: usize,
+    curves: Option<&'a TrainingCurves>,
     scratch: Mutex<Scratch>,
 }
 
@@ -61,8 +73,56 @@ impl<'a> FtfofProblem<'a> {
             free,
             n_ieq: profile.constraints.inequality_names().len(),
             n_eq: profile.constraints.equality_names().len(),
+            curves: None,
             scratch: Mutex::new(Scratch::default()),
         })
+    }
+
+    /// Adds the curves the models were trained on: [`data_distance`](Self::data_distance)
+    /// becomes available, and with `max_data_distance_m` in the profile, the `data_distance`
+    /// constraint. The curves must be on the profile's grid.
+    pub fn with_training_curves(
+        mut self,
+        curves: &'a TrainingCurves,
+    ) -> Result<Self, OptimizeError> {
+        if curves.n_steps() != self.profile.samples {
+            return Err(OptimizeError::Invalid(format!(
+                "the training curves have {} samples, the profile samples {}",
+                curves.n_steps(),
+                self.profile.samples
+            )));
+        }
+        self.curves = Some(curves);
+        Ok(self)
+    }
+
+    /// Whether the `data_distance` constraint is active.
+    pub fn data_guard_active(&self) -> bool {
+        self.curves.is_some() && self.profile.uncertainty.max_data_distance_m.is_some()
+    }
+
+    /// Names of the inequality constraints, in column order of `g`.
+    pub fn inequality_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self
+            .profile
+            .constraints
+            .inequality_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        if self.data_guard_active() {
+            names.push("data_distance".into());
+        }
+        names
+    }
+
+    /// The nearest training curve of a sampled trajectory (`None` without training curves).
+    pub fn data_distance(&self, samples: &Samples) -> Result<Option<Nearest>, OptimizeError> {
+        let Some(curves) = self.curves else {
+            return Ok(None);
+        };
+        let xz: Vec<[f64; 2]> = samples.position.iter().map(|p| [p.x, p.z]).collect();
+        Ok(Some(curves.nearest(&xz)?))
     }
 
     /// Paper-order indices of the variables the optimiser moves.
@@ -114,7 +174,7 @@ impl Problem for FtfofProblem<'_> {
     }
 
     fn n_ieq_constr(&self) -> usize {
-        self.n_ieq
+        self.n_ieq + usize::from(self.data_guard_active())
     }
 
     fn n_eq_constr(&self) -> usize {
@@ -140,6 +200,12 @@ impl Problem for FtfofProblem<'_> {
         s.samples.resize_with(rows, Samples::default);
         s.trajectories.clear();
         s.objective_row.resize(p.objectives.len(), 0.0);
+        s.mean.resize(p.objectives.len(), 0.0);
+        s.spread.resize(p.objectives.len(), 0.0);
+        let guard = match (self.curves, p.uncertainty.max_data_distance_m) {
+            (Some(c), Some(max)) => Some((c, max)),
+            _ => None,
+        };
         for i in 0..rows {
             let u = self.unit_vector(x.row(i));
             let decoded = p
@@ -153,8 +219,19 @@ impl Problem for FtfofProblem<'_> {
                         .evaluate_into(tr, &s.samples[i], &mut s.values)
                         .is_ok()
             });
-            if ok {
-                out.g.row_mut(i).copy_from_slice(&s.values.g);
+            let distance = match (ok, guard) {
+                (true, Some((curves, max))) => {
+                    s.xz.clear();
+                    s.xz.extend(s.samples[i].position.iter().map(|q| [q.x, q.z]));
+                    curves.nearest(&s.xz).ok().map(|n| n.rms_m - max)
+                }
+                _ => None,
+            };
+            if ok && (guard.is_none() || distance.is_some()) {
+                out.g.row_mut(i)[..self.n_ieq].copy_from_slice(&s.values.g);
+                if let Some(d) = distance {
+                    out.g.row_mut(i)[self.n_ieq] = d;
+                }
                 out.h.row_mut(i).copy_from_slice(&s.values.h);
                 s.trajectories.push(decoded);
             } else {
@@ -172,14 +249,33 @@ impl Problem for FtfofProblem<'_> {
             let tr = s.trajectories[i]
                 .as_ref()
                 .expect("good rows have trajectories");
-            let res = objective_values(
-                p,
-                tr,
-                &s.samples[i],
-                forces.detachment(k),
-                forces.prepressure(k),
-                &mut s.objective_row,
-            );
+            let res = if forces.members <= 1 {
+                objective_values(
+                    p,
+                    tr,
+                    &s.samples[i],
+                    forces.detachment(k),
+                    forces.prepressure(k),
+                    &mut s.objective_row,
+                )
+            } else {
+                let kappa = p.uncertainty.kappa;
+                ensemble_objective_values(
+                    p,
+                    tr,
+                    &s.samples[i],
+                    &forces,
+                    k,
+                    &mut s.objective_row,
+                    &mut s.mean,
+                    &mut s.spread,
+                )
+                .map(|()| {
+                    for ((o, m), sd) in s.objective_row.iter_mut().zip(&s.mean).zip(&s.spread) {
+                        *o = m + kappa * sd;
+                    }
+                })
+            };
             match res {
                 Ok(()) => out.f.row_mut(i).copy_from_slice(&s.objective_row),
                 Err(_) => out.f.row_mut(i).fill(f64::NAN),

@@ -191,3 +191,198 @@ fn surrogate_pair_predicts_what_each_model_predicts() {
     .unwrap_err();
     assert!(e.to_string().contains("trained on 100 time steps"), "{e}");
 }
+
+/// Two ensemble members: member m predicts F_d = (1 + m)·100·z, both the same F_p.
+struct ToyEnsemble;
+
+impl ForceModel for ToyEnsemble {
+    fn describe(&self) -> String {
+        "toy ensemble".into()
+    }
+    fn predict(&self, batch: &[&Samples], out: &mut ForceSeries) -> Result<(), OptimizeError> {
+        let steps = batch.first().map(|s| s.len()).unwrap_or(0);
+        let b = batch.len();
+        out.resize_members(2, b, steps);
+        for m in 0..2 {
+            for (i, s) in batch.iter().enumerate() {
+                for k in 0..steps {
+                    let at = (m * b + i) * steps + k;
+                    out.detachment_n[at] = (1 + m) as f64 * 100.0 * s.position[k].z.max(0.0);
+                    out.prepressure_n[at] = 5.0 + 2.0 * s.velocity[k].z.abs();
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn m3f_with(replacement: &str) -> ftfof_profile::Profile {
+    let text = ftfof_profile::builtin_text("mst-m3f")
+        .unwrap()
+        .replace("kappa = 1.0", replacement);
+    ftfof_profile::Profile::from_toml(&text, ftfof_profile::ProfileOrigin::File("t.toml".into()))
+        .unwrap()
+}
+
+#[test]
+fn ensemble_objectives_are_mean_plus_kappa_spread_of_the_members() {
+    let p = m3f_with("kappa = 2.0");
+    let problem = FtfofProblem::new(&p, &ToyEnsemble).unwrap();
+    let rows: Vec<Vec<f64>> = (0..4)
+        .map(|r| {
+            (0..12)
+                .map(|c| ((r * 12 + c) as f64 * 0.618_033_988_75).fract())
+                .collect()
+        })
+        .collect();
+    let x = Matrix::from_rows(&rows).unwrap();
+    let mut ev = Evaluation::for_problem(&problem, 4);
+    problem.evaluate(&x, &mut ev).unwrap();
+    for r in 0..4 {
+        let d = problem.decode_row(x.row(r)).unwrap();
+        let s = d.trajectory.sample(100).unwrap();
+        let fd: Vec<f64> = s.position.iter().map(|q| 100.0 * q.z.max(0.0)).collect();
+        // Member values a and 2a: mean 1.5a, sample standard deviation a/√2.
+        let a = max_detachment_force(&fd).unwrap();
+        let expect_fs1 = 1.5 * a + 2.0 * a / 2f64.sqrt();
+        assert!((ev.f.get(r, 0) - expect_fs1).abs() < 1e-9 * a.max(1.0));
+        // f_s3 (pre-pressure) is the same for both members: no spread, no penalty.
+        let fp: Vec<f64> = s.velocity.iter().map(|v| 5.0 + 2.0 * v.z.abs()).collect();
+        assert!((ev.f.get(r, 1) - prepressure_error(&fp, 5.0).unwrap()).abs() < 1e-12);
+        // f_s5 does not depend on the forces.
+        assert_eq!(ev.f.get(r, 4), adhesion_path_length(&d.trajectory));
+    }
+}
+
+#[test]
+fn surrogate_ensemble_stacks_each_members_prediction() {
+    let p = builtin("mst-m3f").unwrap();
+    let single = SurrogateForces::new(
+        random_surrogate(3, "detachment"),
+        random_surrogate(4, "prepressure"),
+        100,
+        1,
+    )
+    .unwrap();
+    let ensemble = SurrogateForces::ensemble(
+        vec![
+            random_surrogate(1, "detachment"),
+            random_surrogate(3, "detachment"),
+        ],
+        vec![
+            random_surrogate(2, "prepressure"),
+            random_surrogate(4, "prepressure"),
+        ],
+        100,
+        2,
+    )
+    .unwrap();
+    assert_eq!(ensemble.members(), 2);
+    let set = ftfof_profile::sample_climbable(&p, 2, 9, 100_000).unwrap();
+    let samples: Vec<Samples> = set
+        .trajectories
+        .iter()
+        .map(|t| p.trajectory(&t.decision).unwrap().sample(100).unwrap())
+        .collect();
+    let refs: Vec<&Samples> = samples.iter().collect();
+    let (mut a, mut b) = (ForceSeries::default(), ForceSeries::default());
+    single.predict(&refs, &mut a).unwrap();
+    ensemble.predict(&refs, &mut b).unwrap();
+    assert_eq!(b.members, 2);
+    for i in 0..2 {
+        assert_eq!(b.member_detachment(1, i), a.detachment(i));
+        assert_eq!(b.member_prepressure(1, i), a.prepressure(i));
+        assert_ne!(b.member_detachment(0, i), a.detachment(i));
+        let [fd_mean, fd_spread, _, _] = b.mean_and_spread(i);
+        for k in 0..100 {
+            let (u, v) = (b.member_detachment(0, i)[k], b.member_detachment(1, i)[k]);
+            assert!((fd_mean[k] - (u + v) / 2.0).abs() < 1e-12);
+            assert!((fd_spread[k] - (u - v).abs() / 2f64.sqrt()).abs() < 1e-12);
+        }
+    }
+    let e = SurrogateForces::ensemble(vec![random_surrogate(1, "detachment")], vec![], 100, 1)
+        .unwrap_err();
+    assert!(e.to_string().contains("as many F_d as F_p"), "{e}");
+}
+
+#[test]
+fn data_distance_constraint_is_the_nearest_training_curve_minus_the_bound() {
+    use ftfof_model::coverage::TrainingCurves;
+    let p = m3f_with("kappa = 1.0\nmax_data_distance_m = 0.002");
+    let set = ftfof_profile::sample_climbable(&p, 5, 11, 100_000).unwrap();
+    let train: Vec<Samples> = set
+        .trajectories
+        .iter()
+        .map(|t| p.trajectory(&t.decision).unwrap().sample(100).unwrap())
+        .collect();
+    let mut feats = Vec::new();
+    for s in &train {
+        let xz: Vec<[f64; 2]> = s.position.iter().map(|q| [q.x, q.z]).collect();
+        let v: Vec<[f64; 2]> = s.velocity.iter().map(|q| [q.x, q.z]).collect();
+        feats.extend(ftfof_model::features::trajectory_features_vec(&xz, &v).unwrap());
+    }
+    let ids = (0..5).map(|i| format!("t{i}")).collect();
+    let curves = TrainingCurves::from_features(&feats, 5, 100, 5, ids).unwrap();
+    let problem = FtfofProblem::new(&p, &ToyForces)
+        .unwrap()
+        .with_training_curves(&curves)
+        .unwrap();
+    assert_eq!(problem.n_ieq_constr(), 7);
+    assert_eq!(problem.inequality_names().last().unwrap(), "data_distance");
+    // Row 0 is training trajectory 2 itself; rows 1..4 are elsewhere in the cube.
+    let mut rows = vec![problem.row_of_unit(&set.trajectories[2].unit)];
+    rows.extend((1..4).map(|r| {
+        (0..12)
+            .map(|c| ((r * 12 + c) as f64 * 0.618_033_988_75).fract())
+            .collect()
+    }));
+    let x = Matrix::from_rows(&rows).unwrap();
+    let mut ev = Evaluation::for_problem(&problem, 4);
+    problem.evaluate(&x, &mut ev).unwrap();
+    for r in 0..4 {
+        let s = problem
+            .decode_row(x.row(r))
+            .unwrap()
+            .trajectory
+            .sample(100)
+            .unwrap();
+        // Brute force, in f32 like the stored curves.
+        let brute = train
+            .iter()
+            .map(|t| {
+                let ss: f64 = t
+                    .position
+                    .iter()
+                    .zip(&s.position)
+                    .map(|(a, b)| {
+                        let dx = f64::from(a.x as f32) - b.x;
+                        let dz = f64::from(a.z as f32) - b.z;
+                        dx * dx + dz * dz
+                    })
+                    .sum();
+                (ss / 100.0).sqrt()
+            })
+            .fold(f64::INFINITY, f64::min);
+        let g = ev.g.get(r, 6);
+        assert!(
+            (g - (brute - 0.002)).abs() < 1e-12,
+            "row {r}: {g} vs {}",
+            brute - 0.002
+        );
+        assert_eq!(
+            problem.data_distance(&s).unwrap().unwrap().rms_m,
+            brute,
+            "row {r}"
+        );
+        if r == 0 {
+            assert!(brute < 1e-7, "{brute}");
+        }
+    }
+    // Without the bound the distance is reported but not constrained.
+    let free = builtin("mst-m3f").unwrap();
+    let problem = FtfofProblem::new(&free, &ToyForces)
+        .unwrap()
+        .with_training_curves(&curves)
+        .unwrap();
+    assert_eq!(problem.n_ieq_constr(), 6);
+}
