@@ -3,6 +3,7 @@
 use crate::diagnostics::ProfileDiagnostic;
 use crate::output::{num, write_csv, write_json};
 use clap::Args;
+use ftfof_core::limits::{MAX_TEXT_BYTES, read_capped_to_string};
 use ftfof_core::objectives::{adhesion_path_length, bending, mean_lift_height};
 use ftfof_core::{
     Baseline, BaselineKind, BezierTrajectory, DECISION_VARIABLE_NAMES, DecisionVector, FootCurve,
@@ -33,7 +34,7 @@ pub(crate) fn paper_optimum(profile: &Profile) -> Option<[f64; N_DECISION]> {
 pub fn load_profile(arg: &str) -> Result<Profile> {
     let path = Path::new(arg);
     if path.exists() || arg.ends_with(".toml") || arg.contains(std::path::MAIN_SEPARATOR) {
-        let text = std::fs::read_to_string(path)
+        let text = read_capped_to_string(path, MAX_TEXT_BYTES, "a profile TOML file")
             .into_diagnostic()
             .wrap_err_with(|| format!("cannot read profile file {}", path.display()))?;
         return Profile::from_toml(&text, ProfileOrigin::File(path.display().to_string()))

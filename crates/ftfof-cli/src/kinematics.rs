@@ -10,7 +10,7 @@ use ftfof_kin::{
     LimitViolation, to_joint_space,
 };
 use ftfof_profile::{LegSource, Profile, ProfileLeg, TrajectoryFile};
-use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use miette::{IntoDiagnostic, Result, miette};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -333,11 +333,7 @@ pub fn export(a: ExportArgs) -> Result<()> {
             (tr, format!("decision vector {:?} m", dv.0))
         }
         (None, Some(path)) => {
-            let text = std::fs::read_to_string(path)
-                .into_diagnostic()
-                .wrap_err_with(|| format!("cannot read trajectory file {}", path.display()))?;
-            let f = TrajectoryFile::from_json(&text)
-                .map_err(|e| miette!("trajectory file {}: {e}", path.display()))?;
+            let f = TrajectoryFile::read(path).map_err(|e| miette!("trajectory file {e}"))?;
             let tr = f
                 .to_trajectory()
                 .map_err(|e| miette!("trajectory file {}: {e}", path.display()))?;

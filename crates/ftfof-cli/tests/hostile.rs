@@ -637,3 +637,140 @@ fn a_long_optimisation_is_announced_before_it_runs() {
     let out = child.wait().unwrap();
     assert!(!out.success());
 }
+
+/// Makes `path` a sparse file of `len` bytes: as large as a real one to `stat`, free to create.
+fn sparse(path: &Path, len: u64) {
+    std::fs::File::create(path).unwrap().set_len(len).unwrap();
+}
+
+/// Every whole-file reader of outside input refuses a file over its limit, naming the file, its
+/// size and the limit, before reading it (ftfof_core::limits).
+#[test]
+fn files_over_their_size_limit_are_refused_naming_size_and_limit() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+
+    // A profile of 17 MiB (16 MiB for TOML), and one that never ends (/dev/zero's metadata says
+    // 0 bytes, so only the bounded read catches it).
+    sparse(&p.join("big.toml"), 17 << 20);
+    refused(
+        &["sample", "--profile", "big.toml", "--n", "5", "--out", "s"],
+        p,
+        &[
+            "cannot read profile file big.toml",
+            "big.toml: its size 17 MiB is over the 16 MiB limit for a profile TOML file",
+        ],
+        &["s"],
+    );
+    #[cfg(unix)]
+    refused(
+        &["sample", "--profile", "/dev/zero", "--n", "5", "--out", "s"],
+        p,
+        &[
+            "/dev/zero: its content (more than 16 MiB) is over the 16 MiB limit for a profile TOML file",
+        ],
+        &["s"],
+    );
+
+    // A study file.
+    sparse(&p.join("study.toml"), (16 << 20) + 1);
+    refused(
+        &["run", "--quick", "--study", "study.toml", "--out", "r"],
+        p,
+        &[
+            "cannot read study file study.toml",
+            "its size 16.0 MiB (16777217 bytes) is over the 16 MiB limit for a study TOML file",
+        ],
+        &["r"],
+    );
+
+    // A recording CSV of 257 MiB (256 MiB for series), without and with a manifest listing it.
+    ok(&["sample", "--n", "1", "--seed", "3", "--out", "set"], p);
+    ok(
+        &[
+            "acquire",
+            "--set",
+            "set/trajectories.csv",
+            "--out",
+            "base",
+            "--quiet",
+        ],
+        p,
+    );
+    copy_dir(&p.join("base"), &p.join("listed"));
+    sparse(&p.join("listed/sample-00000/force.csv"), 257 << 20);
+    refused(
+        &["import", "listed"],
+        p,
+        &[
+            "sample-00000/force.csv: its size 257 MiB is over the 256 MiB limit for a file of a recording",
+        ],
+        &["listed/derived"],
+    );
+    std::fs::remove_file(p.join("base/manifest.json")).unwrap();
+    copy_dir(&p.join("base"), &p.join("unlisted"));
+    sparse(&p.join("unlisted/sample-00000/imu.csv"), 257 << 20);
+    refused(
+        &["import", "unlisted"],
+        p,
+        &[
+            "sample-00000/imu.csv: its size 257 MiB is over the 256 MiB limit for a recording CSV file",
+        ],
+        &["unlisted/derived"],
+    );
+    copy_dir(&p.join("base"), &p.join("meta"));
+    sparse(&p.join("meta/sample-00000/meta.json"), 17 << 20);
+    refused(
+        &["import", "meta"],
+        p,
+        &[
+            "sample-00000/meta.json: its size 17 MiB is over the 16 MiB limit for a recording's meta.json",
+        ],
+        &["meta/derived"],
+    );
+
+    // A model sidecar of 17 MiB, and weights of just over 1 GiB.
+    write_untrained_model(&p.join("fd.safetensors"), 1, "detachment", 100);
+    write_untrained_model(&p.join("fp.safetensors"), 2, "prepressure", 100);
+    let optimize = |fd: &str, expect: &[&str]| {
+        refused(
+            &[
+                "optimize",
+                "--fd",
+                fd,
+                "--fp",
+                "fp.safetensors",
+                "--pop",
+                "8",
+                "--generations",
+                "2",
+                "--out",
+                "o",
+            ],
+            p,
+            expect,
+            &["o"],
+        )
+    };
+    std::fs::copy(p.join("fd.safetensors"), p.join("side.safetensors")).unwrap();
+    sparse(&p.join("side.json"), 17 << 20);
+    optimize(
+        "side.safetensors",
+        &["side.json: its size 17 MiB is over the 16 MiB limit for a model sidecar JSON file"],
+    );
+    sparse(&p.join("w.safetensors"), (1 << 30) + (1 << 20));
+    std::fs::copy(p.join("fd.json"), p.join("w.json")).unwrap();
+    optimize(
+        "w.safetensors",
+        &["w.safetensors: its size 1025 MiB is over the 1024 MiB limit for a model weights file"],
+    );
+
+    // A trajectory file.
+    sparse(&p.join("t.json"), 17 << 20);
+    refused(
+        &["export", "--trajectory", "t.json", "--out", "e"],
+        p,
+        &["t.json: its size 17 MiB is over the 16 MiB limit for a trajectory file"],
+        &["e"],
+    );
+}

@@ -1,6 +1,7 @@
 //! # ftfof-core — the FTFOF trajectory core
 //!
-//! This crate owns the geometry and the scoring of a foot trajectory, with no I/O:
+//! This crate owns the geometry and the scoring of a foot trajectory, with no I/O (except
+//! [`limits`], the bounded file reader every crate uses for outside input):
 //!
 //! * [`BezierTrajectory`]: three C2-continuous quintic Bezier segments (detachment, swing,
 //!   adhesion) over 16 control points, P0 = P1 = P2 and P13 = P14 = P15, the 12 decision
@@ -18,6 +19,7 @@ pub mod baselines;
 pub mod bezier;
 pub mod curve;
 pub mod error;
+pub mod limits;
 pub mod objectives;
 pub mod point;
 

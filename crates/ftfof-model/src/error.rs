@@ -84,6 +84,9 @@ pub enum ModelError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// A model, sidecar or checkpoint file is larger than its limit ([`ftfof_core::limits`]).
+    #[error("{0}")]
+    TooLarge(ftfof_core::limits::ReadError),
     /// Training produced a NaN or infinite loss or gradient.
     #[error("training diverged at epoch {epoch}, batch {batch}: non-finite {what}")]
     Diverged {
@@ -97,6 +100,15 @@ pub enum ModelError {
     /// A checkpoint does not fit the data set or configuration it is resumed with.
     #[error("checkpoint mismatch: {0}")]
     Checkpoint(String),
+}
+
+impl From<ftfof_core::limits::ReadError> for ModelError {
+    fn from(e: ftfof_core::limits::ReadError) -> Self {
+        match e {
+            ftfof_core::limits::ReadError::Io { path, source } => ModelError::Io { path, source },
+            too_large => ModelError::TooLarge(too_large),
+        }
+    }
 }
 
 /// Crate-wide result alias.

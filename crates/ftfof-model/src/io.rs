@@ -13,6 +13,7 @@
 use crate::error::{ModelError, Result};
 use crate::gru::{Gru, TENSOR_NAMES};
 use crate::train::{LossKind, Normalisation, TrainConfig};
+use ftfof_core::limits::{MAX_MODEL_BYTES, MAX_TEXT_BYTES, read_capped};
 use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -261,11 +262,13 @@ pub fn save_model(weights: &Path, model: &Gru, manifest: &ModelManifest) -> Resu
 }
 
 /// Loads a model and its sidecar, checking every tensor and the agreement of the two files.
+/// A weights file over [`MAX_MODEL_BYTES`] or a sidecar over [`MAX_TEXT_BYTES`] is refused
+/// ([`ModelError::TooLarge`]) before it is read whole.
 pub fn load_model(weights: &Path) -> Result<(Gru, ModelManifest)> {
-    let bytes = std::fs::read(weights).map_err(io_err(weights))?;
+    let bytes = read_capped(weights, MAX_MODEL_BYTES, "a model weights file")?;
     let model = Gru::from_safetensors(&bytes)?;
     let side = sidecar_path(weights);
-    let text = std::fs::read(&side).map_err(io_err(&side))?;
+    let text = read_capped(&side, MAX_TEXT_BYTES, "a model sidecar JSON file")?;
     let manifest: ModelManifest =
         serde_json::from_slice(&text).map_err(|e| ModelError::Sidecar {
             path: side.clone(),

@@ -24,6 +24,9 @@ use crate::reference::VerticalLift;
 use ftfof_core::{
     Baseline, BaselineKind, BezierTrajectory, ControlPoints, FootCurve, Point3, SegmentDurations,
 };
+use ftfof_core::limits::{
+    MAX_SERIES_BYTES, MAX_TEXT_BYTES, read_capped, read_capped_to_string,
+};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -62,6 +65,8 @@ pub enum ProblemKind {
     PhotoSwitchNeverFires,
     /// A file's content hash differs from the manifest.
     HashMismatch,
+    /// A file is larger than the limit for its kind ([`ftfof_core::limits`]).
+    TooLarge,
 }
 
 /// One validation problem, with its file and line.
@@ -230,15 +235,21 @@ impl Table {
     }
 }
 
+/// Reads a whole file of a recording under `limit`, as one problem naming the file when it is
+/// missing, unreadable or too large.
+fn read_text(path: &Path, limit: u64, what: &'static str) -> Result<String, Vec<Problem>> {
+    read_capped_to_string(path, limit, what).map_err(|e| {
+        let (kind, message) = if e.is_too_large() {
+            (ProblemKind::TooLarge, e.reason())
+        } else {
+            (ProblemKind::Missing, format!("cannot read: {}", e.reason()))
+        };
+        vec![problem(path, None, kind, message)]
+    })
+}
+
 fn read_csv(path: &Path, spec: &[ColumnSpec]) -> Result<Table, Vec<Problem>> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        vec![problem(
-            path,
-            None,
-            ProblemKind::Missing,
-            format!("cannot read: {e}"),
-        )]
-    })?;
+    let text = read_text(path, MAX_SERIES_BYTES, "a recording CSV file")?;
     let mut problems = Vec::new();
     let mut lines = text.split('\n').enumerate().peekable();
     let header = match lines.next() {
@@ -462,14 +473,7 @@ fn meta_line(text: &str, key: &str) -> Option<usize> {
 }
 
 fn read_meta(path: &Path) -> Result<Meta, Vec<Problem>> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        vec![problem(
-            path,
-            None,
-            ProblemKind::Missing,
-            format!("cannot read: {e}"),
-        )]
-    })?;
+    let text = read_text(path, MAX_TEXT_BYTES, "a recording's meta.json")?;
     let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
         vec![problem(
             path,
@@ -690,7 +694,7 @@ pub fn read_recording(dir: &Path) -> Result<Recording, Vec<Problem>> {
 }
 
 fn meta_line_from_file(path: &Path, key: &str) -> Option<usize> {
-    std::fs::read_to_string(path)
+    read_capped_to_string(path, MAX_TEXT_BYTES, "a recording's meta.json")
         .ok()
         .and_then(|t| meta_line(&t, key))
 }
@@ -1083,8 +1087,8 @@ fn list(ps: &[Problem]) -> String {
 fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<PathBuf>, ImportError> {
     let mpath = dir.join("manifest.json");
     if mpath.exists() {
-        let text = std::fs::read_to_string(&mpath)
-            .map_err(|e| ImportError::Folder(format!("{}: {e}", mpath.display())))?;
+        let text = read_capped_to_string(&mpath, MAX_TEXT_BYTES, "a data-set manifest")
+            .map_err(|e| ImportError::Folder(e.to_string()))?;
         let m: Manifest = serde_json::from_str(&text).map_err(|e| {
             ImportError::Manifest(vec![problem(
                 &mpath,
@@ -1099,7 +1103,9 @@ fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<PathBuf>, Im
             let tdir = dir.join(&e.dir);
             for (name, hash) in &e.files {
                 let p = tdir.join(name);
-                match std::fs::read(&p) {
+                // Every file a manifest lists is a recording file; the series limit covers the
+                // largest of them (force.csv).
+                match read_capped(&p, MAX_SERIES_BYTES, "a file of a recording") {
                     Ok(bytes) => {
                         let h = content_hash(&bytes);
                         if &h != hash {
@@ -1111,11 +1117,14 @@ fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<PathBuf>, Im
                             ));
                         }
                     }
+                    Err(err) if err.is_too_large() => {
+                        problems.push(problem(&p, None, ProblemKind::TooLarge, err.reason()))
+                    }
                     Err(err) => problems.push(problem(
                         &p,
                         None,
                         ProblemKind::Missing,
-                        format!("listed in the manifest but cannot be read: {err}"),
+                        format!("listed in the manifest but cannot be read: {}", err.reason()),
                     )),
                 }
             }

@@ -87,6 +87,19 @@ impl TrajectoryFile {
         Ok(f)
     }
 
+    /// Reads and checks the trajectory file at `path`; a file over
+    /// [`MAX_TEXT_BYTES`](ftfof_core::limits::MAX_TEXT_BYTES) (a trajectory file is about 2 kB) is
+    /// refused before it is read whole. Errors name the file.
+    pub fn read(path: &std::path::Path) -> Result<Self, String> {
+        let text = ftfof_core::limits::read_capped_to_string(
+            path,
+            ftfof_core::limits::MAX_TEXT_BYTES,
+            "a trajectory file",
+        )
+        .map_err(|e| e.to_string())?;
+        Self::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
     /// Pretty JSON text with a trailing newline.
     pub fn to_json(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
