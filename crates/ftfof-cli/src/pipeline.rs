@@ -396,9 +396,13 @@ fn fingerprint(parts: &[&str]) -> String {
 }
 
 fn read_study(path: &Path) -> Result<Study> {
-    let text = std::fs::read_to_string(path)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot read study file {}", path.display()))?;
+    let text = ftfof_core::limits::read_capped_to_string(
+        path,
+        ftfof_core::limits::MAX_TEXT_BYTES,
+        "a study TOML file",
+    )
+    .into_diagnostic()
+    .wrap_err_with(|| format!("cannot read study file {}", path.display()))?;
     toml::from_str::<Study>(&text).map_err(|e| {
         let err = ftfof_profile::ProfileError::at(
             format!("invalid study file: {}", e.message()),
