@@ -6,6 +6,7 @@ use crate::output::{num, write_atomic, write_csv, write_json};
 use crate::progress;
 use clap::Args;
 use ftfof_core::DECISION_VARIABLE_NAMES;
+use ftfof_model::coverage::TrainingCurves;
 use ftfof_model::surrogate::Surrogate;
 use ftfof_moo::{Matrix, Nsga2, Nsga2Params, Nsga2State, Sampling};
 use ftfof_optimize::{FtfofProblem, SurrogateForces, select};
@@ -179,9 +180,9 @@ fn write_pareto(
     );
     header.extend(DECISION_VARIABLE_NAMES.iter().map(|n| format!("{n}_m")));
     header.extend(profile.objectives.iter().map(|o| o.code().to_string()));
+    // The problem's names: the profile's constraints and, when active, `data_distance`.
     header.extend(
-        profile
-            .constraints
+        problem
             .inequality_names()
             .into_iter()
             .map(|n| format!("g:{n}")),
@@ -400,23 +401,20 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
             "--pop must be at least 4 and --generations at least 1"
         ));
     }
-    let (fd_path, fp_path) = match (&a.models, &a.fd, &a.fp) {
-        (_, Some(fd), Some(fp)) => (fd.clone(), fp.clone()),
-        (Some(dir), fd, fp) => (
-            fd.clone().unwrap_or_else(|| dir.join("fd.safetensors")),
-            fp.clone().unwrap_or_else(|| dir.join("fp.safetensors")),
-        ),
-        _ => {
-            return Err(miette!(
-                "give --models DIR (with fd.safetensors and fp.safetensors), or both --fd and --fp"
-            ));
-        }
-    };
-    let fd = load_surrogate(&fd_path, "F_d")?;
-    let fp = load_surrogate(&fp_path, "F_p")?;
-    let forces =
-        SurrogateForces::new(fd, fp, profile.samples, a.threads).map_err(|e| miette!("{e}"))?;
-    let problem = FtfofProblem::new(&profile, &forces).map_err(|e| miette!("{e}"))?;
+    let loaded = load_models(
+        a.models.as_deref(),
+        a.fd.as_deref(),
+        a.fp.as_deref(),
+        &profile,
+        a.threads,
+    )?;
+    let forces = &loaded.forces;
+    let mut problem = FtfofProblem::new(&profile, forces).map_err(|e| miette!("{e}"))?;
+    if let Some(c) = &loaded.curves {
+        problem = problem
+            .with_training_curves(c)
+            .map_err(|e| miette!("{}: {e}", loaded.curves_path.display()))?;
+    }
 
     let params = Nsga2Params {
         pop_size: pop,
@@ -443,12 +441,12 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
 
     // Everything that determines the run goes into the fingerprint a checkpoint must match.
     let mut hasher = Sha256::new();
-    for part in [
-        profile.source_text.as_bytes(),
-        &file_bytes(&fd_path)?,
-        &file_bytes(&fp_path)?,
-        initial.as_deref().unwrap_or(b""),
-    ] {
+    let mut parts = vec![profile.source_text.as_bytes().to_vec()];
+    for f in &loaded.files {
+        parts.push(file_bytes(f)?);
+    }
+    parts.push(initial.clone().unwrap_or_default());
+    for part in &parts {
         hasher.update((part.len() as u64).to_le_bytes());
         hasher.update(part);
     }
@@ -637,7 +635,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     )?;
     let summary = OptimizeSummary {
         profile: profile.name.clone(),
-        models: ftfof_optimize::ForceModel::describe(&forces),
+        models: ftfof_optimize::ForceModel::describe(forces),
         population: pop,
         generations,
         seed,
@@ -685,8 +683,269 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         profile.rhs_beta,
         x.rows(),
     );
+    let unc = write_uncertainty(&profile, &problem, forces, &x, &sel, &a.out)?;
+    if forces.members() > 1 {
+        let spreads: Vec<String> = unc
+            .objectives
+            .iter()
+            .map(|o| format!("{} ± {}", o.code, num(o.spread)))
+            .collect();
+        crate::say!(
+            "ensemble of {} at the pick (mean ± spread): {}",
+            forces.members(),
+            spreads.join(", ")
+        );
+    }
+    if let Some(d) = unc.data_distance_m {
+        crate::say!(
+            "distance of the pick to the nearest training trajectory ({}): {:.3} mm RMS",
+            unc.nearest_trial.as_deref().unwrap_or("?"),
+            d * 1e3
+        );
+    }
     crate::say!("wrote {}", a.out.display());
     Ok(())
+}
+
+/// The surrogate pair(s) of a run and the files they came from.
+pub(crate) struct LoadedModels {
+    /// The force model (one member, or an ensemble).
+    pub forces: SurrogateForces,
+    /// Every model file, F_d members then F_p members (for fingerprints).
+    pub files: Vec<PathBuf>,
+    /// The training curves of the models folder, if it has them.
+    pub curves: Option<TrainingCurves>,
+    /// Where the curves are (or would be).
+    pub curves_path: PathBuf,
+}
+
+/// Loads `--models DIR` (every ensemble member listed there, and its training curves) or the
+/// explicit `--fd`/`--fp` pair.
+pub(crate) fn load_models(
+    models: Option<&Path>,
+    fd: Option<&Path>,
+    fp: Option<&Path>,
+    profile: &Profile,
+    threads: usize,
+) -> Result<LoadedModels> {
+    let (fd_files, fp_files) = match (models, fd, fp) {
+        (_, Some(fd), Some(fp)) => (vec![fd.to_path_buf()], vec![fp.to_path_buf()]),
+        (Some(dir), fd, fp) => (
+            match fd {
+                Some(f) => vec![f.to_path_buf()],
+                None => crate::train::ensemble_members(dir, "fd")?,
+            },
+            match fp {
+                Some(f) => vec![f.to_path_buf()],
+                None => crate::train::ensemble_members(dir, "fp")?,
+            },
+        ),
+        _ => {
+            return Err(miette!(
+                "give --models DIR (with fd.safetensors and fp.safetensors), or both --fd and --fp"
+            ));
+        }
+    };
+    if fd_files.len() != fp_files.len() {
+        return Err(miette!(
+            help = "train both targets with the same --ensemble K",
+            "the models folder has {} F_d member(s) but {} F_p member(s)",
+            fd_files.len(),
+            fp_files.len()
+        ));
+    }
+    let fds = fd_files
+        .iter()
+        .map(|p| load_surrogate(p, "F_d"))
+        .collect::<Result<Vec<_>>>()?;
+    let fps = fp_files
+        .iter()
+        .map(|p| load_surrogate(p, "F_p"))
+        .collect::<Result<Vec<_>>>()?;
+    let forces = SurrogateForces::ensemble(fds, fps, profile.samples, threads)
+        .map_err(|e| miette!("{e}"))?;
+    let curves_dir = models
+        .map(Path::to_path_buf)
+        .or_else(|| fd.and_then(Path::parent).map(Path::to_path_buf))
+        .unwrap_or_default();
+    let curves_path = curves_dir.join(crate::train::TRAINING_CURVES_FILE);
+    let curves = if curves_path.exists() {
+        Some(
+            TrainingCurves::load(&curves_path)
+                .map_err(|e| miette!("training curves {}: {e}", curves_path.display()))?,
+        )
+    } else {
+        None
+    };
+    if curves.is_none() && profile.uncertainty.max_data_distance_m.is_some() {
+        return Err(miette!(
+            help = "retrain with this version of `ftfof train` (it writes the curves next to the models), or remove max_data_distance_m from [uncertainty]",
+            "the profile sets uncertainty.max_data_distance_m, but {} does not exist",
+            curves_path.display()
+        ));
+    }
+    let mut files = fd_files;
+    files.extend(fp_files);
+    if curves.is_some() {
+        files.push(curves_path.clone());
+    }
+    Ok(LoadedModels {
+        forces,
+        files,
+        curves,
+        curves_path,
+    })
+}
+
+/// One objective of the pick over the ensemble.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct ObjectiveSpread {
+    /// Objective code.
+    pub code: String,
+    /// Mean over the members.
+    pub mean: f64,
+    /// Sample standard deviation over the members (0 for one member).
+    pub spread: f64,
+    /// `mean + kappa * spread`, what the optimiser minimised.
+    pub pessimistic: f64,
+}
+
+/// `selected.uncertainty.json`: how much to trust the pick.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct PickUncertainty {
+    /// Ensemble members.
+    pub members: usize,
+    /// κ of the profile.
+    pub kappa: f64,
+    /// Per objective, in priority order.
+    pub objectives: Vec<ObjectiveSpread>,
+    /// Largest per-step spread of F_d and F_p over the trajectory, N.
+    pub max_spread_detachment_n: f64,
+    /// Largest per-step spread of F_p, N.
+    pub max_spread_prepressure_n: f64,
+    /// RMS distance of the pick's foot curve to the nearest training curve, m.
+    pub data_distance_m: Option<f64>,
+    /// The id of that training trial.
+    pub nearest_trial: Option<String>,
+    /// The same distance over the whole front: min, median, max, m.
+    pub front_data_distance_m: Option<[f64; 3]>,
+    /// The bound of the constraint, if active, m.
+    pub max_data_distance_m: Option<f64>,
+}
+
+/// Writes `selected.uncertainty.json` and `selected.forces.csv` (per-step ensemble mean and
+/// spread of F_d and F_p of the pick).
+fn write_uncertainty(
+    profile: &Profile,
+    problem: &FtfofProblem<'_>,
+    forces: &SurrogateForces,
+    front: &Matrix,
+    sel: &ftfof_optimize::Selection,
+    out: &Path,
+) -> Result<PickUncertainty> {
+    use ftfof_core::FootCurve;
+    use ftfof_optimize::ForceModel;
+    let tr = ftfof_core::BezierTrajectory::new(sel.control_points, sel.durations)
+        .map_err(|e| miette!("{e}"))?;
+    let samples = tr.sample(profile.samples).map_err(|e| miette!("{e}"))?;
+    let mut series = ftfof_optimize::ForceSeries::default();
+    forces
+        .predict(&[&samples], &mut series)
+        .map_err(|e| miette!("{e}"))?;
+    let n_obj = profile.objectives.len();
+    let (mut row, mut mean, mut spread) = (vec![0.0; n_obj], vec![0.0; n_obj], vec![0.0; n_obj]);
+    ftfof_optimize::objectives::ensemble_objective_values(
+        profile,
+        &tr,
+        &samples,
+        &series,
+        0,
+        &mut row,
+        &mut mean,
+        &mut spread,
+    )
+    .map_err(|e| miette!("objectives of the pick: {e}"))?;
+    let kappa = profile.uncertainty.kappa;
+    let [fd_mean, fd_spread, fp_mean, fp_spread] = series.mean_and_spread(0);
+    let rows: Vec<Vec<String>> = (0..samples.len())
+        .map(|k| {
+            vec![
+                num(samples.t[k]),
+                num(fd_mean[k]),
+                num(fd_spread[k]),
+                num(fp_mean[k]),
+                num(fp_spread[k]),
+            ]
+        })
+        .collect();
+    write_csv(
+        &out.join("selected.forces.csv"),
+        &[
+            "t_s",
+            "fd_mean_n",
+            "fd_spread_n",
+            "fp_mean_n",
+            "fp_spread_n",
+        ]
+        .map(String::from),
+        &rows,
+    )?;
+    let nearest = problem
+        .data_distance(&samples)
+        .map_err(|e| miette!("{e}"))?;
+    let mut front_d = Vec::new();
+    if nearest.is_some() {
+        for i in 0..front.rows() {
+            let d = problem
+                .decode_row(front.row(i))
+                .map_err(|e| miette!("{e}"))?;
+            let s = d
+                .trajectory
+                .sample(profile.samples)
+                .map_err(|e| miette!("{e}"))?;
+            if let Some(n) = problem.data_distance(&s).map_err(|e| miette!("{e}"))? {
+                front_d.push(n.rms_m);
+            }
+        }
+        front_d.sort_by(f64::total_cmp);
+    }
+    let unc = PickUncertainty {
+        members: forces.members(),
+        kappa,
+        objectives: profile
+            .objectives
+            .iter()
+            .zip(mean.iter().zip(&spread))
+            .map(|(o, (&m, &s))| ObjectiveSpread {
+                code: o.code().to_string(),
+                mean: m,
+                spread: s,
+                pessimistic: m + kappa * s,
+            })
+            .collect(),
+        max_spread_detachment_n: fd_spread.iter().copied().fold(0.0, f64::max),
+        max_spread_prepressure_n: fp_spread.iter().copied().fold(0.0, f64::max),
+        data_distance_m: nearest.map(|n| n.rms_m),
+        nearest_trial: nearest.and_then(|n| {
+            problem
+                .training_curves()
+                .and_then(|c| c.id(n.index))
+                .map(String::from)
+        }),
+        front_data_distance_m: (!front_d.is_empty()).then(|| {
+            [
+                front_d[0],
+                front_d[front_d.len() / 2],
+                front_d[front_d.len() - 1],
+            ]
+        }),
+        max_data_distance_m: problem
+            .data_guard_active()
+            .then_some(profile.uncertainty.max_data_distance_m)
+            .flatten(),
+    };
+    write_json(&out.join("selected.uncertainty.json"), &unc)?;
+    Ok(unc)
 }
 
 /// Arguments of `ftfof select`.

@@ -113,6 +113,8 @@ pub struct TrainStudy {
     pub clip: Option<f64>,
     /// Also train an MSE pair for the paper's DILATE-vs-MSE comparison (true).
     pub mse_comparison: Option<bool>,
+    /// Ensemble members per target (1: the paper's single pair); see `ftfof train --ensemble`.
+    pub ensemble: Option<usize>,
 }
 
 /// `[optimize]` of a study file.
@@ -172,6 +174,9 @@ pub struct RunConfig {
     pub clip: Option<f64>,
     /// Train the MSE comparison pair.
     pub mse_comparison: bool,
+    /// Ensemble members per target of the DILATE models.
+    #[serde(default = "one_member")]
+    pub ensemble: usize,
     /// Population.
     pub population: usize,
     /// Generations.
@@ -180,6 +185,10 @@ pub struct RunConfig {
     pub lift_m: Option<f64>,
     /// Export rate, Hz.
     pub rate_hz: f64,
+}
+
+fn one_member() -> usize {
+    1
 }
 
 /// One stage's record in the manifest.
@@ -453,6 +462,7 @@ fn resolve(
         gamma: t.gamma.unwrap_or(0.01),
         clip: t.clip,
         mse_comparison: t.mse_comparison.unwrap_or(true),
+        ensemble: t.ensemble.unwrap_or(1),
         population: study.optimize.population.unwrap_or(if q {
             40
         } else {
@@ -496,6 +506,12 @@ fn check_settings(cfg: &RunConfig) -> Result<()> {
     }
     .validate()
     .map_err(|e| miette!("[train] {e}"))?;
+    if !(1..=64).contains(&cfg.ensemble) {
+        return Err(miette!(
+            "[train] ensemble = {}: need 1 to 64 members",
+            cfg.ensemble
+        ));
+    }
     if cfg.population == 0 {
         return Err(miette!("[optimize] population = 0: need at least 1"));
     }
@@ -531,6 +547,8 @@ pub fn run(a: RunArgs) -> Result<()> {
         Some(p) => format!("invalid setting in study file {}", p.display()),
         None => "invalid setting".into(),
     })?;
+    // How long the study will take and whether training fits in memory, before any stage runs.
+    crate::estimate::announce(&cfg, &profile, a.quiet, a.json)?;
     let quiet = a.quiet || a.json;
     set_quiet(quiet);
     let dir = a.out.clone().unwrap_or_else(|| {
@@ -634,7 +652,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     })?;
 
     // train (DILATE pair, and the MSE pair for the comparison)
-    let train_cfg = serde_json::json!({"hidden": cfg.hidden, "epochs": cfg.epochs, "patience": cfg.patience, "lr": cfg.lr, "batch": cfg.batch, "alpha": cfg.alpha, "gamma": cfg.gamma, "clip": cfg.clip, "mse": cfg.mse_comparison, "seed": seed});
+    let train_cfg = serde_json::json!({"hidden": cfg.hidden, "epochs": cfg.epochs, "patience": cfg.patience, "lr": cfg.lr, "batch": cfg.batch, "alpha": cfg.alpha, "gamma": cfg.gamma, "clip": cfg.clip, "mse": cfg.mse_comparison, "ensemble": cfg.ensemble, "seed": seed});
     let fp_train = fingerprint(&["train", &fp_acquire, &cfg_json(train_cfg)]);
     let (d, pp) = (dir.clone(), p.clone());
     let train_outputs: &[&str] = if cfg.mse_comparison {
@@ -662,9 +680,14 @@ pub fn run(a: RunArgs) -> Result<()> {
             skip_bad: true,
             out: d.join(out),
             resume,
+            ensemble: 1,
+            warm_start: None,
             quiet,
         };
-        crate::train::train(args(crate::train::LossArg::Dilate, "models"))?;
+        crate::train::train(crate::train::TrainArgs {
+            ensemble: cfg.ensemble,
+            ..args(crate::train::LossArg::Dilate, "models")
+        })?;
         if cfg.mse_comparison {
             crate::train::train(args(crate::train::LossArg::Mse, "models-mse"))?;
         }

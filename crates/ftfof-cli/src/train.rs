@@ -4,6 +4,7 @@ use crate::commands::load_profile;
 use crate::output::write_json;
 use crate::progress;
 use clap::{Args, ValueEnum};
+use ftfof_model::coverage::TrainingCurves;
 use ftfof_model::features::FEATURE_NAMES;
 use ftfof_model::io::save_model;
 use ftfof_model::train::{
@@ -11,8 +12,8 @@ use ftfof_model::train::{
     Trainer, write_loss_csv,
 };
 use ftfof_platform::{FlagPolicy, ImportOptions, Target as SeriesTarget, import_dataset};
-use miette::{IntoDiagnostic, Result, miette};
-use serde::Serialize;
+use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
@@ -94,6 +95,15 @@ pub struct TrainArgs {
     /// Continue from the checkpoint in --out (same data; --epochs may be raised).
     #[arg(long)]
     pub resume: bool,
+    /// Train an ensemble of K models per target: member 0 is the plain model (fd.safetensors),
+    /// members 1..K-1 (fd.m1.safetensors, ...) use seed + k and a bootstrap resample of the same
+    /// training split. `ftfof optimize` then scores mean + kappa * spread over the members.
+    #[arg(long, default_value_t = 1)]
+    pub ensemble: usize,
+    /// Start every member from the weights (and normalisation) of the same member in this models
+    /// folder instead of random weights (closed-loop refinement retrains this way).
+    #[arg(long)]
+    pub warm_start: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -235,6 +245,24 @@ pub fn train(a: TrainArgs) -> Result<()> {
             "prepressure",
         ),
     ];
+    if a.ensemble == 0 || a.ensemble > 64 {
+        return Err(miette!(
+            "--ensemble {}: need 1 to 64 members per target",
+            a.ensemble
+        ));
+    }
+    // The foot curves the models are trained on: the distance-to-data guard of `optimize`.
+    let curves = TrainingCurves::from_features(
+        &inputs,
+        sub.len(),
+        sub.n_steps,
+        FEATURE_NAMES.len(),
+        sub.trials.iter().map(|t| t.id.clone()).collect(),
+    )
+    .map_err(|e| miette!("{e}"))?;
+    curves
+        .save(&a.out.join(TRAINING_CURVES_FILE))
+        .map_err(|e| miette!("{e}"))?;
     for &(which, stem, series, name) in targets {
         if a.target != which && a.target != TrainTarget::Both {
             continue;
@@ -272,112 +300,235 @@ pub fn train(a: TrainArgs) -> Result<()> {
             FEATURE_NAMES.len(),
         )
         .map_err(|e| miette!("{e}"))?;
-        let config = TrainConfig {
-            hidden_size: a.hidden,
-            loss: match a.loss {
-                LossArg::Dilate => LossKind::Dilate {
-                    alpha: a.alpha,
-                    gamma: a.gamma,
+        let warm = match &a.warm_start {
+            Some(dir) => Some(ensemble_members(dir, stem)?),
+            None => None,
+        };
+        let mut member_files = Vec::with_capacity(a.ensemble);
+        for k in 0..a.ensemble {
+            let member_stem = member_stem(stem, k);
+            let member_name = if a.ensemble > 1 {
+                format!("{name} member {k}")
+            } else {
+                name.to_string()
+            };
+            let init = match &warm {
+                Some(files) => {
+                    let file = files.get(k).ok_or_else(|| {
+                        miette!(
+                            help = "warm-start from a folder trained with at least as many members, or lower --ensemble",
+                            "--warm-start: {name} has {} member(s), --ensemble asks for {}",
+                            files.len(),
+                            a.ensemble
+                        )
+                    })?;
+                    let (model, manifest) = ftfof_model::io::load_model(file)
+                        .map_err(|e| miette!("--warm-start {}: {e}", file.display()))?;
+                    if model.hidden_size() != a.hidden || manifest.n_steps != sub.n_steps {
+                        return Err(miette!(
+                            "--warm-start {}: the model has H = {} and {} steps, this training H = {} and {} steps",
+                            file.display(),
+                            model.hidden_size(),
+                            manifest.n_steps,
+                            a.hidden,
+                            sub.n_steps
+                        ));
+                    }
+                    Some((model, manifest.normalisation))
+                }
+                None => None,
+            };
+            let config = TrainConfig {
+                hidden_size: a.hidden,
+                loss: match a.loss {
+                    LossArg::Dilate => LossKind::Dilate {
+                        alpha: a.alpha,
+                        gamma: a.gamma,
+                    },
+                    LossArg::Mse => LossKind::Mse,
                 },
-                LossArg::Mse => LossKind::Mse,
-            },
-            adam: ftfof_model::adam::AdamConfig {
-                lr: a.lr,
-                ..Default::default()
-            },
-            batch_size: a.batch,
-            max_epochs: a.epochs,
-            patience: a.patience,
-            clip_grad_norm: a.clip,
-            seed: a.seed,
-            nan_policy: match a.rollbacks {
-                Some(n) => NanPolicy::RollBack { max_rollbacks: n },
-                None => NanPolicy::Stop,
-            },
-            threads: a.threads.max(1),
-            ..TrainConfig::default()
-        };
-        let ckpt = a.out.join(format!("{stem}.checkpoint.safetensors"));
-        let loss_csv = a.out.join(format!("{stem}.loss.csv"));
-        let mut trainer = if a.resume && ckpt.exists() {
-            let mut ck = Checkpoint::load(&ckpt)
-                .map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?;
-            ck.config.max_epochs = a.epochs;
-            crate::say!("{name}: resuming after epoch {}", ck.epoch);
-            Trainer::resume(&data, ck).map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?
-        } else {
-            Trainer::new(&data, config).map_err(|e| miette!("{e}"))?
-        };
-        let (n_train, n_val) = (trainer.split().0.len(), trainer.split().1.len());
-        crate::say!(
-            "{name}: {} trials ({n_train} train / {n_val} validation), {} steps, H = {}",
-            sub.len(),
-            sub.n_steps,
-            a.hidden
-        );
-        let mut obs = Observer {
-            pb: progress::bar(1, name, a.quiet),
-            checkpoint: &ckpt,
-            loss_csv: &loss_csv,
-            error: None,
-            name,
-            max_epochs: a.epochs,
-            started: std::time::Instant::now(),
-            announced: false,
-        };
-        let stop = trainer.run(&mut obs).map_err(|e| {
-            miette!(
-                help = "lower --lr, set --clip, or pass --rollbacks N",
-                "{name}: {e}"
-            )
-        })?;
-        obs.pb.finish_and_clear();
-        if let Some(e) = obs.error {
-            return Err(miette!("{name}: {e}"));
-        }
-        if crate::interrupt::requested() {
-            return Err(miette!(
-                help = "rerun the same command with --resume (or rerun `ftfof run`) to continue",
-                "{name}: interrupted after epoch {}; checkpoint written to {}",
+                adam: ftfof_model::adam::AdamConfig {
+                    lr: a.lr,
+                    ..Default::default()
+                },
+                batch_size: a.batch,
+                max_epochs: a.epochs,
+                patience: a.patience,
+                clip_grad_norm: a.clip,
+                // Member 0 is the plain model; the others differ in seed and resample, on one split.
+                seed: a.seed.wrapping_add(k as u64),
+                split_seed: (k > 0).then_some(a.seed),
+                bootstrap_seed: (k > 0).then_some(a.seed.wrapping_add(k as u64)),
+                normalisation: init.as_ref().map(|(_, n)| n.clone()),
+                nan_policy: match a.rollbacks {
+                    Some(n) => NanPolicy::RollBack { max_rollbacks: n },
+                    None => NanPolicy::Stop,
+                },
+                threads: a.threads.max(1),
+                ..TrainConfig::default()
+            };
+            let ckpt = a.out.join(format!("{member_stem}.checkpoint.safetensors"));
+            let loss_csv = a.out.join(format!("{member_stem}.loss.csv"));
+            let mut trainer = if a.resume && ckpt.exists() {
+                let mut ck = Checkpoint::load(&ckpt)
+                    .map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?;
+                ck.config.max_epochs = a.epochs;
+                crate::say!("{member_name}: resuming after epoch {}", ck.epoch);
+                Trainer::resume(&data, ck)
+                    .map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?
+            } else if let Some((model, _)) = &init {
+                Trainer::warm_start(&data, config, model).map_err(|e| miette!("{e}"))?
+            } else {
+                Trainer::new(&data, config).map_err(|e| miette!("{e}"))?
+            };
+            let (n_train, n_val) = (trainer.split().0.len(), trainer.split().1.len());
+            crate::say!(
+                "{member_name}: {} trials ({n_train} train{} / {n_val} validation), {} steps, H = {}{}",
+                sub.len(),
+                if k > 0 { ", bootstrap resample" } else { "" },
+                sub.n_steps,
+                a.hidden,
+                if init.is_some() { ", warm start" } else { "" }
+            );
+            let mut obs = Observer {
+                pb: progress::bar(1, &member_name, a.quiet),
+                checkpoint: &ckpt,
+                loss_csv: &loss_csv,
+                error: None,
+                name: &member_name,
+                max_epochs: a.epochs,
+                started: std::time::Instant::now(),
+                announced: false,
+            };
+            let stop = trainer.run(&mut obs).map_err(|e| {
+                miette!(
+                    help = "lower --lr, set --clip, or pass --rollbacks N",
+                    "{member_name}: {e}"
+                )
+            })?;
+            obs.pb.finish_and_clear();
+            if let Some(e) = obs.error {
+                return Err(miette!("{member_name}: {e}"));
+            }
+            if crate::interrupt::requested() {
+                return Err(miette!(
+                    help =
+                        "rerun the same command with --resume (or rerun `ftfof run`) to continue",
+                    "{member_name}: interrupted after epoch {}; checkpoint written to {}",
+                    trainer.epoch(),
+                    ckpt.display()
+                ));
+            }
+            let mut manifest = trainer.manifest(name, &FEATURE_NAMES);
+            manifest.dataset_hash = Some(hash.clone());
+            trainer
+                .validation_metrics(dt, a.gamma)
+                .map_err(|e| miette!("{e}"))?
+                .insert_into(&mut manifest.metrics);
+            let model_file = format!("{member_stem}.safetensors");
+            let model_path = a.out.join(&model_file);
+            save_model(&model_path, trainer.best_model(), &manifest).map_err(|e| miette!("{e}"))?;
+            write_loss_csv(&loss_csv, trainer.records()).map_err(|e| miette!("{e}"))?;
+            let summary = TrainSummary {
+                target: name,
+                // The file name only: the summary must not depend on where the folder lives.
+                model: model_file.clone(),
+                trials: sub.len(),
+                train: n_train,
+                validation: n_val,
+                epochs: trainer.epoch(),
+                stop: format!("{stop:?}"),
+                best_val_loss: trainer.best_val_loss(),
+                metrics: manifest.metrics.clone(),
+                dataset_hash: hash.clone(),
+            };
+            write_json(&a.out.join(format!("{member_stem}.train.json")), &summary)?;
+            crate::say!(
+                "{member_name}: stopped after {} epochs ({stop:?}); best validation loss {:.6}; validation MSE {:.4} N², peak error {:.3} N; wrote {}",
                 trainer.epoch(),
-                ckpt.display()
-            ));
+                trainer.best_val_loss(),
+                manifest.metrics.get("mse").copied().unwrap_or(f64::NAN),
+                manifest
+                    .metrics
+                    .get("peak_error")
+                    .copied()
+                    .unwrap_or(f64::NAN),
+                model_path.display()
+            );
+            member_files.push(model_file);
         }
-        let mut manifest = trainer.manifest(name, &FEATURE_NAMES);
-        manifest.dataset_hash = Some(hash.clone());
-        trainer
-            .validation_metrics(dt, a.gamma)
-            .map_err(|e| miette!("{e}"))?
-            .insert_into(&mut manifest.metrics);
-        let model_path = a.out.join(format!("{stem}.safetensors"));
-        save_model(&model_path, trainer.best_model(), &manifest).map_err(|e| miette!("{e}"))?;
-        write_loss_csv(&loss_csv, trainer.records()).map_err(|e| miette!("{e}"))?;
-        let summary = TrainSummary {
-            target: name,
-            // The file name only: the summary must not depend on where the folder lives.
-            model: format!("{stem}.safetensors"),
-            trials: sub.len(),
-            train: n_train,
-            validation: n_val,
-            epochs: trainer.epoch(),
-            stop: format!("{stop:?}"),
-            best_val_loss: trainer.best_val_loss(),
-            metrics: manifest.metrics.clone(),
-            dataset_hash: hash,
-        };
-        write_json(&a.out.join(format!("{stem}.train.json")), &summary)?;
-        crate::say!(
-            "{name}: stopped after {} epochs ({stop:?}); best validation loss {:.6}; validation MSE {:.4} N², peak error {:.3} N; wrote {}",
-            trainer.epoch(),
-            trainer.best_val_loss(),
-            manifest.metrics.get("mse").copied().unwrap_or(f64::NAN),
-            manifest
-                .metrics
-                .get("peak_error")
-                .copied()
-                .unwrap_or(f64::NAN),
-            model_path.display()
-        );
+        write_json(
+            &a.out.join(format!("{stem}.ensemble.json")),
+            &EnsembleFile {
+                format: ENSEMBLE_FORMAT.into(),
+                target: name.into(),
+                members: member_files,
+            },
+        )?;
     }
     Ok(())
+}
+
+/// File name of the training curves in a models folder.
+pub const TRAINING_CURVES_FILE: &str = "training-curves.safetensors";
+
+const ENSEMBLE_FORMAT: &str = "ftfof-ensemble/1";
+
+/// `fd.ensemble.json` / `fp.ensemble.json`: the member model files of one target, in order.
+#[derive(Serialize, Deserialize)]
+struct EnsembleFile {
+    format: String,
+    target: String,
+    members: Vec<String>,
+}
+
+/// The file stem of ensemble member `k` of `stem` (`fd`, `fd.m1`, `fd.m2`, …).
+fn member_stem(stem: &str, k: usize) -> String {
+    if k == 0 {
+        stem.to_string()
+    } else {
+        format!("{stem}.m{k}")
+    }
+}
+
+/// The member model files of `stem` (`fd` or `fp`) in a models folder: the list in
+/// `STEM.ensemble.json` if there is one, else the single `STEM.safetensors`.
+pub fn ensemble_members(dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
+    let list = dir.join(format!("{stem}.ensemble.json"));
+    if !list.exists() {
+        return Ok(vec![dir.join(format!("{stem}.safetensors"))]);
+    }
+    let text = std::fs::read_to_string(&list)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read {}", list.display()))?;
+    let file: EnsembleFile = serde_json::from_str(&text).map_err(|e| {
+        miette!(
+            "{}:{}:{}: not an ensemble list of this tool: {e}",
+            list.display(),
+            e.line(),
+            e.column()
+        )
+    })?;
+    if file.format != ENSEMBLE_FORMAT || file.members.is_empty() {
+        return Err(miette!(
+            "{}: expected format {ENSEMBLE_FORMAT} with at least one member (got {:?}, {} members)",
+            list.display(),
+            file.format,
+            file.members.len()
+        ));
+    }
+    file.members
+        .iter()
+        .map(|m| {
+            // Member files are names inside the folder, never paths elsewhere.
+            if m.contains('/') || m.contains('\\') || m == ".." {
+                Err(miette!(
+                    "{}: member {m:?} is not a file name in the models folder",
+                    list.display()
+                ))
+            } else {
+                Ok(dir.join(m))
+            }
+        })
+        .collect()
 }

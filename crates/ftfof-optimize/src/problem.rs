@@ -96,6 +96,11 @@ impl<'a> FtfofProblem<'a> {
         Ok(self)
     }
 
+    /// The training curves, if given.
+    pub fn training_curves(&self) -> Option<&'a TrainingCurves> {
+        self.curves
+    }
+
     /// Whether the `data_distance` constraint is active.
     pub fn data_guard_active(&self) -> bool {
         self.curves.is_some() && self.profile.uncertainty.max_data_distance_m.is_some()
