@@ -5,6 +5,7 @@ mod acquire;
 mod commands;
 mod compare;
 mod diagnostics;
+mod estimate;
 mod interrupt;
 mod kinematics;
 mod optimize;

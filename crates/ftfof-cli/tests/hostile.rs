@@ -774,3 +774,25 @@ fn files_over_their_size_limit_are_refused_naming_size_and_limit() {
         &["e"],
     );
 }
+
+/// `ftfof run` refuses, before the first stage (no run folder is made), a study whose training
+/// would not fit in memory: a 100 000-step grid needs terabytes of DILATE matrices.
+#[test]
+fn a_run_whose_training_cannot_fit_in_memory_is_refused_before_any_stage() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let grid = replace_line(&builtin_toml(p), "samples", "samples = 100000");
+    std::fs::write(p.join("grid.toml"), grid).unwrap();
+    let se = refused(
+        &["run", "--quick", "--profile", "grid.toml", "--out", "r"],
+        p,
+        &[
+            "training on 200 trials × 100000 steps (H = 32, batch 32) needs about",
+            "of memory, but only",
+            "refusing before the first stage",
+            "lower [sample] n",
+        ],
+        &["r"],
+    );
+    assert!(se.contains("TiB"), "{se}");
+}

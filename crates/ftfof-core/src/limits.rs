@@ -106,7 +106,7 @@ fn size_text(size: u64, known: bool) -> String {
 fn bytes_text(b: u64) -> String {
     if b >= 1 << 20 {
         let mib = b as f64 / (1u64 << 20) as f64;
-        if b % (1 << 20) == 0 {
+        if b.is_multiple_of(1 << 20) {
             format!("{} MiB", b >> 20)
         } else {
             format!("{mib:.1} MiB ({b} bytes)")
