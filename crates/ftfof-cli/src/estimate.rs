@@ -58,7 +58,7 @@ pub struct Estimate {
     pub train_s: f64,
     /// NSGA-II: the initial population and every generation, s.
     pub optimize_s: f64,
-    /// Models trained (2 DILATE, and 2 MSE with the comparison pair).
+    /// Models trained (2 DILATE per ensemble member, and 2 MSE with the comparison pair).
     pub models: usize,
     /// Peak memory of training the largest model, bytes.
     pub train_memory_bytes: u64,
@@ -75,7 +75,8 @@ impl Estimate {
     }
 }
 
-/// Peak training memory of the run's largest model (the DILATE pair), bytes.
+/// Peak training memory of the run's largest model (a DILATE one), bytes: models are trained
+/// one at a time, so this is the run's peak whatever the ensemble size.
 fn train_memory(cfg: &RunConfig, profile: &Profile) -> u64 {
     training_memory_bytes(
         cfg.sample_n,
@@ -188,9 +189,15 @@ fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f6
         );
         Surrogate::new(&gru, manifest).map_err(|e| miette!("{e}"))
     };
-    let forces = SurrogateForces::new(
-        surrogate("detachment", 1)?,
-        surrogate("prepressure", 2)?,
+    // Every ensemble member runs its own forward pass on every individual.
+    let k = cfg.ensemble.max(1) as u64;
+    let forces = SurrogateForces::ensemble(
+        (0..k)
+            .map(|m| surrogate("detachment", 2 * m + 1))
+            .collect::<Result<_>>()?,
+        (0..k)
+            .map(|m| surrogate("prepressure", 2 * m + 2))
+            .collect::<Result<_>>()?,
         steps,
         RUN_THREADS,
     )
@@ -236,12 +243,16 @@ pub fn estimate(cfg: &RunConfig, profile: &Profile) -> Result<Estimate> {
     let per_series_dilate = per_series_mse + (dilate - mse).max(0.0) * r * r;
     let epoch_mse = per_series_mse * cfg.sample_n as f64;
     let epoch_dilate = per_series_dilate * cfg.sample_n as f64;
-    let models = if cfg.mse_comparison { 4 } else { 2 };
+    // The DILATE pair has `ensemble` members per target, the MSE pair one; models are trained
+    // one after the other.
+    let dilate_models = 2 * cfg.ensemble.max(1);
+    let mse_models = if cfg.mse_comparison { 2 } else { 0 };
+    let models = dilate_models + mse_models;
     let train_s =
-        2.0 * cfg.epochs as f64 * (epoch_dilate + if cfg.mse_comparison { epoch_mse } else { 0.0 });
+        cfg.epochs as f64 * (dilate_models as f64 * epoch_dilate + mse_models as f64 * epoch_mse);
 
     // NSGA-II: the initial population and one offspring population per generation.
-    let per_row = 2.0 * gru_step_flops(cfg.hidden) * steps as f64;
+    let per_row = 2.0 * cfg.ensemble.max(1) as f64 * gru_step_flops(cfg.hidden) * steps as f64;
     let rows = cfg
         .population
         .min(((CAL_FLOPS / per_row) as usize).clamp(1, CAL_ROWS))
@@ -406,6 +417,11 @@ mod tests {
         let l = estimate(&long, &profile).unwrap();
         assert!(l.optimize_s > 3.0 * e.optimize_s, "{l:?} vs {e:?}");
         assert!(l.train_s > 3.0 * e.train_s, "{l:?} vs {e:?}");
+        let three = RunConfig {
+            ensemble: 3,
+            ..cfg.clone()
+        };
+        assert_eq!(estimate(&three, &profile).unwrap().models, 8);
         let text = render(&cfg, &profile, &e);
         assert!(text.contains("acquire   200 trials"), "{text}");
         assert!(text.contains("NSGA-II"), "{text}");
