@@ -12,6 +12,7 @@ mod optimize;
 mod output;
 mod pipeline;
 mod progress;
+mod refine;
 mod report;
 mod train;
 
@@ -48,6 +49,9 @@ enum Command {
     Optimize(optimize::OptimizeArgs),
     /// Choose one trajectory from a Pareto front with the redundancy hierarchical strategy.
     Select(optimize::SelectArgs),
+    /// Closed-loop refinement of a run: run diverse front candidates on the platform, retrain
+    /// (warm start), re-optimise, repeat; per-round measured figures against one-shot FTFOF.
+    Refine(refine::RefineArgs),
     /// Run a trajectory set (and baselines) through the virtual platform into a data set.
     Acquire(acquire::AcquireArgs),
     /// Validate recordings (real or virtual) and derive the F_d / F_p series for the models.
@@ -111,6 +115,7 @@ fn main() -> miette::Result<()> {
         Command::Compare(a) => compare::compare(a),
         Command::Optimize(a) => optimize::optimize(a),
         Command::Select(a) => optimize::select_cmd(a),
+        Command::Refine(a) => refine::refine(a),
         Command::Acquire(a) => acquire::acquire(a),
         Command::Import(a) => acquire::import(a),
         Command::Report(a) => report::report(a),

@@ -326,7 +326,7 @@ fn print_selection(
 /// bounds early (from the first feasible population) made later fronts fall outside the
 /// reference box; the final front's bounds make the history comparable across generations.
 #[derive(Default, Serialize, Deserialize)]
-struct FrontSnapshots {
+pub(crate) struct FrontSnapshots {
     fronts: Vec<(usize, Vec<Vec<f64>>)>,
 }
 
@@ -349,7 +349,7 @@ impl FrontSnapshots {
 
     /// Normalisation bounds from a front: per objective (min, max − min), the range 1 when the
     /// front is flat in that objective.
-    fn bounds(front: &Matrix) -> (Vec<f64>, Vec<f64>) {
+    pub(crate) fn bounds(front: &Matrix) -> (Vec<f64>, Vec<f64>) {
         let m = front.cols();
         let lo: Vec<f64> = (0..m)
             .map(|k| front.column(k).into_iter().fold(f64::INFINITY, f64::min))
@@ -371,7 +371,7 @@ impl FrontSnapshots {
         (lo, range)
     }
 
-    fn hv(rows: &[Vec<f64>], lo: &[f64], range: &[f64]) -> Option<f64> {
+    pub(crate) fn hv(rows: &[Vec<f64>], lo: &[f64], range: &[f64]) -> Option<f64> {
         let m = lo.len();
         let norm: Vec<Vec<f64>> = rows
             .iter()

@@ -662,7 +662,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     };
     runner.stage("train", &fp_train, train_outputs, |resume| {
         let args = |loss: crate::train::LossArg, out: &str| crate::train::TrainArgs {
-            data: d.join("data"),
+            data: vec![d.join("data")],
             target: crate::train::TrainTarget::Both,
             profile: pp.clone(),
             loss,
@@ -684,12 +684,23 @@ pub fn run(a: RunArgs) -> Result<()> {
             warm_start: None,
             quiet,
         };
-        crate::train::train(crate::train::TrainArgs {
-            ensemble: cfg.ensemble,
-            ..args(crate::train::LossArg::Dilate, "models")
-        })?;
+        // One import of the recordings for both pairs.
+        let profile = load_profile(&pp)?;
+        let set = crate::train::load_training_set(&[d.join("data")], &profile, true)?;
+        crate::train::train_on(
+            crate::train::TrainArgs {
+                ensemble: cfg.ensemble,
+                ..args(crate::train::LossArg::Dilate, "models")
+            },
+            &profile,
+            &set,
+        )?;
         if cfg.mse_comparison {
-            crate::train::train(args(crate::train::LossArg::Mse, "models-mse"))?;
+            crate::train::train_on(
+                args(crate::train::LossArg::Mse, "models-mse"),
+                &profile,
+                &set,
+            )?;
         }
         Ok(())
     })?;

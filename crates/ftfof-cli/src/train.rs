@@ -40,9 +40,10 @@ pub enum LossArg {
 /// Arguments of `ftfof train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// The data set folder (written by `ftfof acquire`, or real recordings).
-    #[arg(long)]
-    pub data: PathBuf,
+    /// The data set folder (written by `ftfof acquire`, or real recordings); repeat it to train on
+    /// several folders at once (trial ids must be unique across them).
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
     /// Which model(s) to train.
     #[arg(long, value_enum, default_value = "both")]
     pub target: TrainTarget,
@@ -186,48 +187,85 @@ fn dataset_hash(inputs: &[f32], targets: &[f32]) -> String {
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// `ftfof train`.
-pub fn train(a: TrainArgs) -> Result<()> {
-    let profile = load_profile(&a.profile)?;
+/// Imports the data set folders of `data` (with the profile's grid) and keeps the trials a
+/// surrogate is trained on: every usable trial except the baseline runs. Refuses duplicate trial
+/// ids across folders and fewer than 2 trials.
+pub fn load_training_set(
+    data: &[PathBuf],
+    profile: &ftfof_profile::Profile,
+    skip_bad: bool,
+) -> Result<ftfof_platform::Dataset> {
     let opts = ImportOptions {
-        skip_bad: a.skip_bad,
+        skip_bad,
         n_steps: profile.samples,
         jitter_sigma: profile.jitter_threshold_sigma,
         flag_policy: FlagPolicy::ExcludeInvalid,
     };
-    let report = import_dataset(&a.data, &opts).map_err(|e| {
-        miette!(
-            help =
-                "check the data set with `ftfof import DIR`; --skip-bad trains on the good trials",
-            "{e}"
-        )
-    })?;
-    for s in &report.skipped {
-        crate::say!(
-            "skipped bad trial {} ({} problem(s))",
-            s.dir.display(),
-            s.problems.len()
-        );
+    let mut all = ftfof_platform::Dataset {
+        n_steps: profile.samples,
+        trials: Vec::new(),
+    };
+    let mut seen = std::collections::HashMap::new();
+    for dir in data {
+        let report = import_dataset(dir, &opts).map_err(|e| {
+            miette!(
+                help = "check the data set with `ftfof import DIR`; --skip-bad trains on the good trials",
+                "{e}"
+            )
+        })?;
+        for s in &report.skipped {
+            crate::say!(
+                "skipped bad trial {} ({} problem(s))",
+                s.dir.display(),
+                s.problems.len()
+            );
+        }
+        for (id, flags) in &report.excluded_flagged {
+            crate::say!("excluded flagged trial {id}: {}", flags.join(", "));
+        }
+        // Keep only the trials of the climbable set: baseline runs are for the comparison.
+        for t in report.dataset.trials {
+            if t.id.starts_with("baseline-") {
+                continue;
+            }
+            if let Some(first) = seen.insert(t.id.clone(), dir.clone()) {
+                return Err(miette!(
+                    "trial id `{}` is in both {} and {}; ids must be unique across --data folders",
+                    t.id,
+                    first.display(),
+                    dir.display()
+                ));
+            }
+            all.trials.push(t);
+        }
     }
-    for (id, flags) in &report.excluded_flagged {
-        crate::say!("excluded flagged trial {id}: {}", flags.join(", "));
-    }
-    let ds = report.dataset;
-    // Keep only the trials of the climbable set: baseline runs are for the comparison.
-    let trials: Vec<usize> = (0..ds.len())
-        .filter(|&i| !ds.trials[i].id.starts_with("baseline-"))
-        .collect();
-    if trials.len() < 2 {
+    if all.trials.len() < 2 {
         return Err(miette!(
             "{}: only {} usable trial(s); training needs at least 2",
-            a.data.display(),
-            trials.len()
+            data.iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            all.trials.len()
         ));
     }
-    let sub = ftfof_platform::Dataset {
-        n_steps: ds.n_steps,
-        trials: trials.iter().map(|&i| ds.trials[i].clone()).collect(),
-    };
+    Ok(all)
+}
+
+/// `ftfof train`.
+pub fn train(a: TrainArgs) -> Result<()> {
+    let profile = load_profile(&a.profile)?;
+    let sub = load_training_set(&a.data, &profile, a.skip_bad)?;
+    train_on(a, &profile, &sub)
+}
+
+/// `ftfof train` on a data set already imported with [`load_training_set`] (so that `ftfof
+/// run` parses the recordings once for the DILATE and the MSE pair).
+pub fn train_on(
+    a: TrainArgs,
+    profile: &ftfof_profile::Profile,
+    sub: &ftfof_platform::Dataset,
+) -> Result<()> {
     let inputs = sub.inputs_f32();
     let dt = profile.durations.total() / (profile.samples.max(2) - 1) as f64;
     std::fs::create_dir_all(&a.out).into_diagnostic()?;

@@ -1,0 +1,874 @@
+//! `ftfof refine`: closed-loop refinement of a finished run (beyond the paper).
+//!
+//! The paper trains its surrogates once and optimises against them; an optimiser searching a
+//! learned model drifts to where the model is wrong. Each round here:
+//!
+//! 1. takes `K` diverse candidates from the current Pareto front — the RHS pick first, then
+//!    greedy farthest points in the front's min–max normalised objective space;
+//! 2. runs them on the platform (the virtual one; or writes them out for a real rig and waits
+//!    for the recordings to be put in the round's `data/` folder);
+//! 3. measures the current surrogates' error at these new points;
+//! 4. retrains every model (and every ensemble member) on the grown data set, warm-started from
+//!    the current weights and normalisation;
+//! 5. re-optimises, starting from the current front;
+//! 6. measures the new pick and the new front on the platform.
+//!
+//! Every pick (one-shot FTFOF = round 0, then one per round) and every front is measured with
+//! the **same** platform seed, so the per-round figures differ by the trajectory alone, not by
+//! a new noise draw. Hypervolumes use one normalisation for all rounds: the one-shot front's
+//! ideal and nadir (surrogate objectives for the surrogate HV, platform-measured ones for the
+//! platform HV), reference point 1.1.
+//!
+//! Outputs, in `RUN/refine/`: `round-R/` (candidates.csv, data/, models/, optimize/,
+//! round.json) per round, `rounds.csv` and `refine.json` (one row per round, round 0 =
+//! one-shot). A rerun continues after the last finished round.
+
+use crate::commands::load_profile;
+use crate::optimize::{FrontSnapshots, load_models};
+use crate::output::{num, write_atomic, write_csv, write_json};
+use crate::pipeline::RunManifest;
+use crate::say;
+use clap::{Args, ValueEnum};
+use ftfof_core::{BezierTrajectory, DECISION_VARIABLE_NAMES, FootCurve, N_DECISION};
+use ftfof_model::surrogate::series_metrics;
+use ftfof_moo::Matrix;
+use ftfof_optimize::{ForceModel, ForceSeries, objective_values};
+use ftfof_platform::recording::{RobotInfo, TrajectoryType};
+use ftfof_platform::{
+    BuildOptions, FlagPolicy, ImportOptions, PlatformParams, TrialSpec, build_dataset,
+    import_dataset,
+};
+use ftfof_profile::Profile;
+use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Where the candidates of a round are run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RefinePlatform {
+    /// The virtual platform (physics-model.md), with the run's surface.
+    Virtual,
+    /// A real rig: the candidates are written as trajectory files; record them, put the
+    /// recordings (import format) in the round's data/ folder and rerun `ftfof refine`.
+    External,
+}
+
+/// Arguments of `ftfof refine`.
+#[derive(Debug, Args)]
+pub struct RefineArgs {
+    /// The run folder of `ftfof run`.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Refinement rounds.
+    #[arg(long, default_value_t = 3)]
+    pub rounds: usize,
+    /// Candidates run on the platform per round (the RHS pick included).
+    #[arg(long, default_value_t = 8)]
+    pub batch: usize,
+    /// Maximum epochs of each warm-started retraining (default: a quarter of the run's, ≥ 10).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Generations of each re-optimisation (default: the run's).
+    #[arg(long, visible_alias = "gens")]
+    pub generations: Option<usize>,
+    /// Where the candidates are run.
+    #[arg(long, value_enum, default_value = "virtual")]
+    pub platform: RefinePlatform,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// A trajectory measured on the platform (with the refinement's fixed measurement seed).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Measured {
+    /// Whether the pad detached completely.
+    pub detached: bool,
+    /// Max F_d, N.
+    pub max_detachment_force_n: Option<f64>,
+    /// Max F_p, N.
+    pub max_prepressure_n: Option<f64>,
+    /// Max body jitter during detachment, m/s².
+    pub max_detachment_jitter_mps2: Option<f64>,
+    /// Max body jitter over the whole trial (landing impact included), m/s².
+    pub max_body_jitter_mps2: Option<f64>,
+    /// The profile's objectives on the measured series, priority order.
+    pub objectives: Option<Vec<f64>>,
+    /// Surrogate error at this trajectory: MSE of F_d, N².
+    pub fd_mse_n2: Option<f64>,
+    /// Surrogate error at this trajectory: |peak F_d predicted − measured|, N.
+    pub fd_peak_error_n: Option<f64>,
+    /// Surrogate error: MSE of F_p, N².
+    pub fp_mse_n2: Option<f64>,
+    /// Surrogate error: |peak F_p predicted − measured|, N.
+    pub fp_peak_error_n: Option<f64>,
+}
+
+/// One round's record (`round.json`; round 0 is the one-shot run).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RoundRecord {
+    /// Round number (0 = one-shot FTFOF).
+    pub round: usize,
+    /// Trials the models of this round were trained on.
+    pub training_trials: usize,
+    /// Candidates run on the platform in this round (0 for round 0).
+    pub candidates: usize,
+    /// Of those, how many detached (the others have no force series to learn from).
+    pub candidates_detached: usize,
+    /// Surrogate error of the previous round's models at the new points: mean F_d MSE, N².
+    pub new_points_fd_mse_n2: Option<f64>,
+    /// … mean |peak F_d error|, N.
+    pub new_points_fd_peak_error_n: Option<f64>,
+    /// … mean F_p MSE, N².
+    pub new_points_fp_mse_n2: Option<f64>,
+    /// … mean |peak F_p error|, N.
+    pub new_points_fp_peak_error_n: Option<f64>,
+    /// The RHS pick of this round's front, measured; the model errors are this round's models'.
+    pub pick: Measured,
+    /// The pick's objectives as the surrogates predict them (what the optimiser saw).
+    pub pick_predicted_objectives: Vec<f64>,
+    /// Front size.
+    pub front_size: usize,
+    /// Hypervolume of the front under the surrogates (one-shot normalisation).
+    pub hv_surrogate: Option<f64>,
+    /// Hypervolume of the front measured on the platform (one-shot normalisation).
+    pub hv_platform: Option<f64>,
+    /// Front rows that did not detach on the platform.
+    pub front_not_detached: usize,
+}
+
+/// `refine.json`.
+#[derive(Debug, Serialize, Deserialize)]
+struct RefineSummary {
+    profile: String,
+    surface: String,
+    batch: usize,
+    epochs: usize,
+    generations: usize,
+    measurement_seed: u64,
+    objectives: Vec<String>,
+    /// Normalisation of the hypervolumes: (lower, range) per objective.
+    surrogate_bounds: (Vec<f64>, Vec<f64>),
+    platform_bounds: (Vec<f64>, Vec<f64>),
+    rounds: Vec<RoundRecord>,
+}
+
+/// A front read back from `pareto.csv`: optimiser rows, objectives and the RHS pick's row.
+struct Front {
+    x: Matrix,
+    f: Matrix,
+    pick: usize,
+}
+
+fn read_front(opt_dir: &Path, profile: &Profile) -> Result<Front> {
+    let path = opt_dir.join("pareto.csv");
+    let mut rd = csv::Reader::from_path(&path)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read {}", path.display()))?;
+    let header = rd.headers().into_diagnostic()?.clone();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| miette!("{}:1: missing column `{name}`", path.display()))
+    };
+    let free = profile.free_variables();
+    let x_cols: Vec<usize> = free
+        .iter()
+        .map(|&i| col(&format!("u_{}", DECISION_VARIABLE_NAMES[i])))
+        .collect::<Result<_>>()?;
+    let f_cols: Vec<usize> = profile
+        .objectives
+        .iter()
+        .map(|o| col(o.code()))
+        .collect::<Result<_>>()?;
+    let (mut xs, mut fs) = (Vec::new(), Vec::new());
+    for (line, rec) in rd.records().enumerate() {
+        let rec = rec
+            .into_diagnostic()
+            .wrap_err_with(|| format!("{}:{}", path.display(), line + 2))?;
+        let get = |c: usize| -> Result<f64> {
+            let v: f64 = rec.get(c).unwrap_or("").parse().map_err(|_| {
+                miette!(
+                    "{}:{}: column {} is not a number",
+                    path.display(),
+                    line + 2,
+                    &header[c]
+                )
+            })?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(miette!(
+                    "{}:{}: column {} is not finite",
+                    path.display(),
+                    line + 2,
+                    &header[c]
+                ))
+            }
+        };
+        xs.push(x_cols.iter().map(|&c| get(c)).collect::<Result<Vec<_>>>()?);
+        fs.push(f_cols.iter().map(|&c| get(c)).collect::<Result<Vec<_>>>()?);
+    }
+    if xs.is_empty() {
+        return Err(miette!("{}: the front is empty", path.display()));
+    }
+    let sel_path = opt_dir.join("selected.json");
+    let sel: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&sel_path)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("cannot read {}", sel_path.display()))?,
+    )
+    .into_diagnostic()
+    .wrap_err_with(|| format!("{} is not JSON", sel_path.display()))?;
+    let pick = sel["row"]
+        .as_u64()
+        .map(|r| r as usize)
+        .filter(|&r| r < xs.len())
+        .ok_or_else(|| {
+            miette!(
+                "{}: `row` is missing or outside the front of {} rows",
+                sel_path.display(),
+                xs.len()
+            )
+        })?;
+    Ok(Front {
+        x: Matrix::from_rows(&xs).map_err(|e| miette!("{e}"))?,
+        f: Matrix::from_rows(&fs).map_err(|e| miette!("{e}"))?,
+        pick,
+    })
+}
+
+/// The pick, then greedy farthest points (max–min Euclidean distance) in the front's min–max
+/// normalised objective space; ties go to the lower row. Deterministic.
+pub(crate) fn diverse_candidates(f: &Matrix, pick: usize, k: usize) -> Vec<usize> {
+    let n = f.rows();
+    let (lo, range) = FrontSnapshots::bounds(f);
+    let norm: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            f.row(i)
+                .iter()
+                .zip(lo.iter().zip(&range))
+                .map(|(v, (l, r))| (v - l) / r)
+                .collect()
+        })
+        .collect();
+    let dist = |a: usize, b: usize| -> f64 {
+        norm[a]
+            .iter()
+            .zip(&norm[b])
+            .map(|(p, q)| (p - q) * (p - q))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut chosen = vec![pick];
+    let mut nearest: Vec<f64> = (0..n).map(|i| dist(i, pick)).collect();
+    while chosen.len() < k.min(n) {
+        let next = (0..n)
+            .filter(|i| !chosen.contains(i))
+            .fold(None::<(usize, f64)>, |best, i| match best {
+                Some((_, d)) if nearest[i] <= d => best,
+                _ => Some((i, nearest[i])),
+            });
+        let Some((i, _)) = next else { break };
+        chosen.push(i);
+        for j in 0..n {
+            nearest[j] = nearest[j].min(dist(j, i));
+        }
+    }
+    chosen
+}
+
+/// Everything a round needs that does not change between rounds.
+struct Context {
+    run: PathBuf,
+    profile: Profile,
+    profile_arg: String,
+    manifest: RunManifest,
+    params: PlatformParams,
+    robot: RobotInfo,
+    measurement_seed: u64,
+    dt: f64,
+}
+
+impl Context {
+    fn trajectory(&self, unit_free: &[f64]) -> Result<BezierTrajectory> {
+        let mut u = [0.0; N_DECISION];
+        for (k, &i) in self.profile.free_variables().iter().enumerate() {
+            u[i] = unit_free[k];
+        }
+        let (_, tr) = self
+            .profile
+            .decode_trajectory(&u)
+            .map_err(|e| miette!("{e}"))?;
+        Ok(tr)
+    }
+
+    /// Runs `tr` on the platform with the fixed measurement seed and scores it; with `models`,
+    /// also the surrogates' error on it.
+    fn measure(&self, tr: &BezierTrajectory, models: Option<&dyn ForceModel>) -> Result<Measured> {
+        let spec = TrialSpec::bezier("measure", tr.clone(), None, TrajectoryType::FtfofBezier5x3);
+        let rec =
+            ftfof_platform::record_trial(&spec, &self.params, &self.robot, self.measurement_seed)
+                .map_err(|e| miette!("platform: {e}"))?;
+        let p = &self.profile;
+        let Ok(trial) = ftfof_platform::import::derive(&rec, p.samples, p.jitter_threshold_sigma)
+        else {
+            return Ok(Measured {
+                detached: false,
+                max_detachment_force_n: None,
+                max_prepressure_n: None,
+                max_detachment_jitter_mps2: None,
+                max_body_jitter_mps2: None,
+                objectives: None,
+                fd_mse_n2: None,
+                fd_peak_error_n: None,
+                fp_mse_n2: None,
+                fp_peak_error_n: None,
+            });
+        };
+        let samples = tr.sample(p.samples).map_err(|e| miette!("{e}"))?;
+        let mut obj = vec![0.0; p.objectives.len()];
+        objective_values(p, tr, &samples, &trial.fd_n, &trial.fp_n, &mut obj)
+            .map_err(|e| miette!("measured objectives: {e}"))?;
+        let mut m = Measured {
+            detached: true,
+            max_detachment_force_n: Some(trial.features.max_fd_n),
+            max_prepressure_n: Some(trial.features.max_fp_n),
+            max_detachment_jitter_mps2: trial.features.max_abs_accel_detachment_mps2,
+            max_body_jitter_mps2: trial.features.max_abs_accel_mps2,
+            objectives: Some(obj),
+            fd_mse_n2: None,
+            fd_peak_error_n: None,
+            fp_mse_n2: None,
+            fp_peak_error_n: None,
+        };
+        if let Some(models) = models {
+            let mut s = ForceSeries::default();
+            models
+                .predict(&[&samples], &mut s)
+                .map_err(|e| miette!("{e}"))?;
+            let [fd_mean, _, fp_mean, _] = s.mean_and_spread(0);
+            let (fd, fp) = (
+                self.error(&fd_mean, &trial.fd_n)?,
+                self.error(&fp_mean, &trial.fp_n)?,
+            );
+            m.fd_mse_n2 = Some(fd.mse);
+            m.fd_peak_error_n = Some(fd.peak_error);
+            m.fp_mse_n2 = Some(fp.mse);
+            m.fp_peak_error_n = Some(fp.peak_error);
+        }
+        Ok(m)
+    }
+
+    fn error(
+        &self,
+        predicted: &[f64],
+        measured: &[f64],
+    ) -> Result<ftfof_model::surrogate::SeriesMetrics> {
+        let p: Vec<f32> = predicted.iter().map(|&v| v as f32).collect();
+        let t: Vec<f32> = measured.iter().map(|&v| v as f32).collect();
+        series_metrics(&p, &t, 1, p.len(), self.dt, self.manifest.config.gamma)
+            .map_err(|e| miette!("{e}"))
+    }
+
+    /// Measured objectives of every front row (`None` where the pad did not detach).
+    fn measure_front(&self, front: &Front) -> Result<Vec<Option<Vec<f64>>>> {
+        let trs: Vec<BezierTrajectory> = (0..front.x.rows())
+            .map(|i| self.trajectory(front.x.row(i)))
+            .collect::<Result<_>>()?;
+        // Two threads: the trials are independent and each is deterministic by its seed.
+        let half = trs.len().div_ceil(2);
+        let (a, b) = trs.split_at(half);
+        let run = |part: &[BezierTrajectory]| -> Result<Vec<Option<Vec<f64>>>> {
+            part.iter()
+                .map(|t| self.measure(t, None).map(|m| m.objectives))
+                .collect()
+        };
+        let (ra, rb) = std::thread::scope(|s| {
+            let h = s.spawn(|| run(b));
+            (run(a), h.join())
+        });
+        let mut out = ra?;
+        out.extend(rb.map_err(|_| miette!("a measurement thread panicked"))??);
+        Ok(out)
+    }
+
+    fn models(&self, dir: &Path) -> Result<crate::optimize::LoadedModels> {
+        load_models(Some(dir), None, None, &self.profile, 2)
+    }
+}
+
+fn hv_of(rows: &[Vec<f64>], bounds: &(Vec<f64>, Vec<f64>)) -> Option<f64> {
+    FrontSnapshots::hv(rows, &bounds.0, &bounds.1)
+}
+
+fn count_trials(dirs: &[PathBuf], ctx: &Context) -> Result<usize> {
+    Ok(crate::train::load_training_set(dirs, &ctx.profile, true)?.len())
+}
+
+/// `ftfof refine`.
+pub fn refine(a: RefineArgs) -> Result<()> {
+    crate::output::set_quiet(a.quiet);
+    if a.rounds == 0 || a.batch == 0 {
+        return Err(miette!("--rounds and --batch must be at least 1"));
+    }
+    let manifest_path = a.run.join("manifest.json");
+    let manifest: RunManifest = serde_json::from_str(
+        &std::fs::read_to_string(&manifest_path)
+            .into_diagnostic()
+            .wrap_err_with(|| {
+                format!(
+                    "cannot read {} (refine works on the folder of a finished `ftfof run`)",
+                    manifest_path.display()
+                )
+            })?,
+    )
+    .into_diagnostic()
+    .wrap_err_with(|| format!("{} is not a run manifest", manifest_path.display()))?;
+    for stage in ["acquire", "train", "optimize"] {
+        if !manifest
+            .stages
+            .iter()
+            .any(|s| s.name == stage && s.status == "done")
+        {
+            return Err(miette!(
+                help = "finish the run first (rerun `ftfof run` with the same options)",
+                "{}: stage `{stage}` is not done",
+                a.run.display()
+            ));
+        }
+    }
+    let profile_arg = a.run.join("profile.toml").display().to_string();
+    let profile = load_profile(&profile_arg)?;
+    let cfg = manifest.config.clone();
+    let params =
+        PlatformParams::from_profile(&profile, &cfg.surface).map_err(|e| miette!("{e}"))?;
+    let ctx = Context {
+        robot: RobotInfo::from_profile(&profile),
+        measurement_seed: ftfof_platform::sim::trial_seed(cfg.seed, 0x7e57),
+        dt: profile.durations.total() / (profile.samples.max(2) - 1) as f64,
+        run: a.run.clone(),
+        params,
+        profile,
+        profile_arg,
+        manifest,
+    };
+    let epochs = a.epochs.unwrap_or((cfg.epochs / 4).max(10));
+    let generations = a.generations.unwrap_or(cfg.generations);
+    let dir = a.run.join("refine");
+    std::fs::create_dir_all(&dir).into_diagnostic()?;
+
+    // Round 0: the one-shot result, and the normalisation every round's hypervolume uses.
+    say!("== refine: round 0 (one-shot FTFOF)");
+    let front0 = read_front(&a.run.join("optimize"), &ctx.profile)?;
+    let models0 = ctx.models(&a.run.join("models"))?;
+    let measured0 = ctx.measure_front(&front0)?;
+    let surrogate_bounds = FrontSnapshots::bounds(&front0.f);
+    let detached0: Vec<Vec<f64>> = measured0.iter().flatten().cloned().collect();
+    if detached0.is_empty() {
+        return Err(miette!(
+            "no trajectory of the one-shot front detaches on the platform; there is nothing to normalise the platform hypervolume by"
+        ));
+    }
+    let platform_bounds =
+        FrontSnapshots::bounds(&Matrix::from_rows(&detached0).map_err(|e| miette!("{e}"))?);
+    let front_record = |round: usize,
+                        front: &Front,
+                        measured: &[Option<Vec<f64>>],
+                        pick: Measured,
+                        training_trials: usize|
+     -> RoundRecord {
+        let surrogate_rows: Vec<Vec<f64>> = front.f.iter_rows().map(|r| r.to_vec()).collect();
+        let platform_rows: Vec<Vec<f64>> = measured.iter().flatten().cloned().collect();
+        RoundRecord {
+            round,
+            training_trials,
+            candidates: 0,
+            candidates_detached: 0,
+            new_points_fd_mse_n2: None,
+            new_points_fd_peak_error_n: None,
+            new_points_fp_mse_n2: None,
+            new_points_fp_peak_error_n: None,
+            pick,
+            pick_predicted_objectives: front.f.row(front.pick).to_vec(),
+            front_size: front.x.rows(),
+            hv_surrogate: hv_of(&surrogate_rows, &surrogate_bounds),
+            hv_platform: hv_of(&platform_rows, &platform_bounds),
+            front_not_detached: measured.iter().filter(|m| m.is_none()).count(),
+        }
+    };
+    let mut data_dirs = vec![a.run.join("data")];
+    let pick0 = ctx.measure(
+        &ctx.trajectory(front0.x.row(front0.pick))?,
+        Some(&models0.forces),
+    )?;
+    let mut records = vec![front_record(
+        0,
+        &front0,
+        &measured0,
+        pick0,
+        count_trials(&data_dirs, &ctx)?,
+    )];
+    let (mut prev_models, mut prev_opt) = (a.run.join("models"), a.run.join("optimize"));
+
+    for round in 1..=a.rounds {
+        let rdir = dir.join(format!("round-{round}"));
+        let record_path = rdir.join("round.json");
+        data_dirs.push(rdir.join("data"));
+        if let Ok(text) = std::fs::read_to_string(&record_path)
+            && let Ok(rec) = serde_json::from_str::<RoundRecord>(&text)
+        {
+            say!(
+                "== refine: round {round} is done (from {})",
+                record_path.display()
+            );
+            records.push(rec);
+            prev_models = rdir.join("models");
+            prev_opt = rdir.join("optimize");
+            continue;
+        }
+        say!("\n== refine: round {round} of {}", a.rounds);
+        std::fs::create_dir_all(&rdir).into_diagnostic()?;
+        let front = read_front(&prev_opt, &ctx.profile)?;
+        let chosen = diverse_candidates(&front.f, front.pick, a.batch);
+        let ids: Vec<String> = (0..chosen.len())
+            .map(|k| format!("refine-r{round}-{k:02}"))
+            .collect();
+        let trs: Vec<BezierTrajectory> = chosen
+            .iter()
+            .map(|&i| ctx.trajectory(front.x.row(i)))
+            .collect::<Result<_>>()?;
+        let data = rdir.join("data");
+        match a.platform {
+            RefinePlatform::Virtual => {
+                if data.exists() {
+                    std::fs::remove_dir_all(&data)
+                        .into_diagnostic()
+                        .wrap_err_with(|| format!("cannot clear {}", data.display()))?;
+                }
+                let specs: Vec<TrialSpec> = ids
+                    .iter()
+                    .zip(&trs)
+                    .map(|(id, tr)| {
+                        TrialSpec::bezier(
+                            id.clone(),
+                            tr.clone(),
+                            None,
+                            TrajectoryType::FtfofBezier5x3,
+                        )
+                    })
+                    .collect();
+                build_dataset(
+                    &data,
+                    &specs,
+                    &ctx.params,
+                    &ctx.robot,
+                    BuildOptions {
+                        // A fresh noise draw per round, reproducible from the run's seed.
+                        master_seed: cfg.seed.wrapping_mul(1_000_003).wrapping_add(round as u64),
+                        threads: 2,
+                    },
+                    &|_, _| {},
+                )
+                .map_err(|e| miette!("{e}"))?;
+            }
+            RefinePlatform::External => {
+                if !data.join("manifest.json").exists() {
+                    let cdir = rdir.join("candidates");
+                    std::fs::create_dir_all(&cdir).into_diagnostic()?;
+                    for (id, tr) in ids.iter().zip(&trs) {
+                        let file =
+                            ftfof_profile::TrajectoryFile::new(tr, Some(&ctx.profile.name), None);
+                        write_atomic(
+                            &cdir.join(format!("{id}.trajectory.json")),
+                            file.to_json().as_bytes(),
+                        )?;
+                    }
+                    say!(
+                        "wrote {} candidate trajectories to {}; run them on the rig (e.g. `ftfof export --trajectory FILE` for the joint space), put the recordings in the import format in {} (one folder per trial named by its id, with manifest.json), then rerun this command",
+                        ids.len(),
+                        cdir.display(),
+                        data.display()
+                    );
+                    return Ok(());
+                }
+            }
+        }
+        // The previous models' error at the new points (before they learn from them).
+        let opts = ImportOptions {
+            skip_bad: true,
+            n_steps: ctx.profile.samples,
+            jitter_sigma: ctx.profile.jitter_threshold_sigma,
+            flag_policy: FlagPolicy::ExcludeInvalid,
+        };
+        let imported = import_dataset(&data, &opts).map_err(|e| miette!("{e}"))?;
+        let prev = ctx.models(&prev_models)?;
+        let (mut fd_mse, mut fd_peak, mut fp_mse, mut fp_peak) = (0.0, 0.0, 0.0, 0.0);
+        let n_new = imported.dataset.trials.len();
+        for t in &imported.dataset.trials {
+            let k = ids
+                .iter()
+                .position(|id| *id == t.id)
+                .ok_or_else(|| miette!("{}: unexpected trial {}", data.display(), t.id))?;
+            let samples = trs[k]
+                .sample(ctx.profile.samples)
+                .map_err(|e| miette!("{e}"))?;
+            let mut s = ForceSeries::default();
+            prev.forces
+                .predict(&[&samples], &mut s)
+                .map_err(|e| miette!("{e}"))?;
+            let [fd_mean, _, fp_mean, _] = s.mean_and_spread(0);
+            let (fd, fp) = (ctx.error(&fd_mean, &t.fd_n)?, ctx.error(&fp_mean, &t.fp_n)?);
+            fd_mse += fd.mse / n_new as f64;
+            fd_peak += fd.peak_error / n_new as f64;
+            fp_mse += fp.mse / n_new as f64;
+            fp_peak += fp.peak_error / n_new as f64;
+        }
+        say!(
+            "{} candidates on the platform, {n_new} detached; the current surrogates at them: F_d MSE {:.4} N², peak error {:.3} N; F_p MSE {:.4} N², peak error {:.3} N",
+            ids.len(),
+            fd_mse,
+            fd_peak,
+            fp_mse,
+            fp_peak
+        );
+        let cand_rows: Vec<Vec<String>> = chosen
+            .iter()
+            .zip(&ids)
+            .map(|(&i, id)| {
+                let mut r = vec![id.clone(), i.to_string()];
+                r.extend(front.x.row(i).iter().map(|v| num(*v)));
+                r.extend(front.f.row(i).iter().map(|v| num(*v)));
+                r.push(
+                    imported
+                        .dataset
+                        .trials
+                        .iter()
+                        .any(|t| t.id == *id)
+                        .to_string(),
+                );
+                r
+            })
+            .collect();
+        let mut header: Vec<String> = vec!["id".into(), "front_row".into()];
+        header.extend(
+            ctx.profile
+                .free_variables()
+                .iter()
+                .map(|&i| format!("u_{}", DECISION_VARIABLE_NAMES[i])),
+        );
+        header.extend(
+            ctx.profile
+                .objectives
+                .iter()
+                .map(|o| format!("predicted_{}", o.code())),
+        );
+        header.push("detached".into());
+        write_csv(&rdir.join("candidates.csv"), &header, &cand_rows)?;
+
+        // Retrain on the grown data set, warm-started, every member.
+        let models_dir = rdir.join("models");
+        let ckpt_exists = models_dir.join("fd.checkpoint.safetensors").exists();
+        let set = crate::train::load_training_set(&data_dirs, &ctx.profile, true)?;
+        crate::train::train_on(
+            crate::train::TrainArgs {
+                data: data_dirs.clone(),
+                target: crate::train::TrainTarget::Both,
+                profile: ctx.profile_arg.clone(),
+                loss: crate::train::LossArg::Dilate,
+                hidden: cfg.hidden,
+                epochs,
+                patience: cfg.patience.min(epochs),
+                lr: cfg.lr,
+                batch: cfg.batch,
+                alpha: cfg.alpha,
+                gamma: cfg.gamma,
+                clip: cfg.clip,
+                rollbacks: Some(3),
+                seed: cfg.seed.wrapping_add(round as u64),
+                threads: 2,
+                skip_bad: true,
+                out: models_dir.clone(),
+                resume: ckpt_exists,
+                ensemble: cfg.ensemble,
+                warm_start: Some(prev_models.clone()),
+                quiet: a.quiet,
+            },
+            &ctx.profile,
+            &set,
+        )?;
+        // Re-optimise from the current front.
+        let opt_dir = rdir.join("optimize");
+        crate::optimize::optimize(crate::optimize::OptimizeArgs {
+            profile: ctx.profile_arg.clone(),
+            models: Some(models_dir.clone()),
+            fd: None,
+            fp: None,
+            pop: Some(cfg.population),
+            generations: Some(generations),
+            hv_every: 10,
+            seed: Some(cfg.seed.wrapping_add(round as u64)),
+            threads: 2,
+            initial: Some(prev_opt.join("pareto.csv")),
+            out: opt_dir.clone(),
+            resume: opt_dir.join("checkpoint.json").exists(),
+            checkpoint_every: 50,
+            quiet: a.quiet,
+        })?;
+        let new_front = read_front(&opt_dir, &ctx.profile)?;
+        let models = ctx.models(&models_dir)?;
+        let measured = ctx.measure_front(&new_front)?;
+        let pick = ctx.measure(
+            &ctx.trajectory(new_front.x.row(new_front.pick))?,
+            Some(&models.forces),
+        )?;
+        let mut rec = front_record(round, &new_front, &measured, pick, set.len());
+        rec.candidates = ids.len();
+        rec.candidates_detached = n_new;
+        if n_new > 0 {
+            rec.new_points_fd_mse_n2 = Some(fd_mse);
+            rec.new_points_fd_peak_error_n = Some(fd_peak);
+            rec.new_points_fp_mse_n2 = Some(fp_mse);
+            rec.new_points_fp_peak_error_n = Some(fp_peak);
+        }
+        write_json(&record_path, &rec)?;
+        say_round(&rec);
+        records.push(rec);
+        prev_models = models_dir;
+        prev_opt = opt_dir;
+    }
+    say!("\n== refine: one-shot (round 0) against refined (measured with one platform seed)");
+    say_round(&records[0]);
+    if let Some(last) = records.last() {
+        say_round(last);
+    }
+    write_rounds(&dir, &ctx, &records)?;
+    write_json(
+        &dir.join("refine.json"),
+        &RefineSummary {
+            profile: ctx.profile.name.clone(),
+            surface: cfg.surface.clone(),
+            batch: a.batch,
+            epochs,
+            generations,
+            measurement_seed: ctx.measurement_seed,
+            objectives: ctx
+                .profile
+                .objectives
+                .iter()
+                .map(|o| o.code().to_string())
+                .collect(),
+            surrogate_bounds,
+            platform_bounds,
+            rounds: records,
+        },
+    )?;
+    say!("wrote {}", dir.display());
+    let _ = &ctx.run;
+    Ok(())
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map(|v| format!("{v:.digits$}"))
+        .unwrap_or_else(|| "—".into())
+}
+
+fn say_round(r: &RoundRecord) {
+    say!(
+        "round {}: pick max F_d {} N, detachment jitter {} m/s², model F_d peak error at the pick {} N; front HV surrogate {} / platform {} ({} of {} rows did not detach)",
+        r.round,
+        opt(r.pick.max_detachment_force_n, 3),
+        opt(r.pick.max_detachment_jitter_mps2, 2),
+        opt(r.pick.fd_peak_error_n, 3),
+        opt(r.hv_surrogate, 4),
+        opt(r.hv_platform, 4),
+        r.front_not_detached,
+        r.front_size
+    );
+}
+
+/// `rounds.csv`: one line per round (0 = one-shot).
+fn write_rounds(dir: &Path, ctx: &Context, records: &[RoundRecord]) -> Result<()> {
+    let mut header: Vec<String> = [
+        "round",
+        "training_trials",
+        "candidates",
+        "candidates_detached",
+        "new_points_fd_mse_n2",
+        "new_points_fd_peak_error_n",
+        "pick_detached",
+        "pick_max_detachment_force_n",
+        "pick_max_prepressure_n",
+        "pick_max_detachment_jitter_mps2",
+        "pick_max_body_jitter_mps2",
+        "pick_fd_mse_n2",
+        "pick_fd_peak_error_n",
+        "pick_fp_peak_error_n",
+        "front_size",
+        "front_not_detached",
+        "hv_surrogate",
+        "hv_platform",
+    ]
+    .map(String::from)
+    .to_vec();
+    for o in &ctx.profile.objectives {
+        header.push(format!("pick_measured_{}", o.code()));
+        header.push(format!("pick_predicted_{}", o.code()));
+    }
+    let o = |v: Option<f64>| v.map(num).unwrap_or_default();
+    let rows: Vec<Vec<String>> = records
+        .iter()
+        .map(|r| {
+            let mut row = vec![
+                r.round.to_string(),
+                r.training_trials.to_string(),
+                r.candidates.to_string(),
+                r.candidates_detached.to_string(),
+                o(r.new_points_fd_mse_n2),
+                o(r.new_points_fd_peak_error_n),
+                r.pick.detached.to_string(),
+                o(r.pick.max_detachment_force_n),
+                o(r.pick.max_prepressure_n),
+                o(r.pick.max_detachment_jitter_mps2),
+                o(r.pick.max_body_jitter_mps2),
+                o(r.pick.fd_mse_n2),
+                o(r.pick.fd_peak_error_n),
+                o(r.pick.fp_peak_error_n),
+                r.front_size.to_string(),
+                r.front_not_detached.to_string(),
+                o(r.hv_surrogate),
+                o(r.hv_platform),
+            ];
+            for (k, p) in r.pick_predicted_objectives.iter().enumerate() {
+                row.push(o(r.pick.objectives.as_ref().map(|m| m[k])));
+                row.push(num(*p));
+            }
+            row
+        })
+        .collect();
+    write_csv(&dir.join("rounds.csv"), &header, &rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn candidates_start_at_the_pick_and_spread_out() {
+        // Five points on a line in 2-D objective space: 0, 1, 2, 3, 10 (second objective = −first).
+        let rows: Vec<Vec<f64>> = [0.0, 1.0, 2.0, 3.0, 10.0]
+            .iter()
+            .map(|&v| vec![v, -v])
+            .collect();
+        let f = Matrix::from_rows(&rows).unwrap();
+        // From the pick at 2: farthest is 10 (row 4), then 0 (row 0: distance 2 vs 1 for 1 and 3).
+        assert_eq!(diverse_candidates(&f, 2, 3), vec![2, 4, 0]);
+        // Asking for more than the front holds gives the whole front, each row once.
+        let all = diverse_candidates(&f, 2, 99);
+        let mut sorted = all.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, vec![0, 1, 2, 3, 4]);
+        assert_eq!(diverse_candidates(&f, 1, 1), vec![1]);
+    }
+}
