@@ -276,6 +276,194 @@ fn interior(d: usize, n: usize) -> (usize, usize) {
     (d.saturating_sub(n).max(1), n.min(d - 1))
 }
 
+/// Width of the chunks the sweeps are cut into: 8 f64 lanes, one AVX-512 vector.
+const LANES: usize = 8;
+
+/// Calls `$run($a, $b)` on `0..L` with `L = $len` rounded down to a multiple of `LANES`, then on
+/// the last `LANES` cells, overlapping the first range, so that every cell of a diagonal of at
+/// least `LANES` cells goes through the vectorised loop body (a scalar remainder loop was ≈ 30 %
+/// of the sweep time at N = 100). Recomputing a cell from the same inputs writes the same
+/// values, so the overlap changes nothing. Shorter diagonals run as one short range.
+///
+/// The bounds go through `black_box`: with a constant length of 8 LLVM unrolls the loop into
+/// scalar code instead of vectorising it (measured 2.2× slower).
+macro_rules! chunked {
+    ($len:expr, |$a:ident, $b:ident| $run:expr) => {{
+        let len = $len;
+        if len < LANES {
+            let ($a, $b) = (0, len);
+            $run;
+        } else {
+            let body = len - len % LANES;
+            let ($a, $b) = (0, body);
+            $run;
+            if body < len {
+                let ($a, $b) = std::hint::black_box((len - LANES, len));
+                $run;
+            }
+        }
+    }};
+}
+
+/// One anti-diagonal's cells for the forward sweep: the neighbours' `R` and `V̇`, the series
+/// values, `Ω`, and the outputs (every slice has the same length).
+struct FwdCells<'a> {
+    rl: &'a [f64],
+    rd: &'a [f64],
+    ru: &'a [f64],
+    vl: &'a [f64],
+    vd: &'a [f64],
+    vu: &'a [f64],
+    tg: &'a [f64],
+    pr: &'a [f64],
+    om: &'a [f64],
+    ro: &'a mut [f64],
+    pl: &'a mut [f64],
+    pd: &'a mut [f64],
+    pu: &'a mut [f64],
+    vo: &'a mut [f64],
+    sv: &'a mut [f64],
+}
+
+impl FwdCells<'_> {
+    #[inline(always)]
+    fn sub(&mut self, a: usize, b: usize) -> FwdCells<'_> {
+        FwdCells {
+            rl: &self.rl[a..b],
+            rd: &self.rd[a..b],
+            ru: &self.ru[a..b],
+            vl: &self.vl[a..b],
+            vd: &self.vd[a..b],
+            vu: &self.vu[a..b],
+            tg: &self.tg[a..b],
+            pr: &self.pr[a..b],
+            om: &self.om[a..b],
+            ro: &mut self.ro[a..b],
+            pl: &mut self.pl[a..b],
+            pd: &mut self.pd[a..b],
+            pu: &mut self.pu[a..b],
+            vo: &mut self.vo[a..b],
+            sv: &mut self.sv[a..b],
+        }
+    }
+}
+
+/// Forward cells: `R = Δ + softmin_γ(left, diag, up)`, the weights `P`, and with `HVP`
+/// `V̇ = Ω + ΣP·V̇(pred)`.
+#[inline(always)]
+fn forward_cells<const HVP: bool>(c: FwdCells<'_>, gamma: f64, inv_g: f64) {
+    let len = c.ro.len();
+    let (rl, rd, ru) = (&c.rl[..len], &c.rd[..len], &c.ru[..len]);
+    let (vl, vd, vu) = (&c.vl[..len], &c.vd[..len], &c.vu[..len]);
+    let (tg, pr, om) = (&c.tg[..len], &c.pr[..len], &c.om[..len]);
+    let (pl, pd, pu) = (&mut c.pl[..len], &mut c.pd[..len], &mut c.pu[..len]);
+    let (vo, sv) = (&mut c.vo[..len], &mut c.sv[..len]);
+    for q in 0..len {
+        let (u0, u1, u2) = (-rl[q] * inv_g, -rd[q] * inv_g, -ru[q] * inv_g);
+        let m = u0.max(u1).max(u2);
+        // The maximum's weight is exactly e⁰ = 1, so only the other two need an exponential:
+        // (ua, ub) are the two non-maximal arguments, in index order.
+        let top0 = u0 >= u1 && u0 >= u2;
+        let top2 = !top0 && u2 > u1;
+        let ua = if top0 { u1 } else { u0 };
+        let ub = if top2 { u1 } else { u2 };
+        // A +∞ neighbour gives u = −∞ and a weight of exactly 0.
+        let (ea, eb) = (exp_nonpos(ua - m), exp_nonpos(ub - m));
+        let e0 = if top0 { 1.0 } else { ea };
+        let e1 = if top0 {
+            ea
+        } else if top2 {
+            eb
+        } else {
+            1.0
+        };
+        let e2 = if top2 { 1.0 } else { eb };
+        let s = e0 + e1 + e2;
+        let softmin = -gamma * (m + ln_1_to_3(s));
+        let dlt = tg[q] - pr[q];
+        c.ro[q] = dlt * dlt + softmin;
+        let inv_s = 1.0 / s;
+        let (p0, p1, p2) = (e0 * inv_s, e1 * inv_s, e2 * inv_s);
+        pl[q] = p0;
+        pd[q] = p1;
+        pu[q] = p2;
+        if HVP {
+            let s = p0 * vl[q] + p1 * vd[q] + p2 * vu[q];
+            vo[q] = om[q] + s;
+            sv[q] = s;
+        }
+    }
+}
+
+/// One anti-diagonal's cells for the backward sweep: the successors' `P` (towards this cell),
+/// `E`, `Ė` and `ΣPV̇`, this cell's `V̇`, and the outputs `E`, `Ė`.
+struct BwdCells<'a> {
+    pl: &'a [f64],
+    pd: &'a [f64],
+    pu: &'a [f64],
+    el: &'a [f64],
+    ed: &'a [f64],
+    eu: &'a [f64],
+    edl: &'a [f64],
+    edd: &'a [f64],
+    edu: &'a [f64],
+    svl: &'a [f64],
+    svd: &'a [f64],
+    svu: &'a [f64],
+    vk: &'a [f64],
+    eo: &'a mut [f64],
+    edo: &'a mut [f64],
+}
+
+impl BwdCells<'_> {
+    #[inline(always)]
+    fn sub(&mut self, a: usize, b: usize) -> BwdCells<'_> {
+        BwdCells {
+            pl: &self.pl[a..b],
+            pd: &self.pd[a..b],
+            pu: &self.pu[a..b],
+            el: &self.el[a..b],
+            ed: &self.ed[a..b],
+            eu: &self.eu[a..b],
+            edl: &self.edl[a..b],
+            edd: &self.edd[a..b],
+            edu: &self.edu[a..b],
+            svl: &self.svl[a..b],
+            svd: &self.svd[a..b],
+            svu: &self.svu[a..b],
+            vk: &self.vk[a..b],
+            eo: &mut self.eo[a..b],
+            edo: &mut self.edo[a..b],
+        }
+    }
+}
+
+/// Backward cells: `E = ΣP·E(succ)` and with `HVP` `Ė = Σ(Ṗ·E + P·Ė)(succ)`, where
+/// `Ṗ = −P·(V̇ − ΣPV̇)/γ` (the `V̇` of a successor's predecessor here is this cell's).
+#[inline(always)]
+fn backward_cells<const HVP: bool>(c: BwdCells<'_>, inv_g: f64) {
+    let len = c.eo.len();
+    let (pl, pd, pu) = (&c.pl[..len], &c.pd[..len], &c.pu[..len]);
+    let (el, ed, eu) = (&c.el[..len], &c.ed[..len], &c.eu[..len]);
+    let (edl, edd, edu) = (&c.edl[..len], &c.edd[..len], &c.edu[..len]);
+    let (svl, svd, svu) = (&c.svl[..len], &c.svd[..len], &c.svu[..len]);
+    let (vk, edo) = (&c.vk[..len], &mut c.edo[..len]);
+    for q in 0..len {
+        let (p0, p1, p2) = (pl[q], pd[q], pu[q]);
+        let (e0, e1, e2) = (el[q], ed[q], eu[q]);
+        c.eo[q] = p0 * e0 + p1 * e1 + p2 * e2;
+        if HVP {
+            let v = vk[q];
+            let (d0, d1, d2) = (
+                -p0 * (v - svl[q]) * inv_g,
+                -p1 * (v - svd[q]) * inv_g,
+                -p2 * (v - svu[q]) * inv_g,
+            );
+            edo[q] = d0 * e0 + p0 * edl[q] + d1 * e1 + p1 * edd[q] + d2 * e2 + p2 * edu[q];
+        }
+    }
+}
+
 /// The two sweeps of `dilate.md` §3.3, fused:
 ///
 /// * forward (anti-diagonals `2..=2N`): `R`, the soft-min weights `P`, and with `HVP` the tangent
@@ -319,50 +507,30 @@ fn sweeps_kernel<const HVP: bool, const GRAD: bool>(
         // Left (i, j−1) and up (i−1, j) are on diagonal d−1, the diagonal (i−1, j−1) on d−2:
         // all stored before `c`.
         let (left, up, diag) = (off[d - 1] + lo, off[d - 1] + lo - 1, off[d - 2] + lo - 1);
-        let tg = &target[lo - 1..][..len];
-        let pr = &prev[n + lo - d..][..len];
-        let om = &omega[c..][..len];
-        let (past, cur) = r.split_at_mut(c);
-        let (rl, ru, rd) = (
-            &past[left..][..len],
-            &past[up..][..len],
-            &past[diag..][..len],
-        );
-        let ro = &mut cur[..len];
-        let (plo, pdo, puo) = (
-            &mut pl[c..][..len],
-            &mut pd[c..][..len],
-            &mut pu[c..][..len],
-        );
+        let (rpast, rcur) = r.split_at_mut(c);
         let (vpast, vcur) = vdot.split_at_mut(c);
-        let (vl, vu, vd) = (
-            &vpast[left..][..len],
-            &vpast[up..][..len],
-            &vpast[diag..][..len],
-        );
-        let vo = &mut vcur[..len];
-        let svo = &mut sv[c..][..len];
-        for q in 0..len {
-            let (u0, u1, u2) = (-rl[q] * inv_g, -rd[q] * inv_g, -ru[q] * inv_g);
-            let m = u0.max(u1).max(u2);
-            // A +∞ neighbour gives u = −∞ and a weight of exactly 0; the maximum a weight of
-            // exactly 1.
-            let (e0, e1, e2) = (exp_nonpos(u0 - m), exp_nonpos(u1 - m), exp_nonpos(u2 - m));
-            let s = e0 + e1 + e2;
-            let softmin = -gamma * (m + ln_1_to_3(s));
-            let dlt = tg[q] - pr[q];
-            ro[q] = dlt * dlt + softmin;
-            let inv_s = 1.0 / s;
-            let (p0, p1, p2) = (e0 * inv_s, e1 * inv_s, e2 * inv_s);
-            plo[q] = p0;
-            pdo[q] = p1;
-            puo[q] = p2;
-            if HVP {
-                let s = p0 * vl[q] + p1 * vd[q] + p2 * vu[q];
-                vo[q] = om[q] + s;
-                svo[q] = s;
-            }
-        }
+        let mut cells = FwdCells {
+            rl: &rpast[left..][..len],
+            rd: &rpast[diag..][..len],
+            ru: &rpast[up..][..len],
+            vl: &vpast[left..][..len],
+            vd: &vpast[diag..][..len],
+            vu: &vpast[up..][..len],
+            tg: &target[lo - 1..][..len],
+            pr: &prev[n + lo - d..][..len],
+            om: &omega[c..][..len],
+            ro: &mut rcur[..len],
+            pl: &mut pl[c..][..len],
+            pd: &mut pd[c..][..len],
+            pu: &mut pu[c..][..len],
+            vo: &mut vcur[..len],
+            sv: &mut sv[c..][..len],
+        };
+        chunked!(len, |a, b| forward_cells::<HVP>(
+            cells.sub(a, b),
+            gamma,
+            inv_g
+        ));
     }
     let last = off[2 * n + 2] + n + 1;
     let sdtw = r[off[2 * n] + n];
@@ -385,49 +553,37 @@ fn sweeps_kernel<const HVP: bool, const GRAD: bool>(
             off[d + 1] + lo + 1 - split,
             off[d + 2] + lo + 1 - split,
         );
-        let (plk, pdk, puk) = (
-            &pl[split + sl..][..len],
-            &pd[split + sd..][..len],
-            &pu[split + su..][..len],
-        );
         let (ecur, efut) = e.split_at_mut(split);
-        let eo = &mut ecur[c..];
-        let (el, ed, eu) = (&efut[sl..][..len], &efut[sd..][..len], &efut[su..][..len]);
         let (dcur, dfut) = edot.split_at_mut(split);
-        let edo = &mut dcur[c..];
-        let (edl, edd, edu) = (&dfut[sl..][..len], &dfut[sd..][..len], &dfut[su..][..len]);
-        let (svl, svd, svu) = (
-            &sv[split + sl..][..len],
-            &sv[split + sd..][..len],
-            &sv[split + su..][..len],
-        );
-        let vk = &vdot[c..][..len];
-        let om = &omega[c..][..len];
-        let tr = &mut tdi_row[lo..][..len];
-        let tg = &target[lo - 1..][..len];
-        let pr = &prev[n + lo - d..][..len];
+        let mut cells = BwdCells {
+            pl: &pl[split + sl..][..len],
+            pd: &pd[split + sd..][..len],
+            pu: &pu[split + su..][..len],
+            el: &efut[sl..][..len],
+            ed: &efut[sd..][..len],
+            eu: &efut[su..][..len],
+            edl: &dfut[sl..][..len],
+            edd: &dfut[sd..][..len],
+            edu: &dfut[su..][..len],
+            svl: &sv[split + sl..][..len],
+            svd: &sv[split + sd..][..len],
+            svu: &sv[split + su..][..len],
+            vk: &vdot[c..][..len],
+            eo: &mut ecur[c..],
+            edo: &mut dcur[c..],
+        };
+        chunked!(len, |a, b| backward_cells::<HVP>(cells.sub(a, b), inv_g));
+        // The sums over cells, in a separate loop: the chunks above may visit a cell twice.
+        let (eo, edo) = (&ecur[c..], &dcur[c..]);
+        let (om, tr) = (&omega[c..][..len], &mut tdi_row[lo..][..len]);
+        let (tg, pr) = (&target[lo - 1..][..len], &prev[n + lo - d..][..len]);
         let gr = &mut grev[n + lo - d..][..len];
         for q in 0..len {
-            let (p0, p1, p2) = (plk[q], pdk[q], puk[q]);
-            let (e0, e1, e2) = (el[q], ed[q], eu[q]);
-            let ev = p0 * e0 + p1 * e1 + p2 * e2;
-            eo[q] = ev;
-            tr[q] += ev * om[q];
-            let mut edv = 0.0;
-            if HVP {
-                let v = vk[q];
-                let (d0, d1, d2) = (
-                    -p0 * (v - svl[q]) * inv_g,
-                    -p1 * (v - svd[q]) * inv_g,
-                    -p2 * (v - svu[q]) * inv_g,
-                );
-                edv = d0 * e0 + p0 * edl[q] + d1 * e1 + p1 * edd[q] + d2 * e2 + p2 * edu[q];
-                edo[q] = edv;
-            }
+            tr[q] += eo[q] * om[q];
             if GRAD {
-                let mut gij = wa * ev;
+                let mut gij = wa * eo[q];
                 if HVP {
-                    gij += wt * edv;
+                    gij += wt * edo[q];
                 }
                 gr[q] += gij * 2.0 * (pr[q] - tg[q]);
             }
