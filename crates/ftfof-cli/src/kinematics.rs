@@ -274,6 +274,34 @@ struct Column {
     description: String,
 }
 
+/// `path` relative to the folder `base`, lexically (no file-system access), when both are
+/// relative or both absolute; otherwise `path` as given.
+fn relative_to(path: &Path, base: &Path) -> PathBuf {
+    use std::path::Component;
+    if path.is_absolute() != base.is_absolute()
+        || path.components().any(|c| c == Component::ParentDir)
+        || base.components().any(|c| c == Component::ParentDir)
+    {
+        return path.to_path_buf();
+    }
+    let norm = |p: &Path| -> Vec<std::ffi::OsString> {
+        p.components()
+            .filter(|c| *c != Component::CurDir)
+            .map(|c| c.as_os_str().to_os_string())
+            .collect()
+    };
+    let (pc, bc) = (norm(path), norm(base));
+    let common = pc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
+    let mut rel = PathBuf::new();
+    for _ in common..bc.len() {
+        rel.push("..");
+    }
+    for c in &pc[common..] {
+        rel.push(c);
+    }
+    rel
+}
+
 /// `trajectory.meta.json`.
 #[derive(Debug, Serialize)]
 struct ExportMeta {
@@ -351,7 +379,7 @@ pub fn export(a: ExportArgs) -> Result<()> {
                     p.start.z
                 ));
             }
-            (tr, format!("trajectory file {}", path.display()))
+            (tr, "trajectory file".to_string())
         }
         _ => {
             return Err(miette!(
@@ -481,6 +509,13 @@ pub fn export(a: ExportArgs) -> Result<()> {
         joint_names: names.clone(),
         points,
     };
+    // The trajectory file is named relative to the export folder (`../optimize/…` in a run
+    // folder): the reference survives moving the folder, and the meta file does not depend on
+    // the folder's name, so two runs with the same seed write identical files.
+    let source = match &a.trajectory {
+        Some(path) => format!("{source} {}", relative_to(path, &out).display()),
+        None => source,
+    };
     let meta = ExportMeta {
         format: "ftfof-export-1",
         profile: p.name.clone(),
@@ -563,4 +598,27 @@ fn print_summary(
         "wrote {}/trajectory.csv, trajectory.meta.json, joint_trajectory.json",
         out.display()
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::relative_to;
+    use std::path::{Path, PathBuf};
+
+    #[test]
+    fn a_trajectory_is_named_relative_to_the_export_folder() {
+        let rel = |p: &str, b: &str| relative_to(Path::new(p), Path::new(b));
+        assert_eq!(
+            rel("runs/a/optimize/selected.trajectory.json", "runs/a/export"),
+            PathBuf::from("../optimize/selected.trajectory.json")
+        );
+        assert_eq!(
+            rel("/r/x/t.json", "/r/y/z"),
+            PathBuf::from("../../x/t.json")
+        );
+        assert_eq!(rel("./t.json", "out"), PathBuf::from("../t.json"));
+        // Mixed or `..` paths cannot be related lexically: kept as given.
+        assert_eq!(rel("/abs/t.json", "out"), PathBuf::from("/abs/t.json"));
+        assert_eq!(rel("../t.json", "out"), PathBuf::from("../t.json"));
+    }
 }

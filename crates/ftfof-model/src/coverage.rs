@@ -23,6 +23,18 @@ use std::path::Path;
 
 const FORMAT: &str = "ftfof-training-curves/1";
 
+/// The one metadata key, holding [`CurvesMeta`] as JSON. One key, because safetensors writes its
+/// metadata map in `HashMap` order: with two keys the file's bytes changed from run to run,
+/// breaking the byte-identical outputs of a seeded run.
+const META_KEY: &str = "training_curves";
+
+/// The metadata of a curves file.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CurvesMeta {
+    format: String,
+    ids: Vec<String>,
+}
+
 /// The nearest training curve of a candidate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Nearest {
@@ -159,9 +171,11 @@ impl TrainingCurves {
             .iter()
             .flat_map(|&v| (v as f32).to_le_bytes())
             .collect();
-        let mut meta = HashMap::new();
-        meta.insert("format".to_string(), FORMAT.to_string());
-        meta.insert("ids".to_string(), serde_json::to_string(&self.ids)?);
+        let info = CurvesMeta {
+            format: FORMAT.to_string(),
+            ids: self.ids.clone(),
+        };
+        let meta = HashMap::from([(META_KEY.to_string(), serde_json::to_string(&info)?)]);
         let view = TensorView::new(Dtype::F32, vec![self.len(), self.n_steps, 2], &data)?;
         Ok(safetensors::serialize([("xz", view)], Some(meta))?)
     }
@@ -171,16 +185,19 @@ impl TrainingCurves {
         let st = SafeTensors::deserialize(bytes)?;
         let (_, header) = SafeTensors::read_metadata(bytes)?;
         let meta = header.metadata().clone().unwrap_or_default();
-        if meta.get("format").map(String::as_str) != Some(FORMAT) {
+        let info: CurvesMeta = serde_json::from_str(meta.get(META_KEY).ok_or_else(|| {
+            invalid(
+                "training curves",
+                format!("not a `{FORMAT}` file (no `{META_KEY}` metadata)"),
+            )
+        })?)?;
+        if info.format != FORMAT {
             return Err(invalid(
                 "training curves",
-                format!("not a `{FORMAT}` file (format = {:?})", meta.get("format")),
+                format!("not a `{FORMAT}` file (format = {:?})", info.format),
             ));
         }
-        let ids: Vec<String> = serde_json::from_str(
-            meta.get("ids")
-                .ok_or_else(|| invalid("training curves", "no `ids` in the metadata"))?,
-        )?;
+        let ids = info.ids;
         let (shape, values) = crate::io::read_f32_tensor(&st, "xz", None)?;
         if shape.len() != 3 || shape[2] != 2 || shape[0] != ids.len() || shape[1] == 0 {
             return Err(invalid(
@@ -227,6 +244,18 @@ mod tests {
         }
         TrainingCurves::from_features(&f, 3, steps, 3, vec!["a".into(), "b".into(), "c".into()])
             .unwrap()
+    }
+
+    #[test]
+    fn the_file_bytes_do_not_depend_on_hash_order() {
+        // Each HashMap gets its own random hash keys: a multi-key metadata map would come out
+        // in a different order in some of these.
+        let c = curves();
+        let first = c.to_bytes().unwrap();
+        for _ in 0..32 {
+            assert_eq!(c.to_bytes().unwrap(), first);
+        }
+        assert_eq!(TrainingCurves::from_bytes(&first).unwrap(), c);
     }
 
     #[test]
