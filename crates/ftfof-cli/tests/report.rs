@@ -27,7 +27,7 @@ fn ok(args: &[&str], cwd: &Path) -> String {
     out
 }
 
-const SECTIONS: [&str; 13] = [
+const SECTIONS: [&str; 15] = [
     "summary",
     "paths",
     "velocity",
@@ -38,6 +38,8 @@ const SECTIONS: [&str; 13] = [
     "rhs",
     "compare",
     "history",
+    "uncertainty",
+    "refine",
     "export",
     "config",
     "data",
@@ -127,8 +129,9 @@ fn report_of_a_real_run_folder() {
         );
     }
 
-    // The figures: paths + 2 velocity + 3 × (F_d, F_p) + 2 loss + star + scatter + 3 bars + 2 history.
-    assert_eq!(n_svg, 1 + 2 + 6 + 2 + 2 + 3 + 2, "figures");
+    // The figures: paths + 2 velocity + 3 × (F_d, F_p) + 2 loss + star + scatter + 3 bars + 2 history
+    // + the pick's F_d and F_p with their ensemble band.
+    assert_eq!(n_svg, 1 + 2 + 6 + 2 + 2 + 3 + 2 + 2, "figures");
     assert!(page.contains(">optimum's control points</text>"));
     for baseline in ["polynomial", "cycloid", "random-bezier"] {
         assert!(page.contains(&format!(">{baseline}</text>")), "{baseline}");

@@ -23,7 +23,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The sections of the page, in order: (HTML id, heading).
-pub const SECTIONS: [(&str, &str); 13] = [
+pub const SECTIONS: [(&str, &str); 15] = [
     ("summary", "Run summary"),
     ("paths", "Foot paths in the x–z plane"),
     ("velocity", "Velocity profiles"),
@@ -34,6 +34,8 @@ pub const SECTIONS: [(&str, &str); 13] = [
     ("rhs", "Redundancy hierarchical strategy"),
     ("compare", "Comparison with the baselines"),
     ("history", "Optimisation history"),
+    ("uncertainty", "Uncertainty at the pick"),
+    ("refine", "Closed-loop refinement"),
     ("export", "Controller export"),
     ("config", "Configuration"),
     ("data", "Raw data"),
@@ -404,6 +406,8 @@ pub fn build_report(run_dir: &Path) -> Result<String, ReportError> {
         rhs(&run),
         comparison(&run),
         history(&run),
+        uncertainty(&run),
+        refinement(&run),
         export(&run),
         config(&run),
         raw_data(&run),
@@ -1516,6 +1520,202 @@ fn history(run: &Run<'_>) -> String {
         "Counts in the population.",
     ));
     s.push_str("</div>\n");
+    s
+}
+
+fn uncertainty(run: &Run<'_>) -> String {
+    let mut s = para(
+        "How far to trust the pick (beyond the paper). With an ensemble of surrogates (`ftfof \
+         train --ensemble K`: member 0 the plain model, the others with other seeds on bootstrap \
+         resamples of the same training split), each objective is scored as mean + κ·spread over \
+         the members (sample standard deviation; κ from the profile's [uncertainty]); one model \
+         pair has no spread. The distance to data is the RMS distance, over the model grid, of \
+         the pick's foot path in the x–z plane to the nearest training trajectory.",
+    );
+    let u = match read_json(run.dir, "optimize/selected.uncertainty.json") {
+        Ok(v) => v,
+        Err(e) => return s + &na(&e),
+    };
+    let f = |v: &Value| {
+        v.as_f64()
+            .map(|x| fmt_sig(x, 4))
+            .unwrap_or_else(|| "—".into())
+    };
+    s.push_str(&para(&format!(
+        "{} ensemble member(s), κ = {}. Distance of the pick to the nearest training trajectory \
+         ({}): {} mm RMS; over the whole front: {} mm (min / median / max){}.",
+        u["members"].as_u64().unwrap_or(1),
+        f(&u["kappa"]),
+        esc(u["nearest_trial"].as_str().unwrap_or("—")),
+        u["data_distance_m"]
+            .as_f64()
+            .map(|d| fmt_sig(d * 1e3, 3))
+            .unwrap_or_else(|| "—".into()),
+        u["front_data_distance_m"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|v| v.as_f64().map(|d| fmt_sig(d * 1e3, 3)).unwrap_or_default())
+                    .collect::<Vec<_>>()
+                    .join(" / ")
+            })
+            .unwrap_or_else(|| "—".into()),
+        match u["max_data_distance_m"].as_f64() {
+            Some(m) => format!("; the optimiser was held within {} mm", fmt_sig(m * 1e3, 3)),
+            None => "; not constrained".into(),
+        }
+    )));
+    if let Some(objs) = u["objectives"].as_array() {
+        let rows: Vec<Vec<String>> = objs
+            .iter()
+            .map(|o| {
+                vec![
+                    esc(o["code"].as_str().unwrap_or("?")),
+                    f(&o["mean"]),
+                    f(&o["spread"]),
+                    f(&o["pessimistic"]),
+                ]
+            })
+            .collect();
+        s.push_str(&html_table(
+            &["objective", "mean", "spread", "mean + κ·spread"],
+            &rows,
+        ));
+    }
+    if let Ok((h, rows)) = read_csv(run.dir, "optimize/selected.forces.csv")
+        && let Some(t) = column(&h, &rows, "t_s")
+    {
+        s.push_str("<div class=\"figs\">\n");
+        for (key, name) in [("fd", "F_d"), ("fp", "F_p")] {
+            let (Some(m), Some(sd)) = (
+                column(&h, &rows, &format!("{key}_mean_n")),
+                column(&h, &rows, &format!("{key}_spread_n")),
+            ) else {
+                continue;
+            };
+            let line = |sign: f64| -> Vec<(f64, f64)> {
+                t.iter()
+                    .zip(m.iter().zip(&sd))
+                    .map(|(&t, (&m, &sd))| (t, m + sign * sd))
+                    .collect()
+            };
+            s.push_str(&chart_or_na(
+                line_chart(
+                    &Chart::new(
+                        &format!("{name} of the pick, ensemble mean ± spread"),
+                        Axis::new("t", "s"),
+                        Axis::new(name, "N"),
+                    )
+                    .size(580.0, 300.0)
+                    .series(Series::line("mean", line(0.0)).color("#1f77b4").width(1.8))
+                    .series(
+                        Series::line("mean + spread", line(1.0))
+                            .color("#d62728")
+                            .dashed(),
+                    )
+                    .series(
+                        Series::line("mean − spread", line(-1.0))
+                            .color("#2ca02c")
+                            .dashed(),
+                    ),
+                ),
+                "Predicted by the surrogates; with one model pair the band is empty.",
+            ));
+        }
+        s.push_str("</div>\n");
+    }
+    s
+}
+
+fn refinement(run: &Run<'_>) -> String {
+    let mut s = para(
+        "Closed-loop refinement (`ftfof refine`, beyond the paper): each round runs K diverse \
+         candidates of the current front (the RHS pick first) on the platform, retrains the \
+         surrogates on the grown data set (warm start), re-optimises from the front and measures \
+         the new pick and front on the platform. Round 0 is one-shot FTFOF. Every pick and front \
+         is measured with one platform seed, so rounds differ by the trajectory, not by the noise \
+         draw; hypervolumes use the one-shot front's normalisation (reference 1.1). The model \
+         error at the new points is that of the previous round's models, before they learn \
+         from them.",
+    );
+    let (h, rows) = match read_csv(run.dir, "refine/rounds.csv") {
+        Ok(v) => v,
+        Err(_) => {
+            return s + &na("no refinement in this run folder (run `ftfof refine --run DIR`)");
+        }
+    };
+    let cols = [
+        ("round", "round", 0),
+        ("training_trials", "training trials", 0),
+        ("candidates_detached", "new trials", 0),
+        (
+            "new_points_fd_peak_error_n",
+            "F_d peak error at new points (N)",
+            3,
+        ),
+        ("pick_max_detachment_force_n", "pick: max F_d (N)", 3),
+        (
+            "pick_max_detachment_jitter_mps2",
+            "pick: detachment jitter (m/s²)",
+            3,
+        ),
+        ("pick_max_body_jitter_mps2", "pick: max jitter (m/s²)", 3),
+        ("pick_fd_peak_error_n", "F_d peak error at the pick (N)", 3),
+        ("hv_surrogate", "HV (surrogate)", 4),
+        ("hv_platform", "HV (platform)", 4),
+    ];
+    let idx: Vec<Option<usize>> = cols
+        .iter()
+        .map(|(c, _, _)| h.iter().position(|x| x == c))
+        .collect();
+    let table: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            cols.iter()
+                .zip(&idx)
+                .map(|((_, _, sig), i)| {
+                    let cell = i.and_then(|i| r.get(i)).map(String::as_str).unwrap_or("");
+                    match cell.parse::<f64>() {
+                        Ok(v) if *sig > 0 => fmt_sig(v, *sig),
+                        _ if cell.is_empty() => "—".into(),
+                        _ => esc(cell),
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let header: Vec<&str> = cols.iter().map(|(_, label, _)| *label).collect();
+    s.push_str(&html_table(&header, &table));
+    if let Some(round) = column(&h, &rows, "round") {
+        let mut chart = Chart::new(
+            "The pick per round, measured on the platform",
+            Axis::new("round", "").integer(),
+            Axis::new("force", "N").including(0.0),
+        )
+        .size(580.0, 300.0);
+        for (c, name, color) in [
+            ("pick_max_detachment_force_n", "max F_d", "#1f77b4"),
+            (
+                "pick_fd_peak_error_n",
+                "F_d peak error of the models",
+                "#d62728",
+            ),
+        ] {
+            if let Some(v) = column(&h, &rows, c) {
+                let pts: Vec<(f64, f64)> = round
+                    .iter()
+                    .copied()
+                    .zip(v)
+                    .filter(|p| p.1.is_finite())
+                    .collect();
+                chart = chart.series(Series::line(name, pts).color(color).mark(Mark::LinePoints));
+            }
+        }
+        s.push_str(&chart_or_na(
+            line_chart(&chart),
+            "Round 0 is one-shot FTFOF.",
+        ));
+    }
     s
 }
 
