@@ -118,6 +118,10 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ModelError + '_ {
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, `fsync`, rename.
+///
+/// The temporary file is `.NAME.tmp-PID`, the name every atomic writer of the toolkit uses: a
+/// process killed between create and rename (SIGKILL, power cut) leaves it behind, and the run
+/// manifest recognises it by that name as debris rather than as an output of the stage.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
     let dir = match path.parent() {
@@ -128,7 +132,7 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
         crate::error::invalid("path", format!("{} has no file name", path.display()))
     })?;
     let tmp = dir.join(format!(
-        ".{}.tmp{}",
+        ".{}.tmp-{}",
         name.to_string_lossy(),
         std::process::id()
     ));
