@@ -291,6 +291,42 @@ impl Gru {
         }
     }
 
+    /// Writes the weights transposed for [`rows_gemm`]: `whh_t` `[H, 3H]` and `wih_t` `[in, 3H]`
+    /// (row `k` holds input `k`'s weight into every gate unit). Once per forward call: the
+    /// steps then read them in place.
+    fn pack_weights(&self, whh_t: &mut Vec<f32>, wih_t: &mut Vec<f32>) {
+        let (i, h) = (self.input_size, self.hidden_size);
+        let g = 3 * h;
+        for (dst, src, k) in [(whh_t, &self.w_hh, h), (wih_t, &self.w_ih, i)] {
+            dst.resize(k * g, 0.0);
+            for (unit, row) in src.chunks_exact(k).enumerate() {
+                for (kk, &v) in row.iter().enumerate() {
+                    dst[kk * g + unit] = v;
+                }
+            }
+        }
+    }
+
+    /// `gh ← h·W_hhᵀ` ([B, H] × [H, 3H]) for one step.
+    fn hidden_projection(&self, batch: usize, hs: &[f32], whh_t: &[f32], gh: &mut [f32]) {
+        let (h, g) = (self.hidden_size, 3 * self.hidden_size);
+        if !rows_gemm(batch, h, g, hs, h, whh_t, Init::Zero, gh, g) {
+            sgemm(
+                batch,
+                h,
+                g,
+                1.0,
+                hs,
+                (h, 1),
+                &self.w_hh,
+                (1, h),
+                0.0,
+                gh,
+                (g, 1),
+            );
+        }
+    }
+
     /// Fills `gi` ([B, 3H]) with the input projection of time step `t` plus the folded biases:
     /// one `[B, in] × [in, 3H]` GEMM reading `x` with row stride `T·in`.
     ///
@@ -299,6 +335,7 @@ impl Gru {
     /// step from memory made the forward pass about 2× slower than keeping one step's projection
     /// in L2 (measured 30 ms against 18 ms, and 9 ms after vectorising the gates). Fusing the
     /// projection into the gate loop instead was measured slower again (13 ms against 9 ms).
+    #[allow(clippy::too_many_arguments)]
     fn step_projection(
         &self,
         x: &[f32],
@@ -306,9 +343,14 @@ impl Gru {
         t: usize,
         batch: usize,
         bias: &[f32],
+        wih_t: &[f32],
         gi: &mut [f32],
     ) {
         let (i, g) = (self.input_size, 3 * self.hidden_size);
+        let xt = &x[t * i..];
+        if rows_gemm(batch, i, g, xt, steps * i, wih_t, Init::Row(bias), gi, g) {
+            return;
+        }
         for row in gi[..batch * g].chunks_exact_mut(g) {
             row.copy_from_slice(bias);
         }
@@ -317,7 +359,7 @@ impl Gru {
             i,
             g,
             1.0,
-            &x[t * i..],
+            xt,
             (steps * i, 1),
             &self.w_ih,
             (1, i),
@@ -419,40 +461,37 @@ impl Gru {
             gh,
             h: hs,
             bias,
+            whh_t,
+            wih_t,
         } = ws;
         self.folded_bias(bias);
+        self.pack_weights(whh_t, wih_t);
         let hs = &mut hs[..batch * h];
         hs.fill(0.0);
         let gh = &mut gh[..batch * g];
         let b_hn = &self.b_hh[2 * h..];
         let hb = self.head_b[0];
         let gate = gate_fn();
+        let (i, block) = (self.input_size, step_block(batch));
         for t in 0..steps {
-            if t == 0 {
-                gh.fill(0.0);
-            } else {
-                sgemm(
-                    batch,
-                    h,
-                    g,
-                    1.0,
-                    hs,
-                    (h, 1),
-                    &self.w_hh,
-                    (1, h),
-                    0.0,
-                    gh,
-                    (g, 1),
-                );
-            }
-            self.step_projection(x, steps, t, batch, bias, gi);
-            for b in 0..batch {
-                let ghr = &gh[b * g..][..g];
-                let hrow = &mut hs[b * h..][..h];
-                gate(&gi[b * g..][..g], ghr, b_hn, hrow);
-                out[b * steps + t] = dot(hrow, &self.head_w) + hb;
-                if let Some(hid) = hidden.as_deref_mut() {
-                    hid[(b * steps + t) * h..][..h].copy_from_slice(hrow);
+            for b0 in (0..batch).step_by(block) {
+                let nb = block.min(batch - b0);
+                let hblk = &mut hs[b0 * h..][..nb * h];
+                let (ghb, gib) = (&mut gh[..nb * g], &mut gi[..nb * g]);
+                if t == 0 {
+                    ghb.fill(0.0);
+                } else {
+                    self.hidden_projection(nb, hblk, whh_t, ghb);
+                }
+                self.step_projection(&x[b0 * steps * i..], steps, t, nb, bias, wih_t, gib);
+                for r in 0..nb {
+                    let b = b0 + r;
+                    let hrow = &mut hblk[r * h..][..h];
+                    gate(&gib[r * g..][..g], &ghb[r * g..][..g], b_hn, hrow);
+                    out[b * steps + t] = dot(hrow, &self.head_w) + hb;
+                    if let Some(hid) = hidden.as_deref_mut() {
+                        hid[(b * steps + t) * h..][..h].copy_from_slice(hrow);
+                    }
                 }
             }
         }
@@ -477,49 +516,46 @@ impl Gru {
         tape.steps = steps;
         tape.hidden = h;
         self.folded_bias(&mut tape.bias);
+        self.pack_weights(&mut tape.whh_t, &mut tape.wih_t);
         let kernel = train_fn();
         let bh = batch * h;
         tape.hs[..bh].fill(0.0);
         let b_hn = &self.b_hh[2 * h..];
         let hb = self.head_b[0];
+        let (i, block) = (self.input_size, step_block(batch));
         for t in 0..steps {
             let (prev, next) = tape.hs.split_at_mut((t + 1) * bh);
             let hprev = &prev[t * bh..];
             let hnext = &mut next[..bh];
-            let gh = &mut tape.gh[..batch * g];
-            if t == 0 {
-                gh.fill(0.0);
-            } else {
-                sgemm(
-                    batch,
-                    h,
-                    g,
-                    1.0,
-                    hprev,
-                    (h, 1),
-                    &self.w_hh,
-                    (1, h),
-                    0.0,
-                    gh,
-                    (g, 1),
-                );
-            }
             let off = t * bh;
-            self.step_projection(x, steps, t, batch, &tape.bias, &mut tape.gi);
-            for b in 0..batch {
-                let hn = &mut hnext[b * h..][..h];
-                kernel(&mut TrainRow {
-                    gi: &tape.gi[b * g..][..g],
-                    gh: &gh[b * g..][..g],
-                    b_hn,
-                    hp: &hprev[b * h..][..h],
-                    hn: &mut *hn,
-                    r: &mut tape.r[off + b * h..][..h],
-                    z: &mut tape.z[off + b * h..][..h],
-                    n: &mut tape.n[off + b * h..][..h],
-                    ghn: &mut tape.ghn[off + b * h..][..h],
-                });
-                out[b * steps + t] = dot(hn, &self.head_w) + hb;
+            for b0 in (0..batch).step_by(block) {
+                let nb = block.min(batch - b0);
+                let hp = &hprev[b0 * h..][..nb * h];
+                let ghb = &mut tape.gh[..nb * g];
+                if t == 0 {
+                    ghb.fill(0.0);
+                } else {
+                    self.hidden_projection(nb, hp, &tape.whh_t, ghb);
+                }
+                let gib = &mut tape.gi[..nb * g];
+                let xb = &x[b0 * steps * i..];
+                self.step_projection(xb, steps, t, nb, &tape.bias, &tape.wih_t, gib);
+                for r in 0..nb {
+                    let b = b0 + r;
+                    let hn = &mut hnext[b * h..][..h];
+                    kernel(&mut TrainRow {
+                        gi: &gib[r * g..][..g],
+                        gh: &ghb[r * g..][..g],
+                        b_hn,
+                        hp: &hp[r * h..][..h],
+                        hn: &mut *hn,
+                        r: &mut tape.r[off + b * h..][..h],
+                        z: &mut tape.z[off + b * h..][..h],
+                        n: &mut tape.n[off + b * h..][..h],
+                        ghn: &mut tape.ghn[off + b * h..][..h],
+                    });
+                    out[b * steps + t] = dot(hn, &self.head_w) + hb;
+                }
             }
         }
         Ok(())
@@ -605,19 +641,34 @@ impl Gru {
             }
             if t > 0 {
                 let dgh_t = &dgh[t * batch * g..][..batch * g];
-                sgemm(
+                // dh_{t−1} += dGh_t · W_hh: W_hh [3H, H] is already laid out as the k × cols
+                // operand, so the fast path needs no packing at all.
+                let fast = rows_gemm(
                     batch,
                     g,
                     h,
-                    1.0,
                     dgh_t,
-                    (g, 1),
+                    g,
                     &self.w_hh,
-                    (h, 1),
-                    1.0,
+                    Init::Accumulate,
                     &mut *dh2,
-                    (h, 1),
+                    h,
                 );
+                if !fast {
+                    sgemm(
+                        batch,
+                        g,
+                        h,
+                        1.0,
+                        dgh_t,
+                        (g, 1),
+                        &self.w_hh,
+                        (h, 1),
+                        1.0,
+                        &mut *dh2,
+                        (h, 1),
+                    );
+                }
             }
             std::mem::swap(&mut dh, &mut dh2);
         }
@@ -826,6 +877,233 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
     s
 }
 
+/// Batch rows per block of one time step: with the fast GEMM ([`rows_gemm`]), each block's two
+/// projections and its gates run back to back, so the block's `gh` and `gi` rows (2 × 12 × 3H
+/// floats, 18 KB at H = 64) are still in L1 when the gates read them, instead of a [B, 3H] pair
+/// (300 KB at B = 200) written to L2 by one GEMM over the whole batch and read back by the gates.
+/// Without it (`sgemm` packs on every call, so small calls cost more) the whole batch is one block.
+fn step_block(batch: usize) -> usize {
+    const FUSED_ROWS: usize = 12;
+    if fast_gemm_available() {
+        FUSED_ROWS.min(batch)
+    } else {
+        batch
+    }
+}
+
+/// True if [`rows_gemm`] runs on this CPU (AVX-512F).
+fn fast_gemm_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// How [`rows_gemm`] starts each output element before adding the products.
+#[derive(Clone, Copy)]
+enum Init<'a> {
+    /// From 0 (`C = A·B`).
+    Zero,
+    /// From a row vector added to every row (`C = 1·bᵀ + A·B`; the folded biases).
+    Row(&'a [f32]),
+    /// From the current contents (`C += A·B`).
+    Accumulate,
+}
+
+/// `C[r, :] ← init + Σ_k A[r, k]·B[k, :]` for `rows` rows, where `B` is `k × cols` row-major and
+/// contiguous (a weight packed once per call), `A` rows start `lda` apart and `C` rows `ldc`.
+///
+/// This replaces `matrixmultiply::sgemm` for the per-step GEMMs on CPUs with AVX-512F:
+/// `sgemm` packs both operands on every call, so the constant weight was repacked at each of
+/// the T steps, and the packing was ≈ 28 % of the GEMM time in the profile of a full run. Here
+/// the weight is read in place and `A` straight from its rows. Every element is one fused
+/// multiply-add chain over `k` in increasing order, started from `init`, so the result does not
+/// depend on the register tiling or on how the rows are split over threads.
+///
+/// Returns `false` (doing nothing) if the CPU lacks AVX-512F; the caller then uses `sgemm`.
+#[allow(clippy::too_many_arguments)]
+fn rows_gemm(
+    rows: usize,
+    k: usize,
+    cols: usize,
+    a: &[f32],
+    lda: usize,
+    b: &[f32],
+    init: Init<'_>,
+    c: &mut [f32],
+    ldc: usize,
+) -> bool {
+    if rows == 0 || cols == 0 {
+        return true;
+    }
+    assert!(
+        k == 0 || (rows - 1) * lda + k <= a.len(),
+        "rows_gemm A out of range"
+    );
+    assert!(k * cols <= b.len(), "rows_gemm B out of range");
+    assert!(
+        (rows - 1) * ldc + cols <= c.len(),
+        "rows_gemm C out of range"
+    );
+    if let Init::Row(v) = init {
+        assert!(v.len() >= cols, "rows_gemm init row too short");
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if fast_gemm_available() {
+            // SAFETY: AVX-512F was detected; every address the kernel touches is inside the
+            // slices (checked above: rows of A up to `k`, B `k × cols`, rows of C up to `cols`),
+            // and `c` is uniquely borrowed, so it does not alias `a`, `b` or the init row.
+            unsafe { avx512::rows_gemm(rows, k, cols, a, lda, b, init, c, ldc) };
+            return true;
+        }
+    }
+    false
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::Init;
+    use std::arch::x86_64::*;
+
+    /// Output rows per register tile.
+    const MR: usize = 6;
+    /// 16-lane vectors per register tile (64 columns): 6 × 4 accumulators + 4 weight vectors
+    /// fit the 32 zmm registers.
+    const NV: usize = 4;
+
+    /// See [`super::rows_gemm`]; bounds are the caller's.
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn rows_gemm(
+        rows: usize,
+        k: usize,
+        cols: usize,
+        a: &[f32],
+        lda: usize,
+        b: &[f32],
+        init: Init<'_>,
+        c: &mut [f32],
+        ldc: usize,
+    ) {
+        let (a, b, c) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+        // Column tiles outermost: a 64-column slice of B (16 KB at k = 64) stays in L1 while
+        // all row blocks stream past it.
+        let mut c0 = 0;
+        while c0 < cols {
+            let w = (cols - c0).min(16 * NV);
+            let nv = w.div_ceil(16);
+            let tail = w - 16 * (nv - 1);
+            let mask: __mmask16 = if tail == 16 {
+                0xFFFF
+            } else {
+                (1u16 << tail) - 1
+            };
+            let mut r0 = 0;
+            // SAFETY (all calls below): the tiles stay inside rows × cols (c0 + w ≤ cols,
+            // r0 + MR ≤ rows or a single remaining row), as the caller checked for the slices.
+            unsafe {
+                while r0 + MR <= rows {
+                    match nv {
+                        4 => tile::<MR, 4>(k, a, lda, b, cols, init, c, ldc, r0, c0, mask),
+                        3 => tile::<MR, 3>(k, a, lda, b, cols, init, c, ldc, r0, c0, mask),
+                        2 => tile::<MR, 2>(k, a, lda, b, cols, init, c, ldc, r0, c0, mask),
+                        _ => tile::<MR, 1>(k, a, lda, b, cols, init, c, ldc, r0, c0, mask),
+                    }
+                    r0 += MR;
+                }
+                while r0 < rows {
+                    match nv {
+                        4 => tile::<1, 4>(k, a, lda, b, cols, init, c, ldc, r0, c0, mask),
+                        3 => tile::<1, 3>(k, a, lda, b, cols, init, c, ldc, r0, c0, mask),
+                        2 => tile::<1, 2>(k, a, lda, b, cols, init, c, ldc, r0, c0, mask),
+                        _ => tile::<1, 1>(k, a, lda, b, cols, init, c, ldc, r0, c0, mask),
+                    }
+                    r0 += 1;
+                }
+            }
+            c0 += w;
+        }
+    }
+
+    /// One `R × 16V` tile at (r0, c0); the last vector of each row uses `mask`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn tile<const R: usize, const V: usize>(
+        k: usize,
+        a: *const f32,
+        lda: usize,
+        b: *const f32,
+        ldb: usize,
+        init: Init<'_>,
+        c: *mut f32,
+        ldc: usize,
+        r0: usize,
+        c0: usize,
+        mask: __mmask16,
+    ) {
+        // SAFETY: addresses inside the tile, see `rows_gemm`.
+        unsafe {
+            let load = |p: *const f32, v: usize| {
+                if v + 1 == V {
+                    _mm512_maskz_loadu_ps(mask, p.add(16 * v))
+                } else {
+                    _mm512_loadu_ps(p.add(16 * v))
+                }
+            };
+            let mut acc = [[_mm512_setzero_ps(); V]; R];
+            match init {
+                Init::Zero => {}
+                Init::Row(row) => {
+                    let p = row.as_ptr().add(c0);
+                    for v in 0..V {
+                        let x = load(p, v);
+                        for ar in acc.iter_mut() {
+                            ar[v] = x;
+                        }
+                    }
+                }
+                Init::Accumulate => {
+                    for (r, ar) in acc.iter_mut().enumerate() {
+                        let p = c.add((r0 + r) * ldc + c0);
+                        for (v, x) in ar.iter_mut().enumerate() {
+                            *x = load(p, v);
+                        }
+                    }
+                }
+            }
+            let arow = a.add(r0 * lda);
+            for kk in 0..k {
+                let bp = b.add(kk * ldb + c0);
+                let mut bv = [_mm512_setzero_ps(); V];
+                for (v, x) in bv.iter_mut().enumerate() {
+                    *x = load(bp, v);
+                }
+                for (r, ar) in acc.iter_mut().enumerate() {
+                    let av = _mm512_set1_ps(*arow.add(r * lda + kk));
+                    for v in 0..V {
+                        ar[v] = _mm512_fmadd_ps(av, bv[v], ar[v]);
+                    }
+                }
+            }
+            for (r, ar) in acc.iter().enumerate() {
+                let p = c.add((r0 + r) * ldc + c0);
+                for (v, x) in ar.iter().enumerate() {
+                    if v + 1 == V {
+                        _mm512_mask_storeu_ps(p.add(16 * v), mask, *x);
+                    } else {
+                        _mm512_storeu_ps(p.add(16 * v), *x);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Reusable buffers of the inference forward pass (one per thread).
 #[derive(Debug, Clone, Default)]
 pub struct GruWorkspace {
@@ -833,6 +1111,10 @@ pub struct GruWorkspace {
     gh: Vec<f32>,
     h: Vec<f32>,
     bias: Vec<f32>,
+    /// `W_hh` transposed, `[H, 3H]` (see [`Gru::pack_weights`]).
+    whh_t: Vec<f32>,
+    /// `W_ih` transposed, `[in, 3H]`.
+    wih_t: Vec<f32>,
 }
 
 impl GruWorkspace {
@@ -849,11 +1131,13 @@ impl GruWorkspace {
     }
 
     fn ensure(&mut self, batch: usize, steps: usize, hidden: usize, input: usize) {
-        let _ = (steps, input);
+        let _ = steps;
         grow(&mut self.gi, batch * 3 * hidden);
         grow(&mut self.gh, batch * 3 * hidden);
         grow(&mut self.h, batch * hidden);
         self.bias.resize(3 * hidden, 0.0);
+        self.whh_t.resize(3 * hidden * hidden, 0.0);
+        self.wih_t.resize(3 * hidden * input, 0.0);
     }
 }
 
@@ -872,6 +1156,9 @@ pub struct GruTape {
     gi: Vec<f32>,
     gh: Vec<f32>,
     bias: Vec<f32>,
+    /// `W_hh` and `W_ih` transposed (see [`Gru::pack_weights`]).
+    whh_t: Vec<f32>,
+    wih_t: Vec<f32>,
     /// Hidden states `[T+1, B, H]`, slot 0 the zero initial state.
     hs: Vec<f32>,
     r: Vec<f32>,
@@ -892,8 +1179,9 @@ impl GruTape {
 
     fn ensure(&mut self, batch: usize, steps: usize, hidden: usize, input: usize) {
         let bth = batch * steps * hidden;
-        let _ = input;
         grow(&mut self.gi, 3 * batch * hidden);
+        self.whh_t.resize(3 * hidden * hidden, 0.0);
+        self.wih_t.resize(3 * hidden * input, 0.0);
         grow(&mut self.gh, 3 * batch * hidden);
         self.bias.resize(3 * hidden, 0.0);
         grow(&mut self.hs, bth + batch * hidden);
