@@ -109,6 +109,32 @@ fn check_series(what: &'static str, s: &[f64], min_len: usize) -> Result<(), Cor
     Ok(())
 }
 
+/// Checks a computed objective: finite inputs can still overflow (a sum of values near
+/// `f64::MAX`, their square in a variance), and an infinite or NaN objective must not reach a
+/// Pareto front. `what` names the objective.
+fn finite_result(what: &'static str, v: f64) -> Result<f64, CoreError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(CoreError::BadSeries {
+            what,
+            why: format!("the result is {v} (the inputs are finite but too large)"),
+        })
+    }
+}
+
+/// Checks a scalar parameter of an objective.
+fn finite_parameter(what: &'static str, v: f64) -> Result<(), CoreError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(CoreError::BadSeries {
+            what,
+            why: format!("must be finite, got {v}"),
+        })
+    }
+}
+
 /// f_s1 = max F_d.
 pub fn max_detachment_force(fd: &[f64]) -> Result<f64, CoreError> {
     check_series("detachment force F_d", fd, 1)?;
@@ -127,14 +153,21 @@ pub fn mean_detachment_force(fd: &[f64], window: Option<Range<usize>>) -> Result
         });
     }
     let s = &fd[w];
-    Ok(s.iter().sum::<f64>() / s.len() as f64)
+    finite_result(
+        "f_s2 (mean detachment force)",
+        s.iter().sum::<f64>() / s.len() as f64,
+    )
 }
 
 /// f_s3 = |max F_p − a|, with `a` the optimal pre-pressure in N.
 pub fn prepressure_error(fp: &[f64], optimal_prepressure_n: f64) -> Result<f64, CoreError> {
     check_series("pre-pressure F_p", fp, 1)?;
+    finite_parameter("optimal pre-pressure a", optimal_prepressure_n)?;
     let m = fp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    Ok((m - optimal_prepressure_n).abs())
+    finite_result(
+        "f_s3 (pre-pressure error)",
+        (m - optimal_prepressure_n).abs(),
+    )
 }
 
 /// f_s4 = mean z of the sampled curve, m.
@@ -145,7 +178,16 @@ pub fn mean_lift_height(samples: &Samples) -> Result<f64, CoreError> {
             why: "empty".into(),
         });
     }
-    Ok(samples.position.iter().map(|p| p.z).sum::<f64>() / samples.len() as f64)
+    if let Some(i) = samples.position.iter().position(|p| !p.z.is_finite()) {
+        return Err(CoreError::BadSeries {
+            what: "trajectory samples",
+            why: format!("z of sample {i} is {}", samples.position[i].z),
+        });
+    }
+    finite_result(
+        "f_s4 (mean lift height)",
+        samples.position.iter().map(|p| p.z).sum::<f64>() / samples.len() as f64,
+    )
 }
 
 // 8-point Gauss–Legendre nodes and weights on [-1, 1].
@@ -176,6 +218,12 @@ pub fn path_length<C: FootCurve + ?Sized>(curve: &C, t0: f64, t1: f64, panels: u
         total += 0.5 * h * s;
     }
     total
+}
+
+/// [`adhesion_path_length`], refusing a non-finite result (a curve whose velocity is not
+/// finite somewhere on the adhesion segment) instead of returning it.
+pub fn adhesion_path_length_checked<C: FootCurve + ?Sized>(curve: &C) -> Result<f64, CoreError> {
+    finite_result("f_s5 (adhesion path length)", adhesion_path_length(curve))
 }
 
 /// f_s5 = ∫_{T2}^{T3} |v| dt, the path length of the adhesion segment, m.
@@ -250,20 +298,39 @@ pub fn second_difference(series: &[f64]) -> Vec<f64> {
 /// deviations (the paper's 3). A series with constant F_d'' (σ = 0) has no outliers: 0.
 pub fn jitter(fd: &[f64], m: f64) -> Result<f64, CoreError> {
     check_series("detachment force F_d", fd, 3)?;
+    // A NaN threshold would make every ReLU term 0 (f64::max ignores NaN): a silent "no jitter".
+    if !(m.is_finite() && m >= 0.0) {
+        return Err(CoreError::BadSeries {
+            what: "jitter threshold m",
+            why: format!("must be finite and ≥ 0, got {m}"),
+        });
+    }
     let d2 = second_difference(fd);
     let n = d2.len() as f64;
     let mu = d2.iter().sum::<f64>() / n;
     let var = d2.iter().map(|v| (v - mu) * (v - mu)).sum::<f64>() / n;
     let sigma = var.sqrt();
+    // Finite but huge forces can overflow F_d'' or its variance; a NaN z-score would then vanish
+    // in the ReLU below (f64::max ignores NaN) and report a smooth series.
+    if !(mu.is_finite() && sigma.is_finite()) {
+        return Err(CoreError::BadSeries {
+            what: "f_s7 (jitter)",
+            why: format!(
+                "the second difference of F_d overflows (mean {mu}, standard deviation {sigma}): the forces are too large"
+            ),
+        });
+    }
     // Relative guard: a σ at rounding level means F_d'' is constant.
     let scale = d2.iter().map(|v| v.abs()).fold(0.0, f64::max);
     if sigma <= 1e-12 * scale.max(f64::MIN_POSITIVE) || sigma == 0.0 {
         return Ok(0.0);
     }
-    Ok(d2
-        .iter()
-        .map(|v| (((v - mu) / sigma).abs() - m).max(0.0))
-        .sum())
+    finite_result(
+        "f_s7 (jitter)",
+        d2.iter()
+            .map(|v| (((v - mu) / sigma).abs() - m).max(0.0))
+            .sum(),
+    )
 }
 
 #[cfg(test)]
@@ -321,6 +388,40 @@ mod tests {
         let expect = (2.0 / sigma - 1.0) + 2.0 * (1.0 / sigma - 1.0).max(0.0);
         assert!((jitter(&unit, 1.0).unwrap() - expect).abs() < 1e-12);
         assert!(jitter(&[1.0, f64::NAN, 2.0], 3.0).is_err());
+    }
+
+    #[test]
+    fn non_finite_results_and_parameters_are_refused_with_the_quantity() {
+        // Finite inputs whose sum or variance overflows.
+        let huge = [f64::MAX, f64::MAX, -f64::MAX, f64::MAX];
+        let e = mean_detachment_force(&huge, None).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("f_s2 (mean detachment force): the result is inf"),
+            "{e}"
+        );
+        let e = jitter(&huge, 3.0).unwrap_err();
+        assert!(e.to_string().starts_with("f_s7 (jitter)"), "{e}");
+        let e = prepressure_error(&[-f64::MAX], f64::MAX).unwrap_err();
+        assert!(e.to_string().contains("the result is inf"), "{e}");
+        // A NaN threshold used to give 0 (no jitter) for any series.
+        let mut spiky = vec![0.0; 11];
+        spiky[5] = 1.0;
+        let e = jitter(&spiky, f64::NAN).unwrap_err();
+        assert!(
+            e.to_string().contains("jitter threshold m: must be finite"),
+            "{e}"
+        );
+        let e = prepressure_error(&[1.0], f64::NAN).unwrap_err();
+        assert!(e.to_string().contains("optimal pre-pressure a"), "{e}");
+        // A sample whose height is not finite is named.
+        let s = Samples {
+            t: vec![0.0, 1.0],
+            position: vec![Point3::xz(0.0, 0.0), Point3::xz(0.0, f64::INFINITY)],
+            ..Samples::default()
+        };
+        let e = mean_lift_height(&s).unwrap_err();
+        assert!(e.to_string().contains("z of sample 1 is inf"), "{e}");
     }
 
     #[test]

@@ -117,8 +117,15 @@ pub fn record_trial(
     robot: &RobotInfo,
     seed: u64,
 ) -> Result<Recording, PlatformError> {
-    let sim = simulate(spec.curve.as_ref(), params, seed)?;
+    // The trial's id goes into the error: build_dataset runs many trials on worker threads
+    // and reports the first failure.
+    let in_trial = |e: PlatformError| PlatformError::InTrial {
+        id: spec.id.clone(),
+        source: Box::new(e),
+    };
+    let sim = simulate(spec.curve.as_ref(), params, seed).map_err(in_trial)?;
     Recording::from_simulation(&sim, params, robot, spec.trajectory.clone(), &spec.id)
+        .map_err(in_trial)
 }
 
 /// Options of [`build_dataset`].

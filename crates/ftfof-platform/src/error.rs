@@ -45,6 +45,29 @@ pub enum PlatformError {
     /// The trajectory cannot be used (too short, non-finite state).
     #[error("trajectory: {0}")]
     Trajectory(String),
+    /// The simulation produced a NaN or infinite value (parameters at the edge of their range,
+    /// a trajectory the model cannot follow): caught where it arises, never written.
+    #[error(
+        "virtual platform: {quantity} is {value} {at} of the trial with seed {seed}; the parameters or the trajectory drive the model outside its numerical range"
+    )]
+    NonFinite {
+        /// The simulated quantity, e.g. "true normal force fz_true_n".
+        quantity: &'static str,
+        /// The offending value.
+        value: f64,
+        /// Where: "at sample 12 (t = 0.012 s)", or "in the trial's summary".
+        at: String,
+        /// The trial's seed.
+        seed: u64,
+    },
+    /// An error of one trial, with the trial's id.
+    #[error("trial `{id}`: {source}")]
+    InTrial {
+        /// The trial id.
+        id: String,
+        /// What went wrong.
+        source: Box<PlatformError>,
+    },
     /// A trajectory-core error.
     #[error(transparent)]
     Core(#[from] ftfof_core::CoreError),

@@ -971,6 +971,72 @@ pub fn simulate(
     let ay = imu(&zeros);
     let az = imu(&accel_true);
 
+    // The NaN/Inf guard: every series and diagnostic the recording is built from, checked here
+    // where it arises (a non-finite value would otherwise be written into force.csv and only
+    // surface, without its cause, in training or a report). The peel angle is NaN by design
+    // while no peel is under way, so it is checked for infinities only.
+    let series: [(&'static str, &[f64]); 11] = [
+        ("true normal force fz_true_n", &fz),
+        ("true tangential force fx_true_n", &fx),
+        ("body acceleration accel_true_mps2", &accel_true),
+        ("measured force fx_n", &fx_n),
+        ("measured force fy_n", &fy_n),
+        ("measured force fz_n", &fz_n),
+        ("IMU acceleration ax", &ax),
+        ("IMU acceleration ay", &ay),
+        ("IMU acceleration az", &az),
+        ("module position module_pos_m", &module),
+        ("peel front peel_front_m", &front),
+    ];
+    for (quantity, values) in series {
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(PlatformError::NonFinite {
+                quantity,
+                value: values[i],
+                at: format!("at sample {i} (t = {} s)", t_s[i]),
+                seed,
+            });
+        }
+    }
+    if let Some(i) = angle.iter().position(|v| v.is_infinite()) {
+        return Err(PlatformError::NonFinite {
+            quantity: "peel angle peel_angle_rad",
+            value: angle[i],
+            at: format!("at sample {i} (t = {} s)", t_s[i]),
+            seed,
+        });
+    }
+    let scalars = [
+        ("diagnostic max_fd_true_n", Some(diag.max_fd_true_n)),
+        ("diagnostic max_fp_true_n", Some(diag.max_fp_true_n)),
+        (
+            "diagnostic max_body_accel_mps2",
+            Some(diag.max_body_accel_mps2),
+        ),
+        ("diagnostic slide_distance_m", Some(diag.slide_distance_m)),
+        ("diagnostic release_tension_n", diag.release_tension_n),
+        ("diagnostic adhesion_quality", diag.adhesion_quality),
+        ("diagnostic min_tip_radius_m", diag.min_tip_radius_m),
+        (
+            "diagnostic min_fold_back_radius_m",
+            diag.min_fold_back_radius_m,
+        ),
+        (
+            "diagnostic final_peel_front_m",
+            Some(diag.final_peel_front_m),
+        ),
+    ];
+    for (quantity, v) in scalars {
+        if let Some(v) = v.filter(|v| !v.is_finite()) {
+            return Err(PlatformError::NonFinite {
+                quantity,
+                value: v,
+                at: "in the trial's summary".into(),
+                seed,
+            });
+        }
+    }
+
     let x_cmd_m = kin.iter().map(|s| s.position.x).collect();
     Ok(Simulation {
         seed,
@@ -1010,6 +1076,45 @@ pub fn simulate(
 mod tests {
     use super::*;
     use crate::params::{FootParams, SurfaceParams};
+
+    /// A foot pressed 1e308 m into the plate: every commanded state is finite, but the series
+    /// stiffness turns the penetration into an infinite force.
+    struct ThroughThePlate;
+
+    impl FootCurve for ThroughThePlate {
+        fn duration(&self) -> f64 {
+            0.3
+        }
+
+        fn state(&self, _t: f64) -> KinematicState {
+            KinematicState {
+                position: Point3::xz(0.0, -1e308),
+                velocity: Point3::ZERO,
+                acceleration: Point3::ZERO,
+            }
+        }
+    }
+
+    #[test]
+    fn a_non_finite_simulated_value_is_refused_where_it_arises_with_its_context() {
+        let p = PlatformParams::new(FootParams::mst_m3f(), SurfaceParams::painted());
+        // Not unwrap_err: a Simulation's Debug output is megabytes.
+        let Err(e) = simulate(&ThroughThePlate, &p, 7) else {
+            panic!("an infinite force was simulated without an error");
+        };
+        let msg = e.to_string();
+        match &e {
+            PlatformError::NonFinite {
+                quantity, value, ..
+            } => {
+                assert_eq!(*quantity, "true normal force fz_true_n", "{msg}");
+                assert!(value.is_infinite(), "{msg}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(msg.contains("at sample 0 (t = 0 s)"), "{msg}");
+        assert!(msg.contains("seed 7"), "{msg}");
+    }
 
     #[test]
     fn quantised_values_round_trip_through_their_shortest_decimal() {
