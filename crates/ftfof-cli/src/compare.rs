@@ -247,11 +247,17 @@ pub fn run_compare(
         jitter_sigma: p.jitter_threshold_sigma,
         flag_policy: FlagPolicy::KeepAll,
     };
-    let report = import_dataset(&rec_dir, &opts).map_err(|e| miette!("{e}"))?;
+    // Every run failing to detach (MST-Q's placeholder foot on a short lift) is a table of
+    // non-detached rows, not an error.
+    let (trials, skipped) = match import_dataset(&rec_dir, &opts) {
+        Ok(r) => (r.dataset.trials, r.skipped),
+        Err(ftfof_platform::ImportError::Empty { skipped, .. }) => (Vec::new(), skipped),
+        Err(e) => return Err(miette!("{e}")),
+    };
 
     let mut rows = Vec::new();
     for (name, (ok, violated), lift) in checks {
-        let row = match report.dataset.trials.iter().find(|t| t.id == name) {
+        let row = match trials.iter().find(|t| t.id == name) {
             Some(t) => CompareRow {
                 trajectory: name,
                 detached: true,
@@ -268,8 +274,7 @@ pub fn run_compare(
                 lift_height_m: lift,
             },
             None => {
-                let skipped = report
-                    .skipped
+                let skipped = skipped
                     .iter()
                     .find(|s| s.dir.file_name().is_some_and(|n| n == name.as_str()));
                 let Some(skipped) = skipped else {

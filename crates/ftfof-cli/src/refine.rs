@@ -150,6 +150,8 @@ struct RefineSummary {
     /// Normalisation of the hypervolumes: (lower, range) per objective.
     surrogate_bounds: (Vec<f64>, Vec<f64>),
     platform_bounds: (Vec<f64>, Vec<f64>),
+    /// Why the refinement stopped before `--rounds`, if it did.
+    stopped_early: Option<String>,
     rounds: Vec<RoundRecord>,
 }
 
@@ -281,7 +283,6 @@ pub(crate) fn diverse_candidates(f: &Matrix, pick: usize, k: usize) -> Vec<usize
 
 /// Everything a round needs that does not change between rounds.
 struct Context {
-    run: PathBuf,
     profile: Profile,
     profile_arg: String,
     manifest: RunManifest,
@@ -448,7 +449,6 @@ pub fn refine(a: RefineArgs) -> Result<()> {
         robot: RobotInfo::from_profile(&profile),
         measurement_seed: ftfof_platform::sim::trial_seed(cfg.seed, 0x7e57),
         dt: profile.durations.total() / (profile.samples.max(2) - 1) as f64,
-        run: a.run.clone(),
         params,
         profile,
         profile_arg,
@@ -511,6 +511,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
         count_trials(&data_dirs, &ctx)?,
     )];
     let (mut prev_models, mut prev_opt) = (a.run.join("models"), a.run.join("optimize"));
+    let mut stopped: Option<String> = None;
 
     for round in 1..=a.rounds {
         let rdir = dir.join(format!("round-{round}"));
@@ -602,11 +603,30 @@ pub fn refine(a: RefineArgs) -> Result<()> {
             jitter_sigma: ctx.profile.jitter_threshold_sigma,
             flag_policy: FlagPolicy::ExcludeInvalid,
         };
-        let imported = import_dataset(&data, &opts).map_err(|e| miette!("{e}"))?;
+        let (new_trials, excluded) = match import_dataset(&data, &opts) {
+            Ok(r) => (r.dataset.trials, r.excluded_flagged),
+            Err(ftfof_platform::ImportError::Empty {
+                excluded_flagged, ..
+            }) => (Vec::new(), excluded_flagged),
+            Err(e) => return Err(miette!("{e}")),
+        };
+        let flags_of = |id: &str| -> String {
+            excluded
+                .iter()
+                .find(|(i, _)| i == id)
+                .map(|(_, f)| f.join(" "))
+                .unwrap_or_else(|| {
+                    if new_trials.iter().any(|t| t.id == id) {
+                        String::new()
+                    } else {
+                        "unreadable".into()
+                    }
+                })
+        };
         let prev = ctx.models(&prev_models)?;
         let (mut fd_mse, mut fd_peak, mut fp_mse, mut fp_peak) = (0.0, 0.0, 0.0, 0.0);
-        let n_new = imported.dataset.trials.len();
-        for t in &imported.dataset.trials {
+        let n_new = new_trials.len();
+        for t in &new_trials {
             let k = ids
                 .iter()
                 .position(|id| *id == t.id)
@@ -640,14 +660,8 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                 let mut r = vec![id.clone(), i.to_string()];
                 r.extend(front.x.row(i).iter().map(|v| num(*v)));
                 r.extend(front.f.row(i).iter().map(|v| num(*v)));
-                r.push(
-                    imported
-                        .dataset
-                        .trials
-                        .iter()
-                        .any(|t| t.id == *id)
-                        .to_string(),
-                );
+                r.push(new_trials.iter().any(|t| t.id == *id).to_string());
+                r.push(flags_of(id));
                 r
             })
             .collect();
@@ -664,8 +678,31 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                 .iter()
                 .map(|o| format!("predicted_{}", o.code())),
         );
-        header.push("detached".into());
+        header.push("valid_measurement".into());
+        header.push("flags".into());
         write_csv(&rdir.join("candidates.csv"), &header, &cand_rows)?;
+        if n_new == 0 {
+            // The surrogates learn only from valid force measurements; with none, retraining
+            // would reproduce the same models and front, and the next round the same candidates.
+            let mut counts: std::collections::BTreeMap<&str, usize> = Default::default();
+            for (_, f) in &excluded {
+                for name in f {
+                    *counts.entry(name).or_default() += 1;
+                }
+            }
+            let why = format!(
+                "round {round}: none of the {} candidates gave a valid force measurement ({}); the surrogates cannot learn from them, so the refinement stops here (the models are trained on trials that detached; consider [uncertainty] max_data_distance_m to keep the optimiser near them)",
+                ids.len(),
+                counts
+                    .iter()
+                    .map(|(k, v)| format!("{k} × {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            eprintln!("warning: {why}");
+            stopped = Some(why);
+            break;
+        }
 
         // Retrain on the grown data set, warm-started, every member.
         let models_dir = rdir.join("models");
@@ -761,11 +798,11 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                 .collect(),
             surrogate_bounds,
             platform_bounds,
+            stopped_early: stopped,
             rounds: records,
         },
     )?;
     say!("wrote {}", dir.display());
-    let _ = &ctx.run;
     Ok(())
 }
 
