@@ -593,6 +593,11 @@ fn sweeps_kernel<const HVP: bool, const GRAD: bool>(
     (sdtw, tdi)
 }
 
+/// fdlibm's two-part ln 2: `LN2_HI` has 32 trailing zero bits, so `k·LN2_HI` is exact for the
+/// |k| ≤ 1022 used here, and `LN2_HI + LN2_LO` is ln 2 to about 2⁻⁸⁵.
+const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
+
 /// `e^x` for `x ≤ 0` (including −∞), branch-free so that the soft-min loop vectorises.
 ///
 /// Cody–Waite reduction `x = k·ln 2 + t`, |t| ≤ ln 2 / 2, with fdlibm's two-part ln 2 (k·LN2_HI is
@@ -603,8 +608,6 @@ fn sweeps_kernel<const HVP: bool, const GRAD: bool>(
 #[inline(always)]
 fn exp_nonpos(x: f64) -> f64 {
     const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1; // 0x3fe62e42_fee00000
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10; // 0x3dea39ef_35793c76
     const C: [f64; 12] = [
         1.0 / 2.0,
         1.0 / 6.0,
@@ -639,16 +642,15 @@ fn exp_nonpos(x: f64) -> f64 {
 /// (tested).
 #[inline(always)]
 fn ln_1_to_3(s: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // fdlibm's Lg1..Lg7, by their bit patterns.
     const LG: [f64; 7] = [
-        6.666_666_666_666_735_130e-1,
-        3.999_999_999_940_941_908e-1,
-        2.857_142_874_366_239_149e-1,
-        2.222_219_843_214_978_396e-1,
-        1.818_357_216_161_805_012e-1,
-        1.531_383_769_920_937_332e-1,
-        1.479_819_860_511_658_591e-1,
+        f64::from_bits(0x3FE5_5555_5555_5593),
+        f64::from_bits(0x3FD9_9999_9997_FA04),
+        f64::from_bits(0x3FD2_4924_9422_9359),
+        f64::from_bits(0x3FCC_71C5_1D8E_78AF),
+        f64::from_bits(0x3FC7_4664_96CB_03DE),
+        f64::from_bits(0x3FC3_9A09_D078_C69F),
+        f64::from_bits(0x3FC2_F112_DF3E_5244),
     ];
     // k = 0, 1 or 2 so that s / 2^k ∈ [√2/2, √2] (where the polynomial is minimax).
     let (k, m) = if s > 2.0 * std::f64::consts::SQRT_2 {

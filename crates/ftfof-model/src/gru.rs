@@ -1194,3 +1194,65 @@ impl GruTape {
         grow(&mut self.dh2, batch * hidden);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Init, rows_gemm};
+
+    /// `rows_gemm` against an f64 reference on shapes that exercise every tile path: row counts
+    /// around the 6-row tile, column counts that are not multiples of 16 or 64 (masked vectors),
+    /// k = 0, and all three ways of starting the sum.
+    #[test]
+    fn rows_gemm_matches_f64_reference() {
+        let val = |s: usize| ((s as f32) * 0.618_034).sin();
+        let mut checked = 0;
+        for rows in [1, 5, 6, 7, 13] {
+            for cols in [1, 15, 16, 17, 48, 63, 64, 65, 96, 130] {
+                for k in [0, 1, 5, 16, 67] {
+                    let lda = k + 3;
+                    let ldc = cols + 2;
+                    let a: Vec<f32> = (0..rows * lda).map(val).collect();
+                    let b: Vec<f32> = (0..k * cols).map(|s| val(s + 7)).collect();
+                    let row: Vec<f32> = (0..cols).map(|s| val(s + 11)).collect();
+                    let c0: Vec<f32> = (0..rows * ldc).map(|s| val(s + 13)).collect();
+                    for mode in 0..3 {
+                        let init = match mode {
+                            0 => Init::Zero,
+                            1 => Init::Row(&row),
+                            _ => Init::Accumulate,
+                        };
+                        let mut c = c0.clone();
+                        if !rows_gemm(rows, k, cols, &a, lda, &b, init, &mut c, ldc) {
+                            return; // no AVX-512 here: the sgemm path is used instead
+                        }
+                        for r in 0..rows {
+                            for j in 0..ldc {
+                                let got = c[r * ldc + j];
+                                if j >= cols {
+                                    assert_eq!(got, c0[r * ldc + j], "wrote outside the row");
+                                    continue;
+                                }
+                                let mut want = match mode {
+                                    0 => 0.0,
+                                    1 => f64::from(row[j]),
+                                    _ => f64::from(c0[r * ldc + j]),
+                                };
+                                for kk in 0..k {
+                                    want +=
+                                        f64::from(a[r * lda + kk]) * f64::from(b[kk * cols + j]);
+                                }
+                                let tol = 1e-5 * (1.0 + k as f64);
+                                assert!(
+                                    (f64::from(got) - want).abs() < tol,
+                                    "rows {rows} cols {cols} k {k} mode {mode}: {got} vs {want}"
+                                );
+                                checked += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 0);
+    }
+}
