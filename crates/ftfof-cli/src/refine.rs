@@ -162,6 +162,16 @@ struct Front {
     pick: usize,
 }
 
+/// A JSON file of a run folder, read under the text-file size limit.
+fn read_text(path: &Path) -> Result<String> {
+    ftfof_core::limits::read_capped_to_string(
+        path,
+        ftfof_core::limits::MAX_TEXT_BYTES,
+        "a JSON file",
+    )
+    .map_err(|e| miette!("{e}"))
+}
+
 fn read_front(opt_dir: &Path, profile: &Profile) -> Result<Front> {
     let path = opt_dir.join("pareto.csv");
     let mut rd = csv::Reader::from_path(&path)
@@ -216,13 +226,9 @@ fn read_front(opt_dir: &Path, profile: &Profile) -> Result<Front> {
         return Err(miette!("{}: the front is empty", path.display()));
     }
     let sel_path = opt_dir.join("selected.json");
-    let sel: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&sel_path)
-            .into_diagnostic()
-            .wrap_err_with(|| format!("cannot read {}", sel_path.display()))?,
-    )
-    .into_diagnostic()
-    .wrap_err_with(|| format!("{} is not JSON", sel_path.display()))?;
+    let sel: serde_json::Value = serde_json::from_str(&read_text(&sel_path)?)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("{} is not JSON", sel_path.display()))?;
     let pick = sel["row"]
         .as_u64()
         .map(|r| r as usize)
@@ -416,14 +422,8 @@ pub fn refine(a: RefineArgs) -> Result<()> {
     }
     let manifest_path = a.run.join("manifest.json");
     let manifest: RunManifest = serde_json::from_str(
-        &std::fs::read_to_string(&manifest_path)
-            .into_diagnostic()
-            .wrap_err_with(|| {
-                format!(
-                    "cannot read {} (refine works on the folder of a finished `ftfof run`)",
-                    manifest_path.display()
-                )
-            })?,
+        &read_text(&manifest_path)
+            .wrap_err("refine works on the folder of a finished `ftfof run`")?,
     )
     .into_diagnostic()
     .wrap_err_with(|| format!("{} is not a run manifest", manifest_path.display()))?;
@@ -517,7 +517,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
         let rdir = dir.join(format!("round-{round}"));
         let record_path = rdir.join("round.json");
         data_dirs.push(rdir.join("data"));
-        if let Ok(text) = std::fs::read_to_string(&record_path)
+        if let Ok(text) = read_text(&record_path)
             && let Ok(rec) = serde_json::from_str::<RoundRecord>(&text)
         {
             say!(

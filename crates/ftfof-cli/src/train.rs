@@ -12,7 +12,7 @@ use ftfof_model::train::{
     Trainer, write_loss_csv,
 };
 use ftfof_platform::{FlagPolicy, ImportOptions, Target as SeriesTarget, import_dataset};
-use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use miette::{IntoDiagnostic, Result, miette};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -536,9 +536,12 @@ pub fn ensemble_members(dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     if !list.exists() {
         return Ok(vec![dir.join(format!("{stem}.safetensors"))]);
     }
-    let text = std::fs::read_to_string(&list)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot read {}", list.display()))?;
+    let text = ftfof_core::limits::read_capped_to_string(
+        &list,
+        ftfof_core::limits::MAX_TEXT_BYTES,
+        "an ensemble list",
+    )
+    .map_err(|e| miette!("{e}"))?;
     let file: EnsembleFile = serde_json::from_str(&text).map_err(|e| {
         miette!(
             "{}:{}:{}: not an ensemble list of this tool: {e}",

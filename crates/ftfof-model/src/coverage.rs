@@ -218,10 +218,11 @@ impl TrainingCurves {
 
     /// Reads curves written by [`save`](Self::save).
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = ftfof_core::limits::read_capped(
+            path,
+            ftfof_core::limits::MAX_MODEL_BYTES,
+            "a training-curves file",
+        )?;
         Self::from_bytes(&bytes).map_err(|e| match e {
             ModelError::Io { .. } => e,
             other => invalid(&path.display().to_string(), other.to_string()),
