@@ -796,3 +796,38 @@ fn a_run_whose_training_cannot_fit_in_memory_is_refused_before_any_stage() {
     );
     assert!(se.contains("TiB"), "{se}");
 }
+
+/// Finite recorded values whose derived features overflow (|a|² of a 1e200 m/s² reading) are
+/// refused at import, naming the trial, file and quantity, instead of an infinite feature in
+/// derived/features.csv.
+#[test]
+fn a_recording_whose_derived_features_overflow_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(&["sample", "--n", "2", "--seed", "3", "--out", "set"], p);
+    ok(
+        &[
+            "acquire",
+            "--set",
+            "set/trajectories.csv",
+            "--out",
+            "base",
+            "--quiet",
+        ],
+        p,
+    );
+    std::fs::remove_file(p.join("base/manifest.json")).unwrap();
+    copy_dir(&p.join("base"), &p.join("overflow"));
+    let imu = p.join("overflow/sample-00000/imu.csv");
+    let text = std::fs::read_to_string(&imu).unwrap();
+    std::fs::write(&imu, set_field(&text, 3, 3, "1e200")).unwrap();
+    refused(
+        &["import", "overflow"],
+        p,
+        &[
+            "overflow/sample-00000/meta.json",
+            "derived feature max_abs_accel_mps2 is inf: the values of imu.csv are too large",
+        ],
+        &["overflow/derived"],
+    );
+}

@@ -235,7 +235,7 @@ fn sigkill_anywhere_then_rerun_matches_an_uninterrupted_run() {
 #[ignore]
 fn sigkill_at_many_delays_then_rerun_matches_an_uninterrupted_run() {
     let points: Vec<When> = (0..30)
-        .map(|k| When::After(Duration::from_millis(30 + 150 * k)))
+        .map(|k| When::After(Duration::from_millis(20 + 80 * k)))
         .collect();
     check_kill_points(&points);
 }

@@ -21,11 +21,9 @@ use crate::recording::{
     ForceTable, ImuTable, Manifest, Meta, Recording, TrajTable, TrajectoryType, content_hash,
 };
 use crate::reference::VerticalLift;
+use ftfof_core::limits::{MAX_SERIES_BYTES, MAX_TEXT_BYTES, read_capped, read_capped_to_string};
 use ftfof_core::{
     Baseline, BaselineKind, BezierTrajectory, ControlPoints, FootCurve, Point3, SegmentDurations,
-};
-use ftfof_core::limits::{
-    MAX_SERIES_BYTES, MAX_TEXT_BYTES, read_capped, read_capped_to_string,
 };
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -977,6 +975,38 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
             }
         }
     };
+    // Finite inputs can still give non-finite derived values (a squared acceleration near
+    // f64::MAX overflows): refuse the trial here, naming the quantity, rather than write a NaN
+    // or infinity into derived/ and the training set.
+    if let Some(k) = fd.iter().chain(&fp).position(|v| !v.is_finite()) {
+        let (what, k) = if k < fd.len() {
+            ("F_d", k)
+        } else {
+            ("F_p", k - fd.len())
+        };
+        return Err(format!(
+            "derived {what} on the model grid is not finite at step {k} (t = {} s): the values of force.csv are too large",
+            grid[k]
+        ));
+    }
+    let mean_fd = if n_fd > 0 { sum_fd / n_fd as f64 } else { 0.0 };
+    for (name, file, v) in [
+        ("max_fd_n", "force.csv", Some(max_fd)),
+        ("mean_fd_n", "force.csv", Some(mean_fd)),
+        ("fd_jitter_fs7", "force.csv", Some(fs7)),
+        ("max_abs_accel_mps2", "imu.csv", max_abs_accel),
+        (
+            "max_abs_accel_detachment_mps2",
+            "imu.csv",
+            max_abs_accel_detachment,
+        ),
+    ] {
+        if let Some(v) = v.filter(|v| !v.is_finite()) {
+            return Err(format!(
+                "derived feature {name} is {v}: the values of {file} are too large"
+            ));
+        }
+    }
     Ok(DatasetTrial {
         id: meta.recording_id.clone(),
         source: meta.source,
@@ -990,7 +1020,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         fp_n: fp,
         features: ScalarFeatures {
             max_fd_n: max_fd,
-            mean_fd_n: if n_fd > 0 { sum_fd / n_fd as f64 } else { 0.0 },
+            mean_fd_n: mean_fd,
             max_fp_n: max_fp,
             fd_jitter_fs7: fs7,
             max_abs_accel_mps2: max_abs_accel,
@@ -1124,7 +1154,10 @@ fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<PathBuf>, Im
                         &p,
                         None,
                         ProblemKind::Missing,
-                        format!("listed in the manifest but cannot be read: {}", err.reason()),
+                        format!(
+                            "listed in the manifest but cannot be read: {}",
+                            err.reason()
+                        ),
                     )),
                 }
             }
