@@ -100,11 +100,18 @@ fn num(row: &csv::StringRecord, idx: usize, name: &str, line: u64, path: &Path) 
 
 /// Reads the climbable set CSV of `ftfof sample` into trial specifications.
 fn read_set(path: &Path, p: &Profile) -> Result<Vec<TrialSpec>> {
+    // Read whole under the series limit: the CSV reader would otherwise grow one endless record
+    // (a /dev/zero path) until memory runs out.
+    let bytes = ftfof_core::limits::read_capped(
+        path,
+        ftfof_core::limits::MAX_SERIES_BYTES,
+        "a trajectory set CSV file",
+    )
+    .into_diagnostic()
+    .wrap_err_with(|| format!("cannot read the trajectory set {}", path.display()))?;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
-        .from_path(path)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot read the trajectory set {}", path.display()))?;
+        .from_reader(bytes.as_slice());
     let header = rdr
         .headers()
         .into_diagnostic()

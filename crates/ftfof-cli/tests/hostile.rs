@@ -765,6 +765,18 @@ fn files_over_their_size_limit_are_refused_naming_size_and_limit() {
         &["w.safetensors: its size 1025 MiB is over the 1024 MiB limit for a model weights file"],
     );
 
+    // A climbable set for acquisition.
+    sparse(&p.join("set.csv"), 257 << 20);
+    refused(
+        &["acquire", "--set", "set.csv", "--out", "a", "--quiet"],
+        p,
+        &[
+            "cannot read the trajectory set set.csv",
+            "set.csv: its size 257 MiB is over the 256 MiB limit for a trajectory set CSV file",
+        ],
+        &["a"],
+    );
+
     // A trajectory file.
     sparse(&p.join("t.json"), 17 << 20);
     refused(
