@@ -19,10 +19,16 @@
 //! Inputs are `[B, T, in]` row-major and outputs `[B, T]`. Each time step costs one small input
 //! projection GEMM `[B, in] × [in, 3H]`, one recurrent GEMM `[B, H] × [H, 3H]` and vectorised gate
 //! loops. All buffers live in a reusable [`GruWorkspace`] (for inference) or [`GruTape`] (for
-//! training): once they are sized this crate allocates nothing per call. The one allocation left
-//! is inside `matrixmultiply`, which takes a packing buffer (≈ 100 KB at B = 200, H = 64, served
-//! from the heap, not mmap) for every GEMM call, i.e. two per time step regardless of the batch
-//! size; the `no_alloc` test pins this down.
+//! training): once they are sized this crate allocates nothing per call.
+//!
+//! On CPUs with AVX-512F the per-step GEMMs are this module's own kernel (`rows_gemm`), which
+//! reads the weights transposed once per call into the workspace and processes the batch in
+//! blocks of 12 rows whose projections and gates run back to back; it allocates nothing. Without
+//! AVX-512F they go through `matrixmultiply`, which takes a packing buffer (≈ 100 KB at B = 200,
+//! H = 64, served from the heap, not mmap) for every GEMM call, i.e. two per time step regardless
+//! of the batch size; the `no_alloc` test bounds both. The two paths sum in different orders
+//! (and `matrixmultiply` chooses its own kernels by CPU), so outputs agree to float rounding, not
+//! bit for bit, across CPUs; on one CPU they are deterministic and independent of the threads.
 //!
 //! The gate kernels are compiled three times (baseline, AVX2 + FMA, AVX-512F) and chosen at run
 //! time; all three give bit-identical results. Multi-threading is the caller's choice:
