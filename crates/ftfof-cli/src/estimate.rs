@@ -337,7 +337,23 @@ pub fn announce(cfg: &RunConfig, profile: &Profile, quiet: bool, json: bool) -> 
         // No one reads the times: skip the calibration.
         return Ok(());
     }
-    let e = estimate(cfg, profile)?;
+    let e = match estimate(cfg, profile) {
+        Ok(e) => e,
+        Err(err) => {
+            // The calibration runs the stages' own code on the profile; when it fails, the
+            // stage that needs it reports the problem with its full context, so the estimate is
+            // announced as missing rather than stopping the run here.
+            if json {
+                println!(
+                    "{}",
+                    serde_json::json!({"event": "estimate", "error": err.to_string()})
+                );
+            } else {
+                println!("== estimate: not available ({err})");
+            }
+            return Ok(());
+        }
+    };
     if json {
         println!(
             "{}",
@@ -426,6 +442,18 @@ mod tests {
         assert!(text.contains("acquire   200 trials"), "{text}");
         assert!(text.contains("NSGA-II"), "{text}");
         assert!(text.contains("at most 30 epochs"), "{text}");
+    }
+
+    #[test]
+    fn a_failing_calibration_is_announced_and_left_to_the_stage() {
+        let profile = crate::commands::load_profile("mst-m3f").unwrap();
+        let cfg = RunConfig {
+            surface: "no-such-surface".into(),
+            ..quick_config(&profile)
+        };
+        let e = estimate(&cfg, &profile).unwrap_err();
+        assert!(format!("{e}").contains("no-such-surface"), "{e}");
+        assert!(announce(&cfg, &profile, false, false).is_ok());
     }
 
     #[test]
