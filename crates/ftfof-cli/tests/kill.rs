@@ -168,7 +168,10 @@ fn kill_at(dir: &Path, out: &str, when: When) -> bool {
     status.signal() == Some(9)
 }
 
-fn check_kill_points(points: &[When]) {
+/// For each sequence of `points`: kills a run in a fresh folder at each point in turn (each
+/// kill after the first hits a rerun that is resuming), finishes it, and compares its outputs
+/// with an uninterrupted run's.
+fn check_kill_points(points: &[Vec<When>]) {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
     std::fs::write(p.join("study.toml"), STUDY).unwrap();
@@ -185,48 +188,59 @@ fn check_kill_points(points: &[When]) {
     eprintln!("uninterrupted run: {straight_s:?}");
 
     let mut interrupted = 0;
-    for (i, &when) in points.iter().enumerate() {
+    let mut attempts = 0;
+    for (i, kills) in points.iter().enumerate() {
         let out = format!("killed-{i}");
-        let killed = kill_at(p, &out, when);
-        interrupted += usize::from(killed);
-        let status = stage_status(&p.join(&out), "report");
-        eprintln!("{when:?}: killed = {killed}, report = {status:?}");
+        // Each kill after the first hits a rerun that is itself resuming.
+        for &when in kills.iter() {
+            let killed = kill_at(p, &out, when);
+            attempts += 1;
+            interrupted += usize::from(killed);
+            let status = stage_status(&p.join(&out), "report");
+            eprintln!("{kills:?} / {when:?}: killed = {killed}, report = {status:?}");
+        }
         run_to_end(p, &out);
         let got = data_outputs(&p.join(&out));
         check_files_match_manifest(&p.join(&out), &got);
         assert_eq!(
             got.keys().collect::<Vec<_>>(),
             reference.keys().collect::<Vec<_>>(),
-            "{when:?}: the resumed run wrote other files"
+            "{kills:?}: the resumed run wrote other files"
         );
         for (path, hash) in &reference {
             assert_eq!(
                 &got[path], hash,
-                "{when:?}: {path} differs from the uninterrupted run's"
+                "{kills:?}: {path} differs from the uninterrupted run's"
             );
         }
     }
     // The points are chosen inside the run; if most of them missed, the test proves nothing.
     assert!(
-        interrupted * 2 > points.len(),
-        "only {interrupted} of {} kill points hit a running process",
-        points.len()
+        interrupted * 2 > attempts,
+        "only {interrupted} of {attempts} kill points hit a running process"
     );
 }
 
 /// A kill in each stage that writes data, and at a few fixed delays.
 #[test]
 fn sigkill_anywhere_then_rerun_matches_an_uninterrupted_run() {
+    use When::*;
     check_kill_points(&[
-        When::StageRunning("sample"),
-        When::StageRunning("acquire"),
-        When::StageRunning("train"),
-        When::FileExists("models/fd.checkpoint.safetensors"),
-        When::StageRunning("optimize"),
-        When::FileExists("optimize/checkpoint.json"),
-        When::StageRunning("compare"),
-        When::After(Duration::from_millis(40)),
-        When::After(Duration::from_millis(400)),
+        vec![StageRunning("sample")],
+        vec![StageRunning("acquire")],
+        vec![StageRunning("train")],
+        vec![FileExists("models/fd.checkpoint.safetensors")],
+        vec![StageRunning("optimize")],
+        vec![FileExists("optimize/checkpoint.json")],
+        vec![StageRunning("compare")],
+        vec![After(Duration::from_millis(40))],
+        vec![After(Duration::from_millis(400))],
+        // Killed in training, then again while the rerun continues training and in NSGA-II.
+        vec![
+            FileExists("models/fd.checkpoint.safetensors"),
+            After(Duration::from_millis(150)),
+            FileExists("optimize/checkpoint.json"),
+        ],
     ]);
 }
 
@@ -234,8 +248,8 @@ fn sigkill_anywhere_then_rerun_matches_an_uninterrupted_run() {
 #[test]
 #[ignore]
 fn sigkill_at_many_delays_then_rerun_matches_an_uninterrupted_run() {
-    let points: Vec<When> = (0..30)
-        .map(|k| When::After(Duration::from_millis(20 + 80 * k)))
+    let points: Vec<Vec<When>> = (0..30)
+        .map(|k| vec![When::After(Duration::from_millis(20 + 80 * k))])
         .collect();
     check_kill_points(&points);
 }
