@@ -126,11 +126,24 @@ fn time_trial(cfg: &RunConfig, profile: &Profile) -> Result<f64> {
     )
     .map_err(|e| miette!("{e}"))?;
     let spec = TrialSpec::baseline("estimate", b);
-    let t0 = Instant::now();
-    let rec = record_trial(&spec, &params, &RobotInfo::from_profile(profile), cfg.seed)
-        .map_err(|e| miette!("{e}"))?;
-    rec.to_files().map_err(|e| miette!("{e}"))?;
-    Ok(t0.elapsed().as_secs_f64())
+    let robot = RobotInfo::from_profile(profile);
+    fastest_of(3, || {
+        let rec = record_trial(&spec, &params, &robot, cfg.seed).map_err(|e| miette!("{e}"))?;
+        rec.to_files().map_err(|e| miette!("{e}"))?;
+        Ok(())
+    })
+}
+
+/// The shortest of `n` timings of `f`, s: the first run pays for page faults and workspace
+/// allocation that the real stage pays once, and a busy machine only ever adds time.
+fn fastest_of(n: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..n.max(1) {
+        let t0 = Instant::now();
+        f()?;
+        best = best.min(t0.elapsed().as_secs_f64());
+    }
+    Ok(best)
 }
 
 /// Floating-point operations of one GRU step (the three gates' two matrix products) of one
@@ -150,28 +163,29 @@ fn time_epoch_per_series(cfg: &RunConfig, steps: usize, loss: LossKind) -> Resul
         .collect();
     let targets: Vec<f32> = (0..n * steps).map(|i| unit(i + 7) as f32).collect();
     let data = Dataset::new(inputs, targets, n, steps, N_FEATURES).map_err(|e| miette!("{e}"))?;
+    // The learning rate and clipping of the run do not change an epoch's cost; PyTorch's
+    // defaults keep the synthetic fit from diverging (which would end the epoch early and
+    // under-estimate it).
     let config = TrainConfig {
         hidden_size: cfg.hidden,
         loss,
-        adam: AdamConfig {
-            lr: cfg.lr,
-            ..Default::default()
-        },
+        adam: AdamConfig::default(),
         batch_size: cfg.batch,
-        max_epochs: 1,
-        patience: 1,
-        clip_grad_norm: cfg.clip,
+        max_epochs: 2,
+        patience: 2,
         seed: cfg.seed,
         nan_policy: NanPolicy::Stop,
         threads: RUN_THREADS,
         ..TrainConfig::default()
     };
     let mut trainer = Trainer::new(&data, config).map_err(|e| miette!("{e}"))?;
-    let t0 = Instant::now();
-    // A synthetic data set may diverge or not; only the time matters, so an error of the epoch
-    // itself (not of the set-up) still gives a usable measurement.
-    let _ = trainer.run_epoch(&mut ());
-    Ok(t0.elapsed().as_secs_f64() / n as f64)
+    let epoch = fastest_of(2, || {
+        trainer
+            .run_epoch(&mut ())
+            .map(|_| ())
+            .map_err(|e| miette!("calibrating the training estimate: {e}"))
+    })?;
+    Ok(epoch / n as f64)
 }
 
 /// Seconds of one NSGA-II evaluation of `rows` individuals (decode, constraints and both
@@ -207,11 +221,11 @@ fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f6
     let x =
         Matrix::new(rows, nv, (0..rows * nv).map(unit).collect()).map_err(|e| miette!("{e}"))?;
     let mut out = Evaluation::for_problem(&problem, rows);
-    let t0 = Instant::now();
-    problem
-        .evaluate(&x, &mut out)
-        .map_err(|e| miette!("calibrating the NSGA-II estimate: {e}"))?;
-    Ok(t0.elapsed().as_secs_f64())
+    fastest_of(2, || {
+        problem
+            .evaluate(&x, &mut out)
+            .map_err(|e| miette!("calibrating the NSGA-II estimate: {e}"))
+    })
 }
 
 /// Calibrates and computes the estimate of a run with `cfg` on `profile`.
