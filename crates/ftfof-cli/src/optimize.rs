@@ -415,6 +415,9 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
             .with_training_curves(c)
             .map_err(|e| miette!("{}: {e}", loaded.curves_path.display()))?;
     }
+    if let Some(f) = &loaded.failures {
+        problem = problem.with_failure_curves(f).map_err(|e| miette!("{e}"))?;
+    }
 
     let params = Nsga2Params {
         pop_size: pop,
@@ -717,6 +720,8 @@ pub(crate) struct LoadedModels {
     pub curves: Option<TrainingCurves>,
     /// Where the curves are (or would be).
     pub curves_path: PathBuf,
+    /// The curves of the trajectories that gave no valid measurement, if the folder has them.
+    pub failures: Option<TrainingCurves>,
 }
 
 /// Loads `--models DIR` (every ensemble member listed there, and its training curves) or the
@@ -777,23 +782,44 @@ pub(crate) fn load_models(
     } else {
         None
     };
-    if curves.is_none() && profile.uncertainty.max_data_distance_m.is_some() {
-        return Err(miette!(
-            help = "retrain with this version of `ftfof train` (it writes the curves next to the models), or remove max_data_distance_m from [uncertainty]",
-            "the profile sets uncertainty.max_data_distance_m, but {} does not exist",
-            curves_path.display()
-        ));
+    for (set, key) in [
+        (
+            profile.uncertainty.max_data_distance_m.is_some(),
+            "max_data_distance_m",
+        ),
+        (profile.uncertainty.failure_guard, "failure_guard"),
+    ] {
+        if set && curves.is_none() {
+            return Err(miette!(
+                help = "retrain with this version of `ftfof train` (it writes the curves next to the models), or remove it from [uncertainty]",
+                "the profile sets uncertainty.{key}, but {} does not exist",
+                curves_path.display()
+            ));
+        }
     }
+    let failures_path = curves_dir.join(crate::train::FAILURE_CURVES_FILE);
+    let failures = if failures_path.exists() {
+        Some(
+            TrainingCurves::load(&failures_path)
+                .map_err(|e| miette!("failure curves {}: {e}", failures_path.display()))?,
+        )
+    } else {
+        None
+    };
     let mut files = fd_files;
     files.extend(fp_files);
     if curves.is_some() {
         files.push(curves_path.clone());
+    }
+    if failures.is_some() {
+        files.push(failures_path);
     }
     Ok(LoadedModels {
         forces,
         files,
         curves,
         curves_path,
+        failures,
     })
 }
 
@@ -831,6 +857,14 @@ pub(crate) struct PickUncertainty {
     pub front_data_distance_m: Option<[f64; 3]>,
     /// The bound of the constraint, if active, m.
     pub max_data_distance_m: Option<f64>,
+    /// RMS distance of the pick to the nearest trajectory without a valid measurement, m.
+    pub failure_distance_m: Option<f64>,
+    /// The id of that trial.
+    pub nearest_failure: Option<String>,
+    /// Trajectories without a valid measurement known to the models folder.
+    pub failures_known: usize,
+    /// Whether the `failure_nearest` constraint was active.
+    pub failure_guard: bool,
 }
 
 /// Writes `selected.uncertainty.json` and `selected.forces.csv` (per-step ensemble mean and
@@ -893,6 +927,9 @@ fn write_uncertainty(
     let nearest = problem
         .data_distance(&samples)
         .map_err(|e| miette!("{e}"))?;
+    let failure = problem
+        .failure_distance(&samples)
+        .map_err(|e| miette!("{e}"))?;
     let mut front_d = Vec::new();
     if nearest.is_some() {
         for i in 0..front.rows() {
@@ -943,6 +980,15 @@ fn write_uncertainty(
             .data_guard_active()
             .then_some(profile.uncertainty.max_data_distance_m)
             .flatten(),
+        failure_distance_m: failure.map(|n| n.rms_m),
+        nearest_failure: failure.and_then(|n| {
+            problem
+                .failure_curves()
+                .and_then(|c| c.id(n.index))
+                .map(String::from)
+        }),
+        failures_known: problem.failure_curves().map_or(0, |c| c.len()),
+        failure_guard: problem.failure_guard_active(),
     };
     write_json(&out.join("selected.uncertainty.json"), &unc)?;
     Ok(unc)

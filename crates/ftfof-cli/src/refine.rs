@@ -411,7 +411,9 @@ fn hv_of(rows: &[Vec<f64>], bounds: &(Vec<f64>, Vec<f64>)) -> Option<f64> {
 }
 
 fn count_trials(dirs: &[PathBuf], ctx: &Context) -> Result<usize> {
-    Ok(crate::train::load_training_set(dirs, &ctx.profile, true)?.len())
+    Ok(crate::train::load_training_set(dirs, &ctx.profile, true)?
+        .data
+        .len())
 }
 
 /// `ftfof refine`.
@@ -681,9 +683,10 @@ pub fn refine(a: RefineArgs) -> Result<()> {
         header.push("valid_measurement".into());
         header.push("flags".into());
         write_csv(&rdir.join("candidates.csv"), &header, &cand_rows)?;
-        if n_new == 0 {
-            // The surrogates learn only from valid force measurements; with none, retraining
-            // would reproduce the same models and front, and the next round the same candidates.
+        if n_new == 0 && !ctx.profile.uncertainty.failure_guard {
+            // The surrogates learn only from valid force measurements; with none (and no failure
+            // guard to learn the failures), retraining would reproduce the same models and front,
+            // and the next round the same candidates.
             let mut counts: std::collections::BTreeMap<&str, usize> = Default::default();
             for (_, f) in &excluded {
                 for name in f {
@@ -691,7 +694,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                 }
             }
             let why = format!(
-                "round {round}: none of the {} candidates gave a valid force measurement ({}); the surrogates cannot learn from them, so the refinement stops here (the models are trained on trials that detached; consider [uncertainty] max_data_distance_m to keep the optimiser near them)",
+                "round {round}: none of the {} candidates gave a valid force measurement ({}); the surrogates cannot learn from them, so the refinement stops here (the models are trained on trials that detached; [uncertainty] failure_guard = true learns the failures, max_data_distance_m keeps the optimiser near the trials that detached)",
                 ids.len(),
                 counts
                     .iter()
@@ -760,7 +763,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
             &ctx.trajectory(new_front.x.row(new_front.pick))?,
             Some(&models.forces),
         )?;
-        let mut rec = front_record(round, &new_front, &measured, pick, set.len());
+        let mut rec = front_record(round, &new_front, &measured, pick, set.data.len());
         rec.candidates = ids.len();
         rec.candidates_detached = n_new;
         if n_new > 0 {

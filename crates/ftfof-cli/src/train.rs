@@ -187,6 +187,26 @@ fn dataset_hash(inputs: &[f32], targets: &[f32]) -> String {
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// The trials a surrogate is trained on, and the trajectories that failed on the platform.
+pub struct TrainingSet {
+    /// Every usable trial except the baseline runs.
+    pub data: ftfof_platform::Dataset,
+    /// Commanded foot paths (x, z on the profile's grid) of the well-formed recordings that gave
+    /// no valid force measurement (did not detach, photo switch not fired, foot low when the
+    /// plate arrived): (trial id, path). The failure guard keeps the optimiser away from them.
+    pub failed: Vec<(String, Vec<[f64; 2]>)>,
+}
+
+/// The commanded path of a failed trial on the profile's grid, when its metadata defines the
+/// curve analytically.
+fn failed_path(dir: &Path, samples: usize) -> Option<Vec<[f64; 2]>> {
+    let meta = ftfof_platform::read_meta(&dir.join("meta.json")).ok()?;
+    let curve = ftfof_platform::curve_of(&meta).ok()??;
+    let mut s = ftfof_core::Samples::default();
+    curve.sample_into(samples, &mut s).ok()?;
+    Some(s.position.iter().map(|p| [p.x, p.z]).collect())
+}
+
 /// Imports the data set folders of `data` (with the profile's grid) and keeps the trials a
 /// surrogate is trained on: every usable trial except the baseline runs. Refuses duplicate trial
 /// ids across folders and fewer than 2 trials.
@@ -194,7 +214,7 @@ pub fn load_training_set(
     data: &[PathBuf],
     profile: &ftfof_profile::Profile,
     skip_bad: bool,
-) -> Result<ftfof_platform::Dataset> {
+) -> Result<TrainingSet> {
     let opts = ImportOptions {
         skip_bad,
         n_steps: profile.samples,
@@ -206,13 +226,39 @@ pub fn load_training_set(
         trials: Vec::new(),
     };
     let mut seen = std::collections::HashMap::new();
+    let mut failed = Vec::new();
     for dir in data {
-        let report = import_dataset(dir, &opts).map_err(|e| {
-            miette!(
-                help = "check the data set with `ftfof import DIR`; --skip-bad trains on the good trials",
-                "{e}"
-            )
-        })?;
+        let report = match import_dataset(dir, &opts) {
+            Ok(r) => r,
+            // A folder of failed trials only (a refinement round where nothing detached) still
+            // teaches the failure guard; the others must leave at least 2 trials (checked below).
+            Err(ftfof_platform::ImportError::Empty {
+                skipped,
+                excluded_flagged,
+            }) if skipped.is_empty() || skip_bad => ftfof_platform::ImportReport {
+                dataset: ftfof_platform::Dataset {
+                    n_steps: profile.samples,
+                    trials: Vec::new(),
+                },
+                skipped,
+                excluded_flagged,
+                warnings: Vec::new(),
+            },
+            Err(e) => {
+                return Err(miette!(
+                    help = "check the data set with `ftfof import DIR`; --skip-bad trains on the good trials",
+                    "{e}"
+                ));
+            }
+        };
+        for (id, _) in &report.excluded_flagged {
+            if id.starts_with("baseline-") {
+                continue;
+            }
+            if let Some(path) = failed_path(&dir.join(id), profile.samples) {
+                failed.push((id.clone(), path));
+            }
+        }
         for s in &report.skipped {
             crate::say!(
                 "skipped bad trial {} ({} problem(s))",
@@ -249,23 +295,20 @@ pub fn load_training_set(
             all.trials.len()
         ));
     }
-    Ok(all)
+    Ok(TrainingSet { data: all, failed })
 }
 
 /// `ftfof train`.
 pub fn train(a: TrainArgs) -> Result<()> {
     let profile = load_profile(&a.profile)?;
-    let sub = load_training_set(&a.data, &profile, a.skip_bad)?;
-    train_on(a, &profile, &sub)
+    let set = load_training_set(&a.data, &profile, a.skip_bad)?;
+    train_on(a, &profile, &set)
 }
 
 /// `ftfof train` on a data set already imported with [`load_training_set`] (so that `ftfof
 /// run` parses the recordings once for the DILATE and the MSE pair).
-pub fn train_on(
-    a: TrainArgs,
-    profile: &ftfof_profile::Profile,
-    sub: &ftfof_platform::Dataset,
-) -> Result<()> {
+pub fn train_on(a: TrainArgs, profile: &ftfof_profile::Profile, set: &TrainingSet) -> Result<()> {
+    let sub = &set.data;
     let inputs = sub.inputs_f32();
     let dt = profile.durations.total() / (profile.samples.max(2) - 1) as f64;
     std::fs::create_dir_all(&a.out).into_diagnostic()?;
@@ -301,6 +344,36 @@ pub fn train_on(
     curves
         .save(&a.out.join(TRAINING_CURVES_FILE))
         .map_err(|e| miette!("{e}"))?;
+    let failures_path = a.out.join(FAILURE_CURVES_FILE);
+    if set.failed.is_empty() {
+        // A stale file from an earlier training would describe other data.
+        match std::fs::remove_file(&failures_path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(miette!("cannot remove {}: {e}", failures_path.display())),
+        }
+    } else {
+        let mut xz = Vec::with_capacity(set.failed.len() * sub.n_steps * 2);
+        for (_, path) in &set.failed {
+            for p in path {
+                xz.extend([p[0] as f32, p[1] as f32]);
+            }
+        }
+        TrainingCurves::from_features(
+            &xz,
+            set.failed.len(),
+            sub.n_steps,
+            2,
+            set.failed.iter().map(|(id, _)| id.clone()).collect(),
+        )
+        .and_then(|c| c.save(&failures_path))
+        .map_err(|e| miette!("{e}"))?;
+        crate::say!(
+            "{} trajectories gave no valid force measurement; their paths are in {} for the failure guard",
+            set.failed.len(),
+            failures_path.display()
+        );
+    }
     for &(which, stem, series, name) in targets {
         if a.target != which && a.target != TrainTarget::Both {
             continue;
@@ -509,6 +582,9 @@ pub fn train_on(
 
 /// File name of the training curves in a models folder.
 pub const TRAINING_CURVES_FILE: &str = "training-curves.safetensors";
+
+/// File name of the failed trajectories' curves in a models folder.
+pub const FAILURE_CURVES_FILE: &str = "failure-curves.safetensors";
 
 const ENSEMBLE_FORMAT: &str = "ftfof-ensemble/1";
 

@@ -319,3 +319,64 @@ fn refine_for_a_real_rig_writes_the_candidates_and_waits_for_recordings() {
         "{se}"
     );
 }
+
+#[test]
+fn failure_guard_learns_the_trajectories_that_did_not_detach() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = ftfof(&["profile", "show", "mst-q"], tmp.path());
+    let profile = String::from_utf8_lossy(&o.stdout)
+        .replace("kappa = 1.0", "kappa = 1.0\nfailure_guard = true");
+    std::fs::write(tmp.path().join("q.toml"), profile).unwrap();
+    std::fs::write(
+        tmp.path().join("study.toml"),
+        "[sample]\nn = 60\n[train]\nepochs = 3\nmse_comparison = false\n[optimize]\npopulation = 20\ngenerations = 10\n",
+    )
+    .unwrap();
+    ok(&ftfof(
+        &[
+            "run",
+            "--quick",
+            "--profile",
+            "q.toml",
+            "--study",
+            "study.toml",
+            "--out",
+            "run",
+            "--quiet",
+        ],
+        tmp.path(),
+    ));
+    // MST-Q's placeholder foot fails to detach on part of the climbable set: those trials are
+    // not trained on, but their paths are kept for the guard.
+    let train = json(&tmp.path().join("run/models/fd.train.json"));
+    let trained = train["trials"].as_u64().unwrap() as usize;
+    assert!(trained < 60, "{trained} of 60 trials usable");
+    assert!(
+        tmp.path()
+            .join("run/models/failure-curves.safetensors")
+            .exists()
+    );
+    let unc = json(&tmp.path().join("run/optimize/selected.uncertainty.json"));
+    assert_eq!(unc["failure_guard"], true);
+    assert_eq!(
+        unc["failures_known"].as_u64().unwrap() as usize,
+        60 - trained
+    );
+    // The constraint: the pick is at least as near to a trajectory that detached as to a failed one.
+    let pareto = csv_rows(&tmp.path().join("run/optimize/pareto.csv"));
+    let col = pareto[0]
+        .iter()
+        .position(|h| h == "g:failure_nearest")
+        .unwrap();
+    let (d_valid, d_fail) = (
+        unc["data_distance_m"].as_f64().unwrap(),
+        unc["failure_distance_m"].as_f64().unwrap(),
+    );
+    let sel = json(&tmp.path().join("run/optimize/selected.json"));
+    let row = sel["row"].as_u64().unwrap() as usize;
+    let g: f64 = pareto[row + 1][col].parse().unwrap();
+    assert!(
+        (g - (d_valid - d_fail)).abs() < 1e-9,
+        "g {g} vs {d_valid} − {d_fail}"
+    );
+}

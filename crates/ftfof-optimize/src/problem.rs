@@ -54,6 +54,7 @@ pub struct FtfofProblem<'a> {
     n_ieq: usize,
     n_eq: usize,
     curves: Option<&'a TrainingCurves>,
+    failures: Option<&'a TrainingCurves>,
     scratch: Mutex<Scratch>,
 }
 
@@ -74,6 +75,7 @@ impl<'a> FtfofProblem<'a> {
             n_ieq: profile.constraints.inequality_names().len(),
             n_eq: profile.constraints.equality_names().len(),
             curves: None,
+            failures: None,
             scratch: Mutex::new(Scratch::default()),
         })
     }
@@ -94,6 +96,44 @@ impl<'a> FtfofProblem<'a> {
         }
         self.curves = Some(curves);
         Ok(self)
+    }
+
+    /// Adds the curves of trajectories that gave no valid force measurement on the platform: with
+    /// training curves and `failure_guard` in the profile, the constraint `failure_nearest`,
+    /// `d_valid − d_failed ≤ 0` (the candidate is at least as near to a trajectory the models
+    /// were trained on as to any failed one).
+    pub fn with_failure_curves(
+        mut self,
+        failures: &'a TrainingCurves,
+    ) -> Result<Self, OptimizeError> {
+        if failures.n_steps() != self.profile.samples {
+            return Err(OptimizeError::Invalid(format!(
+                "the failure curves have {} samples, the profile samples {}",
+                failures.n_steps(),
+                self.profile.samples
+            )));
+        }
+        self.failures = Some(failures);
+        Ok(self)
+    }
+
+    /// Whether the `failure_nearest` constraint is active.
+    pub fn failure_guard_active(&self) -> bool {
+        self.curves.is_some() && self.failures.is_some() && self.profile.uncertainty.failure_guard
+    }
+
+    /// The nearest failed trajectory of a sampled trajectory (`None` without failure curves).
+    pub fn failure_distance(&self, samples: &Samples) -> Result<Option<Nearest>, OptimizeError> {
+        let Some(f) = self.failures else {
+            return Ok(None);
+        };
+        let xz: Vec<[f64; 2]> = samples.position.iter().map(|p| [p.x, p.z]).collect();
+        Ok(Some(f.nearest(&xz)?))
+    }
+
+    /// The failure curves, if given.
+    pub fn failure_curves(&self) -> Option<&'a TrainingCurves> {
+        self.failures
     }
 
     /// The training curves, if given.
@@ -117,6 +157,9 @@ impl<'a> FtfofProblem<'a> {
             .collect();
         if self.data_guard_active() {
             names.push("data_distance".into());
+        }
+        if self.failure_guard_active() {
+            names.push("failure_nearest".into());
         }
         names
     }
@@ -179,7 +222,9 @@ impl Problem for FtfofProblem<'_> {
     }
 
     fn n_ieq_constr(&self) -> usize {
-        self.n_ieq + usize::from(self.data_guard_active())
+        self.n_ieq
+            + usize::from(self.data_guard_active())
+            + usize::from(self.failure_guard_active())
     }
 
     fn n_eq_constr(&self) -> usize {
@@ -211,6 +256,11 @@ impl Problem for FtfofProblem<'_> {
             (Some(c), Some(max)) => Some((c, max)),
             _ => None,
         };
+        let fail_guard = match (self.curves, self.failures) {
+            (Some(c), Some(f)) if p.uncertainty.failure_guard => Some((c, f)),
+            _ => None,
+        };
+        let extra = usize::from(guard.is_some()) + usize::from(fail_guard.is_some());
         for i in 0..rows {
             let u = self.unit_vector(x.row(i));
             let decoded = p
@@ -224,19 +274,30 @@ impl Problem for FtfofProblem<'_> {
                         .evaluate_into(tr, &s.samples[i], &mut s.values)
                         .is_ok()
             });
-            let distance = match (ok, guard) {
-                (true, Some((curves, max))) => {
-                    s.xz.clear();
-                    s.xz.extend(s.samples[i].position.iter().map(|q| [q.x, q.z]));
-                    curves.nearest(&s.xz).ok().map(|n| n.rms_m - max)
+            // The guards' constraint values, in column order after the profile's.
+            let mut guards = [f64::NAN; 2];
+            let mut n_guards = 0;
+            if ok && extra > 0 {
+                s.xz.clear();
+                s.xz.extend(s.samples[i].position.iter().map(|q| [q.x, q.z]));
+                let d_valid = match (guard, fail_guard) {
+                    (Some((c, _)), _) | (None, Some((c, _))) => c.nearest(&s.xz).ok(),
+                    _ => None,
+                };
+                if let (Some((_, max)), Some(d)) = (guard, d_valid) {
+                    guards[n_guards] = d.rms_m - max;
+                    n_guards += 1;
                 }
-                _ => None,
-            };
-            if ok && (guard.is_none() || distance.is_some()) {
+                if let (Some((_, failures)), Some(d)) = (fail_guard, d_valid)
+                    && let Ok(f) = failures.nearest(&s.xz)
+                {
+                    guards[n_guards] = d.rms_m - f.rms_m;
+                    n_guards += 1;
+                }
+            }
+            if ok && n_guards == extra {
                 out.g.row_mut(i)[..self.n_ieq].copy_from_slice(&s.values.g);
-                if let Some(d) = distance {
-                    out.g.row_mut(i)[self.n_ieq] = d;
-                }
+                out.g.row_mut(i)[self.n_ieq..].copy_from_slice(&guards[..extra]);
                 out.h.row_mut(i).copy_from_slice(&s.values.h);
                 s.trajectories.push(decoded);
             } else {

@@ -386,3 +386,72 @@ fn data_distance_constraint_is_the_nearest_training_curve_minus_the_bound() {
         .unwrap();
     assert_eq!(problem.n_ieq_constr(), 6);
 }
+
+#[test]
+fn failure_guard_is_a_nearest_neighbour_test_against_failed_trajectories() {
+    use ftfof_model::coverage::TrainingCurves;
+    let p = m3f_with("kappa = 1.0\nfailure_guard = true");
+    let set = ftfof_profile::sample_climbable(&p, 4, 21, 100_000).unwrap();
+    let curves_of = |idx: &[usize]| {
+        let mut feats = Vec::new();
+        for &i in idx {
+            let s = p
+                .trajectory(&set.trajectories[i].decision)
+                .unwrap()
+                .sample(100)
+                .unwrap();
+            let xz: Vec<[f64; 2]> = s.position.iter().map(|q| [q.x, q.z]).collect();
+            let v: Vec<[f64; 2]> = s.velocity.iter().map(|q| [q.x, q.z]).collect();
+            feats.extend(ftfof_model::features::trajectory_features_vec(&xz, &v).unwrap());
+        }
+        let ids = idx.iter().map(|i| format!("t{i}")).collect();
+        TrainingCurves::from_features(&feats, idx.len(), 100, 5, ids).unwrap()
+    };
+    let (valid, failed) = (curves_of(&[0, 1]), curves_of(&[2, 3]));
+    // Failure curves alone do nothing: the test needs the valid ones to compare with.
+    let only_failed = FtfofProblem::new(&p, &ToyForces)
+        .unwrap()
+        .with_failure_curves(&failed)
+        .unwrap();
+    assert_eq!(only_failed.n_ieq_constr(), 6);
+    let problem = FtfofProblem::new(&p, &ToyForces)
+        .unwrap()
+        .with_training_curves(&valid)
+        .unwrap()
+        .with_failure_curves(&failed)
+        .unwrap();
+    assert_eq!(problem.n_ieq_constr(), 7);
+    assert_eq!(
+        problem.inequality_names().last().unwrap(),
+        "failure_nearest"
+    );
+    let rows: Vec<Vec<f64>> = [1, 2]
+        .iter()
+        .map(|&i| problem.row_of_unit(&set.trajectories[i].unit))
+        .collect();
+    let x = Matrix::from_rows(&rows).unwrap();
+    let mut ev = Evaluation::for_problem(&problem, 2);
+    problem.evaluate(&x, &mut ev).unwrap();
+    for (r, (own, other)) in [(&valid, &failed), (&failed, &valid)].iter().enumerate() {
+        let s = problem
+            .decode_row(x.row(r))
+            .unwrap()
+            .trajectory
+            .sample(100)
+            .unwrap();
+        let xz: Vec<[f64; 2]> = s.position.iter().map(|q| [q.x, q.z]).collect();
+        let (d_own, d_other) = (
+            own.nearest(&xz).unwrap().rms_m,
+            other.nearest(&xz).unwrap().rms_m,
+        );
+        assert!(d_own < 1e-7, "row {r} is one of its own curves");
+        let expect = if r == 0 {
+            d_own - d_other
+        } else {
+            d_other - d_own
+        };
+        assert!((ev.g.get(r, 6) - expect).abs() < 1e-12, "row {r}");
+    }
+    // A trajectory that gave a valid measurement is feasible, a failed one is not.
+    assert!(ev.g.get(0, 6) < 0.0 && ev.g.get(1, 6) > 0.0);
+}

@@ -470,7 +470,8 @@ fn meta_line(text: &str, key: &str) -> Option<usize> {
     text.lines().position(|l| l.contains(&pat)).map(|i| i + 1)
 }
 
-fn read_meta(path: &Path) -> Result<Meta, Vec<Problem>> {
+/// Reads and validates a recording's `meta.json` (size-capped), listing every problem.
+pub fn read_meta(path: &Path) -> Result<Meta, Vec<Problem>> {
     let text = read_text(path, MAX_TEXT_BYTES, "a recording's meta.json")?;
     let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
         vec![problem(

@@ -76,6 +76,8 @@ pub struct UncertaintySettings {
     pub kappa: f64,
     /// Maximum RMS distance to the nearest training curve, m (a constraint when set).
     pub max_data_distance_m: Option<f64>,
+    /// The `failure_nearest` constraint: nearer to a valid-measurement curve than to a failed one.
+    pub failure_guard: bool,
 }
 
 /// Where a profile came from.
@@ -642,6 +644,7 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
         uncertainty: UncertaintySettings {
             kappa,
             max_data_distance_m: unc.max_data_distance_m.as_ref().map(|d| *d.get_ref()),
+            failure_guard: unc.failure_guard,
         },
         platform: file.platform.clone(),
         leg,

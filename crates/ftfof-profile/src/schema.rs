@@ -368,6 +368,11 @@ pub struct UncertaintySection {
     /// curve is infeasible (constraint `data_distance`). Unset: the distance is only reported.
     #[serde(default)]
     pub max_data_distance_m: Option<Spanned<f64>>,
+    /// If true, a candidate whose foot curve is nearer to a trajectory that gave no valid force
+    /// measurement on the platform (did not detach, …) than to every one that did is infeasible
+    /// (constraint `failure_nearest`, a nearest-neighbour test of detachability).
+    #[serde(default)]
+    pub failure_guard: bool,
 }
 
 impl Default for UncertaintySection {
@@ -375,6 +380,7 @@ impl Default for UncertaintySection {
         UncertaintySection {
             kappa: one_f(),
             max_data_distance_m: None,
+            failure_guard: false,
         }
     }
 }

@@ -517,8 +517,13 @@ fn uncertainty_section_defaults_and_checks() {
     let p = m3f();
     assert_eq!(p.uncertainty.kappa, 1.0);
     assert_eq!(p.uncertainty.max_data_distance_m, None);
-    let text = m3f_text().replace("kappa = 1.0", "kappa = 2.5\nmax_data_distance_m = 0.004");
+    assert!(!p.uncertainty.failure_guard);
+    let text = m3f_text().replace(
+        "kappa = 1.0",
+        "kappa = 2.5\nmax_data_distance_m = 0.004\nfailure_guard = true",
+    );
     let p = Profile::from_toml(&text, ProfileOrigin::File("u.toml".into())).unwrap();
+    assert!(p.uncertainty.failure_guard);
     assert_eq!(p.uncertainty.kappa, 2.5);
     assert_eq!(p.uncertainty.max_data_distance_m, Some(0.004));
     for (bad, needle) in [

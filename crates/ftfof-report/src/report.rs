@@ -1565,6 +1565,24 @@ fn uncertainty(run: &Run<'_>) -> String {
             None => "; not constrained".into(),
         }
     )));
+    if u["failures_known"].as_u64().unwrap_or(0) > 0 {
+        s.push_str(&para(&format!(
+            "{} trajectories gave no valid force measurement on the platform (did not detach, …); \
+             the nearest of them ({}) is {} mm RMS from the pick; the failure guard (pick nearer \
+             to a trajectory that detached than to any failed one) was {}.",
+            u["failures_known"].as_u64().unwrap_or(0),
+            esc(u["nearest_failure"].as_str().unwrap_or("—")),
+            u["failure_distance_m"]
+                .as_f64()
+                .map(|d| fmt_sig(d * 1e3, 3))
+                .unwrap_or_else(|| "—".into()),
+            if u["failure_guard"].as_bool() == Some(true) {
+                "on"
+            } else {
+                "off"
+            }
+        )));
+    }
     if let Some(objs) = u["objectives"].as_array() {
         let rows: Vec<Vec<String>> = objs
             .iter()
