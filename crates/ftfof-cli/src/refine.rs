@@ -280,8 +280,8 @@ pub(crate) fn diverse_candidates(f: &Matrix, pick: usize, k: usize) -> Vec<usize
             });
         let Some((i, _)) = next else { break };
         chosen.push(i);
-        for j in 0..n {
-            nearest[j] = nearest[j].min(dist(j, i));
+        for (j, d) in nearest.iter_mut().enumerate() {
+            *d = d.min(dist(j, i));
         }
     }
     chosen

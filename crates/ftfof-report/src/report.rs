@@ -1620,7 +1620,7 @@ fn uncertainty(run: &Run<'_>) -> String {
             s.push_str(&chart_or_na(
                 line_chart(
                     &Chart::new(
-                        &format!("{name} of the pick, ensemble mean ± spread"),
+                        format!("{name} of the pick, ensemble mean ± spread"),
                         Axis::new("t", "s"),
                         Axis::new(name, "N"),
                     )
