@@ -1704,6 +1704,44 @@ fn refinement(run: &Run<'_>) -> String {
         .collect();
     let header: Vec<&str> = cols.iter().map(|(_, label, _)| *label).collect();
     s.push_str(&html_table(&header, &table));
+    // The pick's objectives per round: measured on the platform against what the surrogates
+    // predicted (the optimiser's view).
+    let codes: Vec<String> = h
+        .iter()
+        .filter_map(|c| c.strip_prefix("pick_measured_").map(String::from))
+        .collect();
+    if !codes.is_empty() {
+        let mut header = vec!["round".to_string()];
+        for c in &codes {
+            header.push(format!("{c} measured"));
+            header.push(format!("{c} predicted"));
+        }
+        let cell = |r: &Vec<String>, name: &str| -> String {
+            h.iter()
+                .position(|x| x == name)
+                .and_then(|i| r.get(i))
+                .and_then(|v| v.parse::<f64>().ok())
+                .map(|v| fmt_sig(v, 4))
+                .unwrap_or_else(|| "—".into())
+        };
+        let table: Vec<Vec<String>> = rows
+            .iter()
+            .map(|r| {
+                let mut row = vec![esc(r.first().map(String::as_str).unwrap_or(""))];
+                for c in &codes {
+                    row.push(cell(r, &format!("pick_measured_{c}")));
+                    row.push(cell(r, &format!("pick_predicted_{c}")));
+                }
+                row
+            })
+            .collect();
+        let header: Vec<&str> = header.iter().map(String::as_str).collect();
+        s.push_str(&para(
+            "The pick's objectives per round, measured on the platform (from the resampled F_d and \
+             F_p) and as the surrogates predicted them (pessimistic values with an ensemble).",
+        ));
+        s.push_str(&html_table(&header, &table));
+    }
     if let Some(round) = column(&h, &rows, "round") {
         let mut chart = Chart::new(
             "The pick per round, measured on the platform",
