@@ -1032,11 +1032,10 @@ impl ftfof_optimize::ForceModel for NoForces {
     }
 }
 
-/// `ftfof select`.
-pub fn select_cmd(a: SelectArgs) -> Result<()> {
-    let profile = load_profile(&a.profile)?;
-    let problem = FtfofProblem::new(&profile, &NoForces).map_err(|e| miette!("{e}"))?;
-    let path = &a.pareto;
+/// Reads a front from a `pareto.csv` of `ftfof optimize`: the optimiser rows (the `u_…` columns
+/// of the profile's free variables) and the objectives (columns named by their codes, priority
+/// order). Every value must be a finite number; an empty front is an error.
+pub(crate) fn read_pareto(path: &Path, profile: &Profile) -> Result<(Matrix, Matrix)> {
     let mut rd = csv::Reader::from_path(path)
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot read {}", path.display()))?;
@@ -1047,7 +1046,7 @@ pub fn select_cmd(a: SelectArgs) -> Result<()> {
             .position(|h| h == name)
             .ok_or_else(|| miette!("{}: missing column `{name}`", path.display()))
     };
-    let u_cols: Vec<usize> = problem
+    let u_cols: Vec<usize> = profile
         .free_variables()
         .iter()
         .map(|&i| col(&format!("u_{}", DECISION_VARIABLE_NAMES[i])))
@@ -1098,8 +1097,17 @@ pub fn select_cmd(a: SelectArgs) -> Result<()> {
     if xs.is_empty() {
         return Err(miette!("{}: the front is empty", path.display()));
     }
-    let x = Matrix::from_rows(&xs).map_err(|e| miette!("{e}"))?;
-    let f = Matrix::from_rows(&fs).map_err(|e| miette!("{e}"))?;
+    Ok((
+        Matrix::from_rows(&xs).map_err(|e| miette!("{e}"))?,
+        Matrix::from_rows(&fs).map_err(|e| miette!("{e}"))?,
+    ))
+}
+
+/// `ftfof select`.
+pub fn select_cmd(a: SelectArgs) -> Result<()> {
+    let profile = load_profile(&a.profile)?;
+    let problem = FtfofProblem::new(&profile, &NoForces).map_err(|e| miette!("{e}"))?;
+    let (x, f) = read_pareto(&a.pareto, &profile)?;
     let alpha = a.alpha.unwrap_or(profile.rhs_alpha);
     let beta = a.beta.unwrap_or(profile.rhs_beta);
     let svg = a.out.with_extension("svg");

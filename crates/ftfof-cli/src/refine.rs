@@ -174,57 +174,7 @@ fn read_text(path: &Path) -> Result<String> {
 
 fn read_front(opt_dir: &Path, profile: &Profile) -> Result<Front> {
     let path = opt_dir.join("pareto.csv");
-    let mut rd = csv::Reader::from_path(&path)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot read {}", path.display()))?;
-    let header = rd.headers().into_diagnostic()?.clone();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| miette!("{}:1: missing column `{name}`", path.display()))
-    };
-    let free = profile.free_variables();
-    let x_cols: Vec<usize> = free
-        .iter()
-        .map(|&i| col(&format!("u_{}", DECISION_VARIABLE_NAMES[i])))
-        .collect::<Result<_>>()?;
-    let f_cols: Vec<usize> = profile
-        .objectives
-        .iter()
-        .map(|o| col(o.code()))
-        .collect::<Result<_>>()?;
-    let (mut xs, mut fs) = (Vec::new(), Vec::new());
-    for (line, rec) in rd.records().enumerate() {
-        let rec = rec
-            .into_diagnostic()
-            .wrap_err_with(|| format!("{}:{}", path.display(), line + 2))?;
-        let get = |c: usize| -> Result<f64> {
-            let v: f64 = rec.get(c).unwrap_or("").parse().map_err(|_| {
-                miette!(
-                    "{}:{}: column {} is not a number",
-                    path.display(),
-                    line + 2,
-                    &header[c]
-                )
-            })?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(miette!(
-                    "{}:{}: column {} is not finite",
-                    path.display(),
-                    line + 2,
-                    &header[c]
-                ))
-            }
-        };
-        xs.push(x_cols.iter().map(|&c| get(c)).collect::<Result<Vec<_>>>()?);
-        fs.push(f_cols.iter().map(|&c| get(c)).collect::<Result<Vec<_>>>()?);
-    }
-    if xs.is_empty() {
-        return Err(miette!("{}: the front is empty", path.display()));
-    }
+    let (x, f) = crate::optimize::read_pareto(&path, profile)?;
     let sel_path = opt_dir.join("selected.json");
     let sel: serde_json::Value = serde_json::from_str(&read_text(&sel_path)?)
         .into_diagnostic()
@@ -232,19 +182,15 @@ fn read_front(opt_dir: &Path, profile: &Profile) -> Result<Front> {
     let pick = sel["row"]
         .as_u64()
         .map(|r| r as usize)
-        .filter(|&r| r < xs.len())
+        .filter(|&r| r < x.rows())
         .ok_or_else(|| {
             miette!(
                 "{}: `row` is missing or outside the front of {} rows",
                 sel_path.display(),
-                xs.len()
+                x.rows()
             )
         })?;
-    Ok(Front {
-        x: Matrix::from_rows(&xs).map_err(|e| miette!("{e}"))?,
-        f: Matrix::from_rows(&fs).map_err(|e| miette!("{e}"))?,
-        pick,
-    })
+    Ok(Front { x, f, pick })
 }
 
 /// The pick, then greedy farthest points (max–min Euclidean distance) in the front's min–max

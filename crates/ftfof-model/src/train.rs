@@ -837,6 +837,11 @@ impl Trainer {
     pub fn new(data: &Dataset, config: TrainConfig) -> Result<Self> {
         config.validate()?;
         let model = Gru::init(data.n_features, config.hidden_size, config.seed)?;
+        Self::start(data, config, model)
+    }
+
+    /// A trainer at epoch 0 from the weights `model`, with fresh Adam state.
+    fn start(data: &Dataset, config: TrainConfig, model: Gru) -> Result<Self> {
         let adam = Adam::new(config.adam, model.num_params())?;
         let checkpoint = Checkpoint {
             dataset_fingerprint: data.fingerprint(),
@@ -872,21 +877,7 @@ impl Trainer {
                 ),
             ));
         }
-        let adam = Adam::new(config.adam, init.num_params())?;
-        let checkpoint = Checkpoint {
-            dataset_fingerprint: data.fingerprint(),
-            epoch: 0,
-            best_model: init.clone(),
-            model: init.clone(),
-            best_val_loss: f64::INFINITY,
-            epochs_since_best: 0,
-            adam,
-            rng_word_pos: stream(config.seed, 2).get_word_pos(),
-            rollbacks: 0,
-            records: Vec::new(),
-            config,
-        };
-        Self::resume(data, checkpoint)
+        Self::start(data, config, init.clone())
     }
 
     /// Resumes from a checkpoint taken on the same data set (checked by fingerprint).
