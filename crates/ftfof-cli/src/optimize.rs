@@ -98,9 +98,9 @@ struct OptimizeSummary {
 }
 
 fn file_bytes(p: &Path) -> Result<Vec<u8>> {
-    std::fs::read(p)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot read {}", p.display()))
+    // Model files and initial rows: the largest inputs the fingerprint reads.
+    ftfof_core::limits::read_capped(p, ftfof_core::limits::MAX_MODEL_BYTES, "an input file")
+        .map_err(|e| miette!("{e}"))
 }
 
 fn load_surrogate(p: &Path, what: &str) -> Result<Surrogate> {
@@ -466,6 +466,18 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot create {}", a.out.display()))?;
     let ckpt_path = a.out.join("checkpoint.json");
+    let model_files = loaded
+        .files
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let eval_err = |e: ftfof_moo::MooError| {
+        miette!(
+            help = format!("the models and curves in use: {model_files}"),
+            "{e}"
+        )
+    };
     let started = Instant::now();
     let hv_every = a.hv_every.max(1);
     let mut hv = FrontSnapshots::default();
@@ -502,9 +514,12 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
             front
         };
     let mut state = if a.resume {
-        let text = std::fs::read_to_string(&ckpt_path)
-            .into_diagnostic()
-            .wrap_err_with(|| format!("--resume: cannot read {}", ckpt_path.display()))?;
+        let text = ftfof_core::limits::read_capped_to_string(
+            &ckpt_path,
+            ftfof_core::limits::MAX_MODEL_BYTES,
+            "an NSGA-II checkpoint",
+        )
+        .map_err(|e| miette!("--resume: {e}"))?;
         let ck: Checkpoint = serde_json::from_str(&text)
             .into_diagnostic()
             .wrap_err_with(|| {
@@ -529,7 +544,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         ck.state
     } else {
         let t0 = Instant::now();
-        let st = alg.initialize(&problem, seed).map_err(|e| miette!("{e}"))?;
+        let st = alg.initialize(&problem, seed).map_err(&eval_err)?;
         // Evaluating the initial population is one generation's work: announce a long run.
         let per_gen = t0.elapsed().as_secs_f64();
         let total = per_gen * generations.saturating_sub(1) as f64;
@@ -547,7 +562,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     let pb = progress::bar(generations as u64, "NSGA-II", a.quiet);
     pb.set_position(state.n_gen() as u64);
     while state.n_gen() < generations {
-        let more = alg.step(&problem, &mut state).map_err(|e| miette!("{e}"))?;
+        let more = alg.step(&problem, &mut state).map_err(&eval_err)?;
         let front = record(&state, &mut hv, &mut history);
         tracing::debug!(
             generation = state.n_gen(),
@@ -593,6 +608,24 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     pb.finish_and_clear();
     let res = state.result();
     let elapsed = started.elapsed().as_secs_f64();
+    // A front row without finite objectives is not a result: say why rows failed instead of
+    // writing it (and letting the RHS fail on it without a cause).
+    if let Some(r) = (0..res.f.rows()).find(|&r| res.f.row(r).iter().any(|v| !v.is_finite())) {
+        pb.finish_and_clear();
+        return Err(miette!(
+            help = "check the models (`ftfof train` output) and the profile's constraints",
+            "no usable Pareto front: row {r} of the final population has non-finite objectives ({}); the first row that could not be scored: {}",
+            res.f
+                .row(r)
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            problem
+                .first_error()
+                .unwrap_or_else(|| "no error was recorded".into())
+        ));
+    }
     // The hypervolume history, on the final front's normalisation.
     let final_hv = if res.feasible {
         let (lo, range) = FrontSnapshots::bounds(&res.f);

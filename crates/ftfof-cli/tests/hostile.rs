@@ -438,6 +438,36 @@ fn broken_models_are_refused_before_optimising() {
         "huge.safetensors",
         &["F_d model huge.safetensors: safetensors: header too large"],
     );
+
+    // Valid files whose normalisation overflows every prediction to ±inf: named at the model,
+    // not discovered as a NaN row of the Pareto front.
+    std::fs::copy(p.join("fd.safetensors"), p.join("inf.safetensors")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&sidecar).unwrap();
+    v["normalisation"]["output_mean"] = 3.4e38.into();
+    v["normalisation"]["output_std"] = 3.4e38.into();
+    std::fs::write(p.join("inf.json"), v.to_string()).unwrap();
+    refused(
+        &[
+            "optimize",
+            "--fd",
+            "inf.safetensors",
+            "--fp",
+            "fp.safetensors",
+            "--pop",
+            "8",
+            "--generations",
+            "2",
+            "--out",
+            "o2",
+        ],
+        p,
+        &[
+            "force model F_d: predicted",
+            "for trajectory 0 of the batch at step 0",
+            "normalisation are not usable",
+        ],
+        &["o2/pareto.csv", "o2/checkpoint.json", "o2/selected.json"],
+    );
 }
 
 #[test]

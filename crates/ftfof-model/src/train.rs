@@ -727,10 +727,11 @@ impl Checkpoint {
 
     /// Reads a checkpoint file.
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = ftfof_core::limits::read_capped(
+            path,
+            ftfof_core::limits::MAX_MODEL_BYTES,
+            "a training checkpoint",
+        )?;
         Self::from_bytes(&bytes)
     }
 }

@@ -281,8 +281,30 @@ impl ForceModel for SurrogateForces {
             )?;
         }
         let block = b * steps;
+        let members = self.detachment.len();
+        // A model that predicts NaN or ±inf (broken weights or normalisation) is an error here,
+        // with its name and the place, not an invalid row discovered in the Pareto front.
+        let check = |what: &str, k: usize, out: &[f32]| -> Result<(), OptimizeError> {
+            match out.iter().position(|v| !v.is_finite()) {
+                None => Ok(()),
+                Some(at) => Err(OptimizeError::ModelMismatch {
+                    model: if members > 1 {
+                        format!("{what} member {k}")
+                    } else {
+                        what.to_string()
+                    },
+                    why: format!(
+                        "predicted {} for trajectory {} of the batch at step {}; its weights or its sidecar's normalisation are not usable",
+                        out[at],
+                        at / steps,
+                        at % steps
+                    ),
+                }),
+            }
+        };
         for (k, (d, p)) in self.detachment.iter().zip(&self.prepressure).enumerate() {
             d.predict(features, b, steps, output, workspaces)?;
+            check("F_d", k, output)?;
             for (o, v) in out.detachment_n[k * block..(k + 1) * block]
                 .iter_mut()
                 .zip(output.iter())
@@ -290,6 +312,7 @@ impl ForceModel for SurrogateForces {
                 *o = f64::from(*v);
             }
             p.predict(features, b, steps, output, workspaces)?;
+            check("F_p", k, output)?;
             for (o, v) in out.prepressure_n[k * block..(k + 1) * block]
                 .iter_mut()
                 .zip(output.iter())

@@ -2,7 +2,7 @@
 
 use crate::force::ForceSeries;
 use ftfof_core::objectives::{
-    adhesion_path_length, bending, jitter, max_detachment_force, mean_detachment_force,
+    adhesion_path_length_checked, bending, jitter, max_detachment_force, mean_detachment_force,
     mean_lift_height, prepressure_error,
 };
 use ftfof_core::{BezierTrajectory, CoreError, Objective, Samples};
@@ -28,7 +28,7 @@ pub fn objective_values(
                 prepressure_error(prepressure_n, profile.optimal_prepressure_n)?
             }
             Objective::MeanLiftHeight => mean_lift_height(samples)?,
-            Objective::AdhesionPathLength => adhesion_path_length(trajectory),
+            Objective::AdhesionPathLength => adhesion_path_length_checked(trajectory)?,
             Objective::Bending => bending(&samples.position)?,
             Objective::Jitter => jitter(detachment_n, profile.jitter_threshold_sigma)?,
         };

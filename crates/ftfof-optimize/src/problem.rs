@@ -56,6 +56,7 @@ pub struct FtfofProblem<'a> {
     curves: Option<&'a TrainingCurves>,
     failures: Option<&'a TrainingCurves>,
     scratch: Mutex<Scratch>,
+    first_error: Mutex<Option<String>>,
 }
 
 impl<'a> FtfofProblem<'a> {
@@ -77,6 +78,7 @@ impl<'a> FtfofProblem<'a> {
             curves: None,
             failures: None,
             scratch: Mutex::new(Scratch::default()),
+            first_error: Mutex::new(None),
         })
     }
 
@@ -134,6 +136,20 @@ impl<'a> FtfofProblem<'a> {
     /// The failure curves, if given.
     pub fn failure_curves(&self) -> Option<&'a TrainingCurves> {
         self.failures
+    }
+
+    /// Why the first row that got NaN objectives could not be scored (decoding, sampling, a
+    /// constraint or an objective), if any row so far could not.
+    pub fn first_error(&self) -> Option<String> {
+        self.first_error.lock().ok().and_then(|e| e.clone())
+    }
+
+    fn note_error(&self, e: impl std::fmt::Display) {
+        if let Ok(mut slot) = self.first_error.lock()
+            && slot.is_none()
+        {
+            *slot = Some(e.to_string());
+        }
     }
 
     /// The training curves, if given.
@@ -263,16 +279,35 @@ impl Problem for FtfofProblem<'_> {
         let extra = usize::from(guard.is_some()) + usize::from(fail_guard.is_some());
         for i in 0..rows {
             let u = self.unit_vector(x.row(i));
-            let decoded = p
-                .policy
-                .decode_with(&u, &mut s.env, None)
-                .ok()
-                .and_then(|dv| p.trajectory(&dv).ok());
+            let decoded = match p.policy.decode_with(&u, &mut s.env, None) {
+                Ok(dv) => match p.trajectory(&dv) {
+                    Ok(tr) => Some(tr),
+                    Err(e) => {
+                        self.note_error(format_args!("trajectory of a row: {e}"));
+                        None
+                    }
+                },
+                Err(e) => {
+                    self.note_error(format_args!("decoding a row: {e}"));
+                    None
+                }
+            };
             let ok = decoded.as_ref().is_some_and(|tr| {
-                tr.sample_into(p.samples, &mut s.samples[i]).is_ok()
-                    && p.constraints
-                        .evaluate_into(tr, &s.samples[i], &mut s.values)
-                        .is_ok()
+                let r = tr
+                    .sample_into(p.samples, &mut s.samples[i])
+                    .map_err(|e| format!("sampling a row: {e}"))
+                    .and_then(|()| {
+                        p.constraints
+                            .evaluate_into(tr, &s.samples[i], &mut s.values)
+                            .map_err(|e| format!("constraints of a row: {e}"))
+                    });
+                match r {
+                    Ok(()) => true,
+                    Err(e) => {
+                        self.note_error(e);
+                        false
+                    }
+                }
             });
             // The guards' constraint values, in column order after the profile's.
             let mut guards = [f64::NAN; 2];
@@ -344,7 +379,10 @@ impl Problem for FtfofProblem<'_> {
             };
             match res {
                 Ok(()) => out.f.row_mut(i).copy_from_slice(&s.objective_row),
-                Err(_) => out.f.row_mut(i).fill(f64::NAN),
+                Err(e) => {
+                    self.note_error(format_args!("objectives of a row: {e}"));
+                    out.f.row_mut(i).fill(f64::NAN)
+                }
             }
         }
         s.forces = forces;
