@@ -130,10 +130,7 @@ fn constraints_of(
 
 /// Reads a trajectory file and checks it against the profile.
 pub fn read_trajectory(path: &Path) -> Result<BezierTrajectory> {
-    let text = std::fs::read_to_string(path)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("cannot read {}", path.display()))?;
-    let file = TrajectoryFile::from_json(&text).map_err(|e| miette!("{}: {e}", path.display()))?;
+    let file = TrajectoryFile::read(path).map_err(|e| miette!("{e}"))?;
     file.to_trajectory()
         .map_err(|e| miette!("{}: {e}", path.display()))
 }

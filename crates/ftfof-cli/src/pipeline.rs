@@ -561,8 +561,10 @@ pub fn run(a: RunArgs) -> Result<()> {
     std::fs::create_dir_all(&dir)
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot create run folder {}", dir.display()))?;
-    let previous: BTreeMap<String, StageRecord> = match std::fs::read_to_string(
-        dir.join("manifest.json"),
+    let previous: BTreeMap<String, StageRecord> = match ftfof_core::limits::read_capped_to_string(
+        &dir.join("manifest.json"),
+        ftfof_core::limits::MAX_TEXT_BYTES,
+        "a run manifest",
     ) {
         Ok(text) => match serde_json::from_str::<RunManifest>(&text) {
             Ok(m) => m.stages.into_iter().map(|s| (s.name.clone(), s)).collect(),
@@ -574,6 +576,8 @@ pub fn run(a: RunArgs) -> Result<()> {
                 ));
             }
         },
+        Err(e) if e.is_too_large() => return Err(miette!("{e}")),
+        // No manifest yet: a new run folder.
         Err(_) => BTreeMap::new(),
     };
     let profile_text = profile.source_text.clone();
