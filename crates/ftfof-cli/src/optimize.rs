@@ -179,7 +179,7 @@ fn write_pareto(
             .map(|&i| format!("u_{}", DECISION_VARIABLE_NAMES[i])),
     );
     header.extend(DECISION_VARIABLE_NAMES.iter().map(|n| format!("{n}_m")));
-    header.extend(profile.objectives.iter().map(|o| o.code().to_string()));
+    header.extend(problem.objective_codes());
     // The problem's names: the profile's constraints and, when active, `data_distance`.
     header.extend(
         problem
@@ -241,11 +241,13 @@ fn sorted_front(x: &Matrix, f: &Matrix, g: &Matrix, h: &Matrix) -> [Matrix; 4] {
 }
 
 /// Runs the RHS on a front and writes `selected.json` and the star-coordinate plot.
+#[allow(clippy::too_many_arguments)]
 fn write_selection(
     profile: &Profile,
     problem: &FtfofProblem<'_>,
     x: &Matrix,
     f: &Matrix,
+    codes: &[String],
     (alpha, beta): (f64, f64),
     json_path: &Path,
     svg_path: Option<&Path>,
@@ -261,13 +263,8 @@ fn write_selection(
         file.to_json().as_bytes(),
     )?;
     if let Some(svg) = svg_path {
-        let names: Vec<String> = profile
-            .objectives
-            .iter()
-            .map(|o| o.code().to_string())
-            .collect();
         let title = format!("{}: Pareto front in star coordinates", profile.name);
-        let text = ftfof_report::star_coordinates_svg(f, &names, Some(sel.row), &title)
+        let text = ftfof_report::star_coordinates_svg(f, codes, Some(sel.row), &title)
             .map_err(|e| miette!("{e}"))?;
         write_atomic(svg, text.as_bytes())?;
     }
@@ -275,7 +272,7 @@ fn write_selection(
 }
 
 fn print_selection(
-    profile: &Profile,
+    codes: &[String],
     sel: &ftfof_optimize::Selection,
     alpha: f64,
     beta: f64,
@@ -288,7 +285,7 @@ fn print_selection(
         crate::say!(
             "  level {} on {}: V_mi = {:.6}, V_ma = {:.6}, V_r = {:.6} (alpha {:.4}); kept {}, removed {}",
             l.level,
-            profile.objectives[l.column].code(),
+            codes[l.column],
             l.v_mi,
             l.v_ma,
             l.v_r,
@@ -297,11 +294,10 @@ fn print_selection(
             l.removed.len()
         );
     }
-    let objs: Vec<String> = profile
-        .objectives
+    let objs: Vec<String> = codes
         .iter()
         .zip(&sel.objectives)
-        .map(|(o, v)| format!("{} = {v:.6}", o.code()))
+        .map(|(o, v)| format!("{o} = {v:.6}"))
         .collect();
     crate::say!(
         "chosen row {} ({:?}): {}",
@@ -482,7 +478,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     let hv_every = a.hv_every.max(1);
     let mut hv = FrontSnapshots::default();
     let mut history: Vec<Vec<String>> = Vec::new();
-    let n_obj = profile.objectives.len();
+    let n_obj = ftfof_moo::Problem::n_obj(&problem);
     let record =
         |st: &Nsga2State, hv: &mut FrontSnapshots, history: &mut Vec<Vec<String>>| -> usize {
             let popn = st.pop();
@@ -653,10 +649,10 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     .map(String::from)
     .to_vec();
     header.extend(
-        profile
-            .objectives
+        problem
+            .objective_codes()
             .iter()
-            .map(|o| format!("best_{}", o.code())),
+            .map(|c| format!("best_{c}")),
     );
     write_csv(&a.out.join("history.csv"), &header, &history)?;
     let [x, f, g, h] = sorted_front(&res.x, &res.f, &res.g, &res.h);
@@ -680,11 +676,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         feasible: res.feasible,
         front_size: res.x.rows(),
         hypervolume: final_hv,
-        objectives: profile
-            .objectives
-            .iter()
-            .map(|o| o.code().to_string())
-            .collect(),
+        objectives: problem.objective_codes(),
         warnings: res.warnings.iter().map(|w| format!("{w:?}")).collect(),
         fingerprint,
     };
@@ -708,12 +700,13 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         &problem,
         &x,
         &f,
+        &problem.objective_codes(),
         (profile.rhs_alpha, profile.rhs_beta),
         &a.out.join("selected.json"),
         Some(&a.out.join("pareto_star.svg")),
     )?;
     print_selection(
-        &profile,
+        &problem.objective_codes(),
         &sel,
         profile.rhs_alpha,
         profile.rhs_beta,
@@ -1068,7 +1061,7 @@ impl ftfof_optimize::ForceModel for NoForces {
 /// Reads a front from a `pareto.csv` of `ftfof optimize`: the optimiser rows (the `u_…` columns
 /// of the profile's free variables) and the objectives (columns named by their codes, priority
 /// order). Every value must be a finite number; an empty front is an error.
-pub(crate) fn read_pareto(path: &Path, profile: &Profile) -> Result<(Matrix, Matrix)> {
+pub(crate) fn read_pareto(path: &Path, profile: &Profile) -> Result<(Matrix, Matrix, Vec<String>)> {
     let mut rd = csv::Reader::from_path(path)
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot read {}", path.display()))?;
@@ -1084,11 +1077,19 @@ pub(crate) fn read_pareto(path: &Path, profile: &Profile) -> Result<(Matrix, Mat
         .iter()
         .map(|&i| col(&format!("u_{}", DECISION_VARIABLE_NAMES[i])))
         .collect::<Result<_>>()?;
-    let f_cols: Vec<usize> = profile
+    // The profile's objectives, and the distance to data when the front was optimised with it.
+    let mut codes: Vec<String> = profile
         .objectives
         .iter()
-        .map(|o| col(o.code()))
-        .collect::<Result<_>>()?;
+        .map(|o| o.code().to_string())
+        .collect();
+    if headers
+        .iter()
+        .any(|h| h == ftfof_optimize::DATA_DISTANCE_OBJECTIVE)
+    {
+        codes.push(ftfof_optimize::DATA_DISTANCE_OBJECTIVE.into());
+    }
+    let f_cols: Vec<usize> = codes.iter().map(|c| col(c)).collect::<Result<_>>()?;
     let (mut xs, mut fs) = (Vec::new(), Vec::new());
     for (line, rec) in rd.records().enumerate() {
         let rec = rec
@@ -1133,6 +1134,7 @@ pub(crate) fn read_pareto(path: &Path, profile: &Profile) -> Result<(Matrix, Mat
     Ok((
         Matrix::from_rows(&xs).map_err(|e| miette!("{e}"))?,
         Matrix::from_rows(&fs).map_err(|e| miette!("{e}"))?,
+        codes,
     ))
 }
 
@@ -1140,7 +1142,7 @@ pub(crate) fn read_pareto(path: &Path, profile: &Profile) -> Result<(Matrix, Mat
 pub fn select_cmd(a: SelectArgs) -> Result<()> {
     let profile = load_profile(&a.profile)?;
     let problem = FtfofProblem::new(&profile, &NoForces).map_err(|e| miette!("{e}"))?;
-    let (x, f) = read_pareto(&a.pareto, &profile)?;
+    let (x, f, codes) = read_pareto(&a.pareto, &profile)?;
     let alpha = a.alpha.unwrap_or(profile.rhs_alpha);
     let beta = a.beta.unwrap_or(profile.rhs_beta);
     let svg = a.out.with_extension("svg");
@@ -1149,11 +1151,12 @@ pub fn select_cmd(a: SelectArgs) -> Result<()> {
         &problem,
         &x,
         &f,
+        &codes,
         (alpha, beta),
         &a.out,
         Some(&svg),
     )?;
-    print_selection(&profile, &sel, alpha, beta, x.rows());
+    print_selection(&codes, &sel, alpha, beta, x.rows());
     crate::say!("wrote {}", a.out.display());
     Ok(())
 }

@@ -160,6 +160,8 @@ struct Front {
     x: Matrix,
     f: Matrix,
     pick: usize,
+    /// Objective codes of the columns of `f` (the profile's, then `data_distance` if it was one).
+    codes: Vec<String>,
 }
 
 /// A JSON file of a run folder, read under the text-file size limit.
@@ -174,7 +176,7 @@ fn read_text(path: &Path) -> Result<String> {
 
 fn read_front(opt_dir: &Path, profile: &Profile) -> Result<Front> {
     let path = opt_dir.join("pareto.csv");
-    let (x, f) = crate::optimize::read_pareto(&path, profile)?;
+    let (x, f, codes) = crate::optimize::read_pareto(&path, profile)?;
     let sel_path = opt_dir.join("selected.json");
     let sel: serde_json::Value = serde_json::from_str(&read_text(&sel_path)?)
         .into_diagnostic()
@@ -190,7 +192,7 @@ fn read_front(opt_dir: &Path, profile: &Profile) -> Result<Front> {
                 x.rows()
             )
         })?;
-    Ok(Front { x, f, pick })
+    Ok(Front { x, f, pick, codes })
 }
 
 /// The pick, then greedy farthest points (max–min Euclidean distance) in the front's min–max
@@ -620,12 +622,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                 .iter()
                 .map(|&i| format!("u_{}", DECISION_VARIABLE_NAMES[i])),
         );
-        header.extend(
-            ctx.profile
-                .objectives
-                .iter()
-                .map(|o| format!("predicted_{}", o.code())),
-        );
+        header.extend(front.codes.iter().map(|c| format!("predicted_{c}")));
         header.push("valid_measurement".into());
         header.push("flags".into());
         write_csv(&rdir.join("candidates.csv"), &header, &cand_rows)?;
@@ -826,9 +823,14 @@ fn write_rounds(dir: &Path, ctx: &Context, records: &[RoundRecord]) -> Result<()
                 o(r.hv_surrogate),
                 o(r.hv_platform),
             ];
-            for (k, p) in r.pick_predicted_objectives.iter().enumerate() {
-                row.push(o(r.pick.objectives.as_ref().map(|m| m[k])));
-                row.push(num(*p));
+            // The profile's objectives (a data_distance objective has no measured counterpart).
+            for k in 0..ctx.profile.objectives.len() {
+                row.push(o(r
+                    .pick
+                    .objectives
+                    .as_ref()
+                    .and_then(|m| m.get(k).copied())));
+                row.push(o(r.pick_predicted_objectives.get(k).copied()));
             }
             row
         })

@@ -150,6 +150,54 @@ fn ensemble_study_reports_the_spread_and_distance_at_the_pick() {
         "g = {g}, d = {d}"
     );
 
+    // The distance as the last (lowest-priority) objective.
+    let profile = std::fs::read_to_string(tmp.path().join("run/profile.toml"))
+        .unwrap()
+        .replace("kappa = 1.0", "kappa = 1.0\ndata_distance_objective = true");
+    std::fs::write(tmp.path().join("objective.toml"), profile).unwrap();
+    ok(&ftfof(
+        &[
+            "optimize",
+            "--profile",
+            "objective.toml",
+            "--models",
+            "run/models",
+            "--pop",
+            "20",
+            "--gens",
+            "10",
+            "--out",
+            "objective",
+            "--quiet",
+        ],
+        tmp.path(),
+    ));
+    let summary = json(&tmp.path().join("objective/optimize.json"));
+    assert_eq!(summary["objectives"].as_array().unwrap().len(), 6);
+    assert_eq!(summary["objectives"][5], "data_distance");
+    let pareto = csv_rows(&tmp.path().join("objective/pareto.csv"));
+    let col = pareto[0].iter().position(|h| h == "data_distance").unwrap();
+    let sel = json(&tmp.path().join("objective/selected.json"));
+    let row = sel["row"].as_u64().unwrap() as usize;
+    let unc = json(&tmp.path().join("objective/selected.uncertainty.json"));
+    let d: f64 = pareto[row + 1][col].parse().unwrap();
+    assert!((d - unc["data_distance_m"].as_f64().unwrap()).abs() < 1e-12);
+    assert_eq!(sel["objectives"][5].as_f64().unwrap(), d);
+    // `select` reads the sixth column back and picks the same row.
+    ok(&ftfof(
+        &[
+            "select",
+            "--profile",
+            "objective.toml",
+            "--pareto",
+            "objective/pareto.csv",
+            "--out",
+            "again.json",
+        ],
+        tmp.path(),
+    ));
+    assert_eq!(json(&tmp.path().join("again.json"))["row"], sel["row"]);
+
     // Without the curves the guard cannot work, and says so.
     std::fs::remove_file(models.join("training-curves.safetensors")).unwrap();
     let o = ftfof(

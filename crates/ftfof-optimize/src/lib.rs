@@ -19,5 +19,5 @@ pub mod select;
 pub use error::OptimizeError;
 pub use force::{ForceModel, ForceSeries, SurrogateForces};
 pub use objectives::objective_values;
-pub use problem::{DecodedRow, FtfofProblem};
+pub use problem::{DATA_DISTANCE_OBJECTIVE, DecodedRow, FtfofProblem};
 pub use select::{Selection, select};

@@ -9,6 +9,9 @@ use ftfof_moo::{EvalError, Evaluation, Matrix, Problem};
 use ftfof_profile::{ConstraintValues, Profile};
 use std::sync::Mutex;
 
+/// Name of the distance-to-data objective column.
+pub const DATA_DISTANCE_OBJECTIVE: &str = "data_distance";
+
 /// One decoded optimisation row.
 #[derive(Debug, Clone)]
 pub struct DecodedRow {
@@ -31,6 +34,7 @@ struct Scratch {
     mean: Vec<f64>,
     spread: Vec<f64>,
     xz: Vec<[f64; 2]>,
+    distances: Vec<f64>,
 }
 
 /// The FTFOF problem of a robot profile with a force model.
@@ -117,6 +121,26 @@ impl<'a> FtfofProblem<'a> {
         }
         self.failures = Some(failures);
         Ok(self)
+    }
+
+    /// Whether the distance to data is an objective (the last, `data_distance`).
+    pub fn distance_objective_active(&self) -> bool {
+        self.curves.is_some() && self.profile.uncertainty.data_distance_objective
+    }
+
+    /// Objective codes in column order of `f`: the profile's in priority order, then
+    /// `data_distance` when it is an objective.
+    pub fn objective_codes(&self) -> Vec<String> {
+        let mut codes: Vec<String> = self
+            .profile
+            .objectives
+            .iter()
+            .map(|o| o.code().to_string())
+            .collect();
+        if self.distance_objective_active() {
+            codes.push(DATA_DISTANCE_OBJECTIVE.into());
+        }
+        codes
     }
 
     /// Whether the `failure_nearest` constraint is active.
@@ -234,7 +258,7 @@ impl Problem for FtfofProblem<'_> {
     }
 
     fn n_obj(&self) -> usize {
-        self.profile.objectives.len()
+        self.profile.objectives.len() + usize::from(self.distance_objective_active())
     }
 
     fn n_ieq_constr(&self) -> usize {
@@ -277,6 +301,9 @@ impl Problem for FtfofProblem<'_> {
             _ => None,
         };
         let extra = usize::from(guard.is_some()) + usize::from(fail_guard.is_some());
+        let dist_obj = self.distance_objective_active();
+        let n_prof = p.objectives.len();
+        s.distances.clear();
         for i in 0..rows {
             let u = self.unit_vector(x.row(i));
             let decoded = match p.policy.decode_with(&u, &mut s.env, None) {
@@ -312,13 +339,14 @@ impl Problem for FtfofProblem<'_> {
             // The guards' constraint values, in column order after the profile's.
             let mut guards = [f64::NAN; 2];
             let mut n_guards = 0;
-            if ok && extra > 0 {
+            let mut distance = f64::NAN;
+            if ok && (extra > 0 || dist_obj) {
                 s.xz.clear();
                 s.xz.extend(s.samples[i].position.iter().map(|q| [q.x, q.z]));
-                let d_valid = match (guard, fail_guard) {
-                    (Some((c, _)), _) | (None, Some((c, _))) => c.nearest(&s.xz).ok(),
-                    _ => None,
-                };
+                let d_valid = self.curves.and_then(|c| c.nearest(&s.xz).ok());
+                if let Some(d) = d_valid {
+                    distance = d.rms_m;
+                }
                 if let (Some((_, max)), Some(d)) = (guard, d_valid) {
                     guards[n_guards] = d.rms_m - max;
                     n_guards += 1;
@@ -330,7 +358,8 @@ impl Problem for FtfofProblem<'_> {
                     n_guards += 1;
                 }
             }
-            if ok && n_guards == extra {
+            s.distances.push(distance);
+            if ok && n_guards == extra && (!dist_obj || distance.is_finite()) {
                 out.g.row_mut(i)[..self.n_ieq].copy_from_slice(&s.values.g);
                 out.g.row_mut(i)[self.n_ieq..].copy_from_slice(&guards[..extra]);
                 out.h.row_mut(i).copy_from_slice(&s.values.h);
@@ -378,7 +407,12 @@ impl Problem for FtfofProblem<'_> {
                 })
             };
             match res {
-                Ok(()) => out.f.row_mut(i).copy_from_slice(&s.objective_row),
+                Ok(()) => {
+                    out.f.row_mut(i)[..n_prof].copy_from_slice(&s.objective_row);
+                    if dist_obj {
+                        out.f.row_mut(i)[n_prof] = s.distances[i];
+                    }
+                }
                 Err(e) => {
                     self.note_error(format_args!("objectives of a row: {e}"));
                     out.f.row_mut(i).fill(f64::NAN)

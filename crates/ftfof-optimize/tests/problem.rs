@@ -378,6 +378,22 @@ fn data_distance_constraint_is_the_nearest_training_curve_minus_the_bound() {
             assert!(brute < 1e-7, "{brute}");
         }
     }
+    // As an objective: one more column, last, the distance itself.
+    let as_objective = m3f_with("kappa = 1.0\ndata_distance_objective = true");
+    let problem_o = FtfofProblem::new(&as_objective, &ToyForces)
+        .unwrap()
+        .with_training_curves(&curves)
+        .unwrap();
+    assert_eq!(problem_o.n_obj(), 6);
+    assert_eq!(problem_o.n_ieq_constr(), 6);
+    assert_eq!(problem_o.objective_codes().last().unwrap(), "data_distance");
+    let mut ev_o = Evaluation::for_problem(&problem_o, 4);
+    problem_o.evaluate(&x, &mut ev_o).unwrap();
+    for r in 0..4 {
+        // (g = d − 0.002 rounds: compare to its last bits.)
+        assert!((ev_o.f.get(r, 5) - (ev.g.get(r, 6) + 0.002)).abs() < 1e-15);
+        assert_eq!(&ev_o.f.row(r)[..5], &ev.f.row(r)[..5]);
+    }
     // Without the bound the distance is reported but not constrained.
     let free = builtin("mst-m3f").unwrap();
     let problem = FtfofProblem::new(&free, &ToyForces)

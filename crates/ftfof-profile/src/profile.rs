@@ -78,6 +78,8 @@ pub struct UncertaintySettings {
     pub max_data_distance_m: Option<f64>,
     /// The `failure_nearest` constraint: nearer to a valid-measurement curve than to a failed one.
     pub failure_guard: bool,
+    /// The distance to the nearest training curve as a last objective, `data_distance`.
+    pub data_distance_objective: bool,
 }
 
 /// Where a profile came from.
@@ -645,6 +647,7 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             kappa,
             max_data_distance_m: unc.max_data_distance_m.as_ref().map(|d| *d.get_ref()),
             failure_guard: unc.failure_guard,
+            data_distance_objective: unc.data_distance_objective,
         },
         platform: file.platform.clone(),
         leg,

@@ -373,6 +373,10 @@ pub struct UncertaintySection {
     /// (constraint `failure_nearest`, a nearest-neighbour test of detachability).
     #[serde(default)]
     pub failure_guard: bool,
+    /// If true, the RMS distance to the nearest training curve (m) is one more objective, after
+    /// the profile's (lowest priority in the RHS), named `data_distance`.
+    #[serde(default)]
+    pub data_distance_objective: bool,
 }
 
 impl Default for UncertaintySection {
@@ -381,6 +385,7 @@ impl Default for UncertaintySection {
             kappa: one_f(),
             max_data_distance_m: None,
             failure_guard: false,
+            data_distance_objective: false,
         }
     }
 }

@@ -220,8 +220,21 @@ impl<'a> Run<'a> {
         }
     }
 
-    /// Objective codes in priority order: the profile's, else the `f_*` columns of `header`.
+    /// Objective codes in priority order: those `optimize.json` lists (the profile's, then
+    /// `data_distance` when it was an objective), else the profile's, else the `f_*` columns of
+    /// `header`.
     fn objective_names(&self, header: &[String]) -> Vec<String> {
+        if let Ok(v) = read_json(self.dir, "optimize/optimize.json")
+            && let Some(list) = v["objectives"].as_array()
+        {
+            let names: Vec<String> = list
+                .iter()
+                .filter_map(|n| n.as_str().map(String::from))
+                .collect();
+            if !names.is_empty() && names.iter().all(|n| header.contains(n)) {
+                return names;
+            }
+        }
         if let Ok(p) = &self.profile {
             let names: Vec<String> = p.objectives.iter().map(|o| o.code().to_string()).collect();
             if names.iter().all(|n| header.contains(n)) {
