@@ -277,6 +277,37 @@ fn hash_outputs(run: &Path, rel: &[&str]) -> Result<BTreeMap<String, String>> {
     Ok(out)
 }
 
+/// Removes the `.NAME.tmp-PID` files that a killed process left below `rel` of the run folder
+/// (every atomic writer of the toolkit names its temporary file so). A file whose process is
+/// still alive is kept; without `/proc` (not Linux) nothing is removed.
+fn remove_stale_temp_files(run: &Path, rel: &[&str]) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let mut stack: Vec<PathBuf> = rel.iter().map(|r| run.join(r)).collect();
+    while let Some(p) = stack.pop() {
+        if p.is_dir() {
+            if let Ok(rd) = std::fs::read_dir(&p) {
+                stack.extend(rd.filter_map(|e| e.ok().map(|e| e.path())));
+            }
+            continue;
+        }
+        let Some(name) = p.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+            continue;
+        };
+        let pid = name
+            .strip_prefix('.')
+            .and_then(|n| n.rsplit_once(".tmp-"))
+            .and_then(|(_, pid)| pid.parse::<u32>().ok());
+        if let Some(pid) = pid
+            && !Path::new(&format!("/proc/{pid}")).exists()
+            && std::fs::remove_file(&p).is_ok()
+        {
+            tracing::info!(file = %p.display(), "removed a temporary file of a killed run");
+        }
+    }
+}
+
 struct Runner {
     dir: PathBuf,
     manifest: RunManifest,
@@ -333,6 +364,7 @@ impl Runner {
             && prev
                 .as_ref()
                 .is_some_and(|p| p.status == "running" && p.fingerprint == fingerprint);
+        remove_stale_temp_files(&self.dir, outputs);
         tracing::info!(stage = name, resume, fingerprint, "stage started");
         say!(
             "\n== {name}{}",
@@ -848,4 +880,27 @@ pub fn run(a: RunArgs) -> Result<()> {
         runner.event(serde_json::json!({"event": "done", "run": dir.display().to_string(), "wall_time_s": runner.manifest.wall_time_s, "table": table}));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temp_files_of_dead_processes_are_removed_others_kept() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("models");
+        std::fs::create_dir_all(out.join("sub")).unwrap();
+        // PIDs above the kernel's maximum (4 194 304) never exist.
+        let dead = out.join("sub/.fd.safetensors.tmp-999999999");
+        let alive = out.join(format!(".fd.json.tmp-{}", std::process::id()));
+        let output = out.join("fd.json");
+        let odd = out.join(".notes.tmp-abc");
+        for f in [&dead, &alive, &output, &odd] {
+            std::fs::write(f, b"x").unwrap();
+        }
+        remove_stale_temp_files(tmp.path(), &["models"]);
+        assert!(!dead.exists());
+        assert!(alive.exists() && output.exists() && odd.exists());
+    }
 }
