@@ -93,11 +93,16 @@ fn rel(dir: &Path, p: &Path) -> String {
 }
 
 fn read_text(dir: &Path, rel_path: &str) -> Result<String, String> {
+    use ftfof_core::limits::{MAX_SERIES_BYTES, ReadError, read_capped_to_string};
     let p = dir.join(rel_path);
-    match std::fs::read_to_string(&p) {
+    // The run's largest files are the derived series of the data set: the series limit.
+    match read_capped_to_string(&p, MAX_SERIES_BYTES, "a run-folder file") {
         Ok(t) => Ok(t),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(format!("{rel_path} is missing")),
-        Err(e) => Err(format!("cannot read {rel_path}: {e}")),
+        Err(ReadError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+            Err(format!("{rel_path} is missing"))
+        }
+        Err(e @ ReadError::TooLarge { .. }) => Err(format!("{rel_path}: {}", e.reason())),
+        Err(ReadError::Io { source, .. }) => Err(format!("cannot read {rel_path}: {source}")),
     }
 }
 
