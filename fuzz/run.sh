@@ -14,7 +14,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 SECS=${SECONDS_PER_TARGET:-60}
-ALL=(profile_toml recording model urdf trajectory_file)
+ALL=(profile_toml recording model urdf trajectory_file training_curves)
 TARGETS=("$@")
 [ ${#TARGETS[@]} -eq 0 ] && TARGETS=("${ALL[@]}")
 export RUSTC_BOOTSTRAP=1
