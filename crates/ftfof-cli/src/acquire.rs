@@ -38,6 +38,10 @@ pub struct AcquireArgs {
     /// The climbable trajectory set (trajectories.csv written by `ftfof sample`).
     #[arg(long)]
     pub set: Option<PathBuf>,
+    /// Trajectory files (`*.trajectory.json`, as `optimize`, `refine --platform external` and
+    /// `select` write them) to run, each a trial named by its file name.
+    #[arg(long = "trajectory", num_args = 1..)]
+    pub trajectories: Vec<PathBuf>,
     /// Output folder of the data set.
     #[arg(long)]
     pub out: PathBuf,
@@ -265,6 +269,24 @@ pub fn acquire(a: AcquireArgs) -> Result<()> {
         Some(set) => read_set(set, &p)?,
         None => Vec::new(),
     };
+    for path in &a.trajectories {
+        let tr = crate::compare::read_trajectory(path)?;
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let id = name
+            .strip_suffix(".trajectory.json")
+            .or_else(|| name.strip_suffix(".json"))
+            .unwrap_or(&name)
+            .to_string();
+        specs.push(TrialSpec::bezier(
+            id,
+            tr,
+            None,
+            ftfof_platform::recording::TrajectoryType::FtfofBezier5x3,
+        ));
+    }
     if a.baselines {
         let duration = specs
             .first()
@@ -275,7 +297,7 @@ pub fn acquire(a: AcquireArgs) -> Result<()> {
     if specs.is_empty() {
         return Err(miette!(
             help = "draw a set with `ftfof sample`, then `ftfof acquire --set runs/…/trajectories.csv`",
-            "nothing to acquire: give --set SAMPLES.csv and/or --baselines"
+            "nothing to acquire: give --set SAMPLES.csv, --trajectory FILE… and/or --baselines"
         ));
     }
     if a.out.exists() {

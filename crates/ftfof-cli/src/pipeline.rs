@@ -677,6 +677,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             platform: crate::acquire::PlatformKind::Virtual,
             surface: cfg.surface.clone(),
             set: Some(d.join("sample/trajectories.csv")),
+            trajectories: Vec::new(),
             out: d.join("data"),
             profile: pp,
             seed,

@@ -525,7 +525,13 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                 .map_err(|e| miette!("{e}"))?;
             }
             RefinePlatform::External => {
-                if !data.join("manifest.json").exists() {
+                // Recordings are there once the folder has a manifest or a trial folder.
+                let recorded = data.join("manifest.json").exists()
+                    || std::fs::read_dir(&data).is_ok_and(|rd| {
+                        rd.filter_map(|e| e.ok())
+                            .any(|e| e.path().join("meta.json").exists())
+                    });
+                if !recorded {
                     let cdir = rdir.join("candidates");
                     std::fs::create_dir_all(&cdir).into_diagnostic()?;
                     for (id, tr) in ids.iter().zip(&trs) {
@@ -537,7 +543,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                         )?;
                     }
                     say!(
-                        "wrote {} candidate trajectories to {}; run them on the rig (e.g. `ftfof export --trajectory FILE` for the joint space), put the recordings in the import format in {} (one folder per trial named by its id, with manifest.json), then rerun this command",
+                        "wrote {} candidate trajectories to {}; run them on the rig (e.g. `ftfof export --trajectory FILE` for the joint space), put the recordings in the import format in {} (one folder per trial, named by its id; a manifest.json with hashes is optional), then rerun this command",
                         ids.len(),
                         cdir.display(),
                         data.display()

@@ -358,6 +358,47 @@ fn refine_for_a_real_rig_writes_the_candidates_and_waits_for_recordings() {
         tmp.path(),
     );
     ok(&o);
+    // The "rig" (here the virtual platform, fed the trajectory files) records them; the rerun
+    // imports the recordings and finishes the round.
+    ok(&ftfof(
+        &[
+            "acquire",
+            "--profile",
+            "run/profile.toml",
+            "--trajectory",
+            "run/refine/round-1/candidates/refine-r1-00.trajectory.json",
+            "run/refine/round-1/candidates/refine-r1-01.trajectory.json",
+            "--out",
+            "run/refine/round-1/data",
+            "--seed",
+            "5",
+            "--quiet",
+        ],
+        tmp.path(),
+    ));
+    ok(&ftfof(
+        &[
+            "refine",
+            "--run",
+            "run",
+            "--rounds",
+            "1",
+            "--batch",
+            "2",
+            "--platform",
+            "external",
+            "--epochs",
+            "2",
+            "--generations",
+            "5",
+            "--quiet",
+        ],
+        tmp.path(),
+    ));
+    let rounds = csv_rows(&tmp.path().join("run/refine/rounds.csv"));
+    assert_eq!(rounds.len(), 3, "header + rounds 0 and 1");
+    let cands = csv_rows(&tmp.path().join("run/refine/round-1/candidates.csv"));
+    assert_eq!(cands.len(), 3);
     // Not a run folder: a clear error.
     let o = ftfof(&["refine", "--run", "nowhere"], tmp.path());
     let (_, se) = text(&o);
