@@ -11,6 +11,12 @@
 //! the reference vectors.
 //!
 //! Rows of the cost matrix index the target, columns the prediction: `Δ[i,j] = (y_i − ŷ_j)²`.
+//!
+//! Speed (this is a third of a DILATE training epoch's CPU time): the matrices are stored by
+//! anti-diagonal so that both recursions vectorise across cells ([`DilateWorkspace`]); the
+//! soft-DTW forward and the HVP's forward tangent share one sweep, `E`, `Ė`, TDI and the gradient
+//! one backward sweep; the soft-min's `exp` and `ln` are branch-free polynomials on their
+//! bounded ranges, within 2 and 1 ulp of libm (tested), instead of libm calls.
 
 use crate::error::{Result, check_finite_f64, check_len, invalid};
 

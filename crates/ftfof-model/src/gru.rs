@@ -549,17 +549,17 @@ impl Gru {
                 for r in 0..nb {
                     let b = b0 + r;
                     let hn = &mut hnext[b * h..][..h];
-                    kernel(&mut TrainRow {
-                        gi: &gib[r * g..][..g],
-                        gh: &ghb[r * g..][..g],
+                    kernel(
+                        &gib[r * g..][..g],
+                        &ghb[r * g..][..g],
                         b_hn,
-                        hp: &hp[r * h..][..h],
-                        hn: &mut *hn,
-                        r: &mut tape.r[off + b * h..][..h],
-                        z: &mut tape.z[off + b * h..][..h],
-                        n: &mut tape.n[off + b * h..][..h],
-                        ghn: &mut tape.ghn[off + b * h..][..h],
-                    });
+                        &hp[r * h..][..h],
+                        &mut *hn,
+                        &mut tape.r[off + b * h..][..h],
+                        &mut tape.z[off + b * h..][..h],
+                        &mut tape.n[off + b * h..][..h],
+                        &mut tape.ghn[off + b * h..][..h],
+                    );
                     out[b * steps + t] = dot(hn, &self.head_w) + hb;
                 }
             }
@@ -631,19 +631,19 @@ impl Gru {
         for t in (0..steps).rev() {
             let off = t * bh;
             for b in 0..batch {
-                kernel(&mut BackRow {
-                    dh: &dh[b * h..][..h],
-                    dy: dy[b * steps + t],
-                    head_w: &self.head_w,
-                    hp: &hs[off + b * h..][..h],
-                    r: &r[off + b * h..][..h],
-                    z: &z[off + b * h..][..h],
-                    n: &n[off + b * h..][..h],
-                    ghn: &ghn[off + b * h..][..h],
-                    carry: &mut dh2[b * h..][..h],
-                    dgi: &mut dgi[(b * steps + t) * g..][..g],
-                    dgh: &mut dgh[(t * batch + b) * g..][..g],
-                });
+                kernel(
+                    &dh[b * h..][..h],
+                    dy[b * steps + t],
+                    &self.head_w,
+                    &hs[off + b * h..][..h],
+                    &r[off + b * h..][..h],
+                    &z[off + b * h..][..h],
+                    &n[off + b * h..][..h],
+                    &ghn[off + b * h..][..h],
+                    &mut dh2[b * h..][..h],
+                    &mut dgi[(b * steps + t) * g..][..g],
+                    &mut dgh[(t * batch + b) * g..][..g],
+                );
             }
             if t > 0 {
                 let dgh_t = &dgh[t * batch * g..][..batch * g];
@@ -730,17 +730,21 @@ macro_rules! multiversion {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f")]
+                #[allow(clippy::too_many_arguments)]
                 fn avx512($($arg: $ty),*) {
                     $kernel($($arg),*)
                 }
                 #[target_feature(enable = "avx2,fma")]
+                #[allow(clippy::too_many_arguments)]
                 fn avx2($($arg: $ty),*) {
                     $kernel($($arg),*)
                 }
+                #[allow(clippy::too_many_arguments)]
                 fn avx512_entry($($arg: $ty),*) {
                     // SAFETY: only returned after AVX-512F was detected at run time.
                     unsafe { avx512($($arg),*) }
                 }
+                #[allow(clippy::too_many_arguments)]
                 fn avx2_entry($($arg: $ty),*) {
                     // SAFETY: only returned after AVX2 and FMA were detected at run time.
                     unsafe { avx2($($arg),*) }
@@ -764,8 +768,38 @@ multiversion!(
     infer_row,
     fn(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32])
 );
-multiversion!(train_fn, train_row, fn(a: &mut TrainRow<'_>));
-multiversion!(back_fn, back_row, fn(a: &mut BackRow<'_>));
+multiversion!(
+    train_fn,
+    train_row,
+    fn(
+        gi: &[f32],
+        gh: &[f32],
+        b_hn: &[f32],
+        hp: &[f32],
+        hn: &mut [f32],
+        r: &mut [f32],
+        z: &mut [f32],
+        n: &mut [f32],
+        ghn: &mut [f32],
+    )
+);
+multiversion!(
+    back_fn,
+    back_row,
+    fn(
+        dh: &[f32],
+        dy: f32,
+        head_w: &[f32],
+        hp: &[f32],
+        r: &[f32],
+        z: &[f32],
+        n: &[f32],
+        ghn: &[f32],
+        carry: &mut [f32],
+        dgi: &mut [f32],
+        dgh: &mut [f32],
+    )
+);
 
 /// One GRU step of one batch row for inference: updates `h` in place from the input projection
 /// `gi` (with folded biases) and the hidden projection `gh` (without biases).
@@ -783,26 +817,31 @@ fn infer_row(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32]) {
     }
 }
 
-/// Arguments of [`train_row`]: one batch row of one training step.
-struct TrainRow<'a> {
-    gi: &'a [f32],
-    gh: &'a [f32],
-    b_hn: &'a [f32],
-    hp: &'a [f32],
-    hn: &'a mut [f32],
-    r: &'a mut [f32],
-    z: &'a mut [f32],
-    n: &'a mut [f32],
-    ghn: &'a mut [f32],
-}
-
-/// Training version of [`infer_row`] (same arithmetic), recording r, z, n and `W_hn h + b_hn`.
+/// Training version of [`infer_row`] (same arithmetic) for one batch row: `hn` ← the new hidden
+/// state from `gi`, `gh` (as in `infer_row`) and the previous state `hp`, recording r, z, n and
+/// `W_hn h + b_hn` (`ghn`).
+///
+/// The slices are separate arguments, not fields of a struct, because only function arguments
+/// carry Rust's no-alias guarantee to LLVM: with nine slices behind one `&mut` struct the loop
+/// needed more run-time overlap checks than LLVM emits and stayed scalar (measured: two thirds
+/// of its time in scalar `vaddss`).
 #[inline(always)]
-fn train_row(a: &mut TrainRow<'_>) {
-    let h = a.hn.len();
-    let (gi, gh) = (&a.gi[..3 * h], &a.gh[..3 * h]);
-    let (hp, b_hn) = (&a.hp[..h], &a.b_hn[..h]);
-    let (r, z, n, ghn) = (&mut a.r[..h], &mut a.z[..h], &mut a.n[..h], &mut a.ghn[..h]);
+#[allow(clippy::too_many_arguments)]
+fn train_row(
+    gi: &[f32],
+    gh: &[f32],
+    b_hn: &[f32],
+    hp: &[f32],
+    hn: &mut [f32],
+    r: &mut [f32],
+    z: &mut [f32],
+    n: &mut [f32],
+    ghn: &mut [f32],
+) {
+    let h = hn.len();
+    let (gi, gh) = (&gi[..3 * h], &gh[..3 * h]);
+    let (hp, b_hn) = (&hp[..h], &b_hn[..h]);
+    let (r, z, n, ghn) = (&mut r[..h], &mut z[..h], &mut n[..h], &mut ghn[..h]);
     for j in 0..h {
         let rv = math::sigmoid(gi[j] + gh[j]);
         let zv = math::sigmoid(gi[h + j] + gh[h + j]);
@@ -812,40 +851,39 @@ fn train_row(a: &mut TrainRow<'_>) {
         z[j] = zv;
         n[j] = nv;
         ghn[j] = hnv;
-        a.hn[j] = nv + zv * (hp[j] - nv);
+        hn[j] = nv + zv * (hp[j] - nv);
     }
 }
 
-/// Arguments of [`back_row`]: one batch row of one backward step.
-struct BackRow<'a> {
-    /// Incoming ∂L/∂h_t from later steps.
-    dh: &'a [f32],
-    /// ∂L/∂y_t of this row.
-    dy: f32,
-    head_w: &'a [f32],
-    hp: &'a [f32],
-    r: &'a [f32],
-    z: &'a [f32],
-    n: &'a [f32],
-    ghn: &'a [f32],
-    /// Out: the direct part of ∂L/∂h_{t−1}, `dh ⊙ z`.
-    carry: &'a mut [f32],
-    /// Out: gradients of the input-side pre-activations [r | z | n].
-    dgi: &'a mut [f32],
-    /// Out: gradients of the hidden-side pre-activations [r | z | W_hn h + b_hn].
-    dgh: &'a mut [f32],
-}
-
+/// One backward step of one batch row. In: `dh` (∂L/∂h_t from later steps), `dy` (∂L/∂y_t),
+/// the head weight, the previous state `hp` and the recorded r, z, n, `ghn`. Out: `carry` (the
+/// direct part of ∂L/∂h_{t−1}, `dh ⊙ z`), `dgi` (gradients of the input-side pre-activations
+/// [r | z | n]) and `dgh` (hidden side, [r | z | W_hn h + b_hn]). Separate slice arguments for
+/// the reason given at [`train_row`].
 #[inline(always)]
-fn back_row(a: &mut BackRow<'_>) {
-    let h = a.carry.len();
-    let (dh, hw, hp) = (&a.dh[..h], &a.head_w[..h], &a.hp[..h]);
-    let (rr, zz, nn, gn) = (&a.r[..h], &a.z[..h], &a.n[..h], &a.ghn[..h]);
-    let (dgi_r, rest) = a.dgi[..3 * h].split_at_mut(h);
+#[allow(clippy::too_many_arguments)]
+fn back_row(
+    dh: &[f32],
+    dy: f32,
+    head_w: &[f32],
+    hp: &[f32],
+    r: &[f32],
+    z: &[f32],
+    n: &[f32],
+    ghn: &[f32],
+    carry: &mut [f32],
+    dgi: &mut [f32],
+    dgh: &mut [f32],
+) {
+    let h = carry.len();
+    let (dh, hw, hp) = (&dh[..h], &head_w[..h], &hp[..h]);
+    let (rr, zz, nn, gn) = (&r[..h], &z[..h], &n[..h], &ghn[..h]);
+    let (dgi_r, rest) = dgi[..3 * h].split_at_mut(h);
     let (dgi_z, dgi_n) = rest.split_at_mut(h);
-    let (dgh_r, rest) = a.dgh[..3 * h].split_at_mut(h);
+    let (dgh_r, rest) = dgh[..3 * h].split_at_mut(h);
     let (dgh_z, dgh_n) = rest.split_at_mut(h);
-    let d = a.dy;
+    let d = dy;
+    let carry = &mut carry[..h];
     for j in 0..h {
         let dhv = dh[j] + d * hw[j];
         let (rv, zv, nv) = (rr[j], zz[j], nn[j]);
@@ -860,7 +898,7 @@ fn back_row(a: &mut BackRow<'_>) {
         dgh_r[j] = dar;
         dgh_z[j] = daz;
         dgh_n[j] = dan * rv;
-        a.carry[j] = dhv * zv;
+        carry[j] = dhv * zv;
     }
 }
 
