@@ -230,6 +230,11 @@ pub struct RunManifest {
     pub config: RunConfig,
     /// Stages, in pipeline order.
     pub stages: Vec<StageRecord>,
+    /// What byte-identical outputs depend on besides the inputs, the seed and the configuration:
+    /// the GRU's GEMM path on this CPU ("avx512" or "matrixmultiply"; they round differently)
+    /// and the thread count of training and NSGA-II (2).
+    #[serde(default)]
+    pub determinism: BTreeMap<String, String>,
     /// Start of this invocation, seconds since the Unix epoch (only here, never in data files).
     pub started_unix_s: u64,
     /// Total wall time of this invocation, s.
@@ -624,6 +629,13 @@ pub fn run(a: RunArgs) -> Result<()> {
             profile_sha256: sha256_hex(profile_text.as_bytes()),
             config: cfg.clone(),
             stages: Vec::new(),
+            determinism: BTreeMap::from([
+                (
+                    "gemm_kernel".to_string(),
+                    ftfof_model::gru::gemm_kernel().to_string(),
+                ),
+                ("threads".to_string(), "2".to_string()),
+            ]),
             started_unix_s: std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map(|d| d.as_secs())

@@ -935,6 +935,17 @@ fn step_block(batch: usize) -> usize {
     }
 }
 
+/// Which GEMM path the GRU uses on this CPU: `"avx512"` (the register-tiled kernel) or
+/// `"matrixmultiply"`. The two round differently, so outputs are bit-identical only between
+/// machines on the same path (and with the same thread count); run manifests record it.
+pub fn gemm_kernel() -> &'static str {
+    if fast_gemm_available() {
+        "avx512"
+    } else {
+        "matrixmultiply"
+    }
+}
+
 /// True if [`rows_gemm`] runs on this CPU (AVX-512F).
 fn fast_gemm_available() -> bool {
     #[cfg(target_arch = "x86_64")]

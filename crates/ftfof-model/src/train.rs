@@ -523,8 +523,8 @@ impl TrainObserver for () {}
 /// * the data set, twice (the caller's [`Dataset`] and the trainer's normalised copy):
 ///   `n_trials · n_steps · (n_features + 1)` f32 each;
 /// * the BPTT tape and gradient buffers of one mini-batch: about `batch · n_steps · 20 H` f32;
-/// * with DILATE, per thread, the 13 soft-DTW / TDI matrices of one series pair:
-///   `13 · (n_steps + 2)²` f64 (this dominates long series: 100 000 steps need ≈ 1 TB);
+/// * with DILATE, per thread, the 9 soft-DTW / TDI matrices of one series pair:
+///   `9 · (n_steps + 2)²` f64 (this dominates long series: 100 000 steps need ≈ 0.7 TB);
 /// * the model, its best copy, gradients and two Adam moments: 5 × the GRU's parameters, f32.
 ///
 /// It saturates at `u64::MAX` instead of overflowing.
@@ -548,7 +548,7 @@ pub fn training_memory_bytes(
     let data = 2.0 * n * t * (f + 1.0) * 4.0;
     let tape = b * t * 20.0 * h * 4.0;
     let dilate = if dilate {
-        threads.max(1) as f64 * 13.0 * (t + 2.0) * (t + 2.0) * 8.0
+        threads.max(1) as f64 * 9.0 * (t + 2.0) * (t + 2.0) * 8.0
     } else {
         0.0
     };
