@@ -28,6 +28,11 @@ fn check_run_folder(run: &Path, profile: &str, with_export: bool) {
     assert_eq!(m["tool"], "ftfof");
     assert_eq!(m["profile"], profile);
     assert_eq!(m["profile_sha256"].as_str().unwrap().len(), 64);
+    // What byte-identical outputs depend on besides inputs, seed and configuration.
+    assert!(
+        ["avx512", "matrixmultiply"].contains(&m["determinism"]["gemm_kernel"].as_str().unwrap())
+    );
+    assert_eq!(m["determinism"]["threads"], "2");
     assert!(m["config"]["quick"].as_bool().unwrap());
     let stages: Vec<(String, String)> = m["stages"]
         .as_array()
