@@ -37,6 +37,17 @@ impl ForceModel for ToyForces {
     }
 }
 
+/// `n` rows of the unit cube on a golden-ratio sequence: spread out, reproducible.
+fn golden_rows(n: usize) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|r| {
+            (0..12)
+                .map(|c| ((r * 12 + c) as f64 * 0.618_033_988_75).fract())
+                .collect()
+        })
+        .collect()
+}
+
 #[test]
 fn objectives_and_constraints_match_independent_computation() {
     let p = builtin("mst-m3f").unwrap();
@@ -45,13 +56,7 @@ fn objectives_and_constraints_match_independent_computation() {
     assert_eq!(problem.n_obj(), 5);
     assert_eq!(problem.n_ieq_constr(), 6);
     assert_eq!(problem.n_eq_constr(), 1);
-    let rows: Vec<Vec<f64>> = (0..7)
-        .map(|r| {
-            (0..12)
-                .map(|c| ((r * 12 + c) as f64 * 0.618_033_988_75).fract())
-                .collect()
-        })
-        .collect();
+    let rows = golden_rows(7);
     let x = Matrix::from_rows(&rows).unwrap();
     let mut ev = Evaluation::for_problem(&problem, 7);
     problem.evaluate(&x, &mut ev).unwrap();
@@ -228,13 +233,7 @@ fn m3f_with(replacement: &str) -> ftfof_profile::Profile {
 fn ensemble_objectives_are_mean_plus_kappa_spread_of_the_members() {
     let p = m3f_with("kappa = 2.0");
     let problem = FtfofProblem::new(&p, &ToyEnsemble).unwrap();
-    let rows: Vec<Vec<f64>> = (0..4)
-        .map(|r| {
-            (0..12)
-                .map(|c| ((r * 12 + c) as f64 * 0.618_033_988_75).fract())
-                .collect()
-        })
-        .collect();
+    let rows = golden_rows(4);
     let x = Matrix::from_rows(&rows).unwrap();
     let mut ev = Evaluation::for_problem(&problem, 4);
     problem.evaluate(&x, &mut ev).unwrap();
@@ -331,11 +330,7 @@ fn data_distance_constraint_is_the_nearest_training_curve_minus_the_bound() {
     assert_eq!(problem.inequality_names().last().unwrap(), "data_distance");
     // Row 0 is training trajectory 2 itself; rows 1..4 are elsewhere in the cube.
     let mut rows = vec![problem.row_of_unit(&set.trajectories[2].unit)];
-    rows.extend((1..4).map(|r| {
-        (0..12)
-            .map(|c| ((r * 12 + c) as f64 * 0.618_033_988_75).fract())
-            .collect()
-    }));
+    rows.extend(golden_rows(4).into_iter().skip(1));
     let x = Matrix::from_rows(&rows).unwrap();
     let mut ev = Evaluation::for_problem(&problem, 4);
     problem.evaluate(&x, &mut ev).unwrap();
