@@ -7,8 +7,15 @@
 //! hierarchical strategy on the final front ([`select`]).
 //!
 //! Force models sit behind the [`ForceModel`] trait: the GRU surrogates
-//! ([`SurrogateForces`]), or anything else that maps trajectories to force series (a closed-form
-//! model in tests, the virtual platform).
+//! ([`SurrogateForces`], one pair or an ensemble of pairs), or anything else that maps
+//! trajectories to force series (a closed-form model in tests, the virtual platform).
+//!
+//! Beyond the paper, the problem can distrust its models: with an ensemble each objective is
+//! `mean + κ·spread` over the members ([`objectives::ensemble_objective_values`]); with the
+//! training curves ([`ftfof_model::coverage::TrainingCurves`]) the distance of a candidate to the
+//! nearest one is a constraint (`data_distance`) or a last objective, and with the curves of
+//! trajectories that failed on the platform, `failure_nearest` keeps candidates nearer to ones
+//! that gave a valid measurement (see [`FtfofProblem`]).
 
 pub mod error;
 pub mod force;
