@@ -4,7 +4,7 @@
 //! variables of a robot profile) → profile decode → sampled trajectories → **one batched call**
 //! of the force models (F_d and F_p) → the profile's objectives in priority order and its curve
 //! constraints, as an [`ftfof_moo::Problem`] for NSGA-II ([`FtfofProblem`]); and the redundancy
-//! hierarchical strategy on the final front ([`select`]).
+//! hierarchical strategy on the final front ([`select()`]).
 //!
 //! Force models sit behind the [`ForceModel`] trait: the GRU surrogates
 //! ([`SurrogateForces`], one pair or an ensemble of pairs), or anything else that maps
