@@ -799,19 +799,29 @@ pub(crate) fn load_models(
         .map(Path::to_path_buf)
         .or_else(|| fd.and_then(Path::parent).map(Path::to_path_buf))
         .unwrap_or_default();
-    let curves_path = curves_dir.join(crate::train::TRAINING_CURVES_FILE);
-    let curves = if curves_path.exists() {
-        Some(
-            TrainingCurves::load(&curves_path)
-                .map_err(|e| miette!("training curves {}: {e}", curves_path.display()))?,
-        )
-    } else {
-        None
+    // Curves files are optional: without them the guards are unavailable (checked below).
+    let optional_curves = |name: &str, what: &str| -> Result<(PathBuf, Option<TrainingCurves>)> {
+        let path = curves_dir.join(name);
+        let curves = if path.exists() {
+            Some(
+                TrainingCurves::load(&path)
+                    .map_err(|e| miette!("{what} curves {}: {e}", path.display()))?,
+            )
+        } else {
+            None
+        };
+        Ok((path, curves))
     };
+    let (curves_path, curves) = optional_curves(crate::train::TRAINING_CURVES_FILE, "training")?;
+    let (failures_path, failures) = optional_curves(crate::train::FAILURE_CURVES_FILE, "failure")?;
     for (set, key) in [
         (
             profile.uncertainty.max_data_distance_m.is_some(),
             "max_data_distance_m",
+        ),
+        (
+            profile.uncertainty.data_distance_objective,
+            "data_distance_objective",
         ),
         (profile.uncertainty.failure_guard, "failure_guard"),
     ] {
@@ -823,15 +833,6 @@ pub(crate) fn load_models(
             ));
         }
     }
-    let failures_path = curves_dir.join(crate::train::FAILURE_CURVES_FILE);
-    let failures = if failures_path.exists() {
-        Some(
-            TrainingCurves::load(&failures_path)
-                .map_err(|e| miette!("failure curves {}: {e}", failures_path.display()))?,
-        )
-    } else {
-        None
-    };
     let mut files = fd_files;
     files.extend(fp_files);
     if curves.is_some() {

@@ -30,7 +30,7 @@ use crate::pipeline::RunManifest;
 use crate::say;
 use clap::{Args, ValueEnum};
 use ftfof_core::{BezierTrajectory, DECISION_VARIABLE_NAMES, FootCurve, N_DECISION};
-use ftfof_model::surrogate::series_metrics;
+use ftfof_model::surrogate::{SeriesMetrics, series_metrics};
 use ftfof_moo::Matrix;
 use ftfof_optimize::{ForceModel, ForceSeries, objective_values};
 use ftfof_platform::recording::{RobotInfo, TrajectoryType};
@@ -79,8 +79,9 @@ pub struct RefineArgs {
     pub quiet: bool,
 }
 
-/// A trajectory measured on the platform (with the refinement's fixed measurement seed).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+/// A trajectory measured on the platform (with the refinement's fixed measurement seed); the
+/// default is a pad that did not detach (nothing measured).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 pub struct Measured {
     /// Whether the pad detached completely.
     pub detached: bool,
@@ -269,18 +270,7 @@ impl Context {
         let p = &self.profile;
         let Ok(trial) = ftfof_platform::import::derive(&rec, p.samples, p.jitter_threshold_sigma)
         else {
-            return Ok(Measured {
-                detached: false,
-                max_detachment_force_n: None,
-                max_prepressure_n: None,
-                max_detachment_jitter_mps2: None,
-                max_body_jitter_mps2: None,
-                objectives: None,
-                fd_mse_n2: None,
-                fd_peak_error_n: None,
-                fp_mse_n2: None,
-                fp_peak_error_n: None,
-            });
+            return Ok(Measured::default());
         };
         let samples = tr.sample(p.samples).map_err(|e| miette!("{e}"))?;
         let mut obj = vec![0.0; p.objectives.len()];
@@ -293,21 +283,10 @@ impl Context {
             max_detachment_jitter_mps2: trial.features.max_abs_accel_detachment_mps2,
             max_body_jitter_mps2: trial.features.max_abs_accel_mps2,
             objectives: Some(obj),
-            fd_mse_n2: None,
-            fd_peak_error_n: None,
-            fp_mse_n2: None,
-            fp_peak_error_n: None,
+            ..Measured::default()
         };
         if let Some(models) = models {
-            let mut s = ForceSeries::default();
-            models
-                .predict(&[&samples], &mut s)
-                .map_err(|e| miette!("{e}"))?;
-            let [fd_mean, _, fp_mean, _] = s.mean_and_spread(0);
-            let (fd, fp) = (
-                self.error(&fd_mean, &trial.fd_n)?,
-                self.error(&fp_mean, &trial.fp_n)?,
-            );
+            let (fd, fp) = self.model_error(models, &samples, &trial)?;
             m.fd_mse_n2 = Some(fd.mse);
             m.fd_peak_error_n = Some(fd.peak_error);
             m.fp_mse_n2 = Some(fp.mse);
@@ -316,15 +295,29 @@ impl Context {
         Ok(m)
     }
 
-    fn error(
+    /// The models' error on a measured trial of `samples` (ensemble mean against the measured
+    /// series): (F_d, F_p) metrics.
+    fn model_error(
         &self,
-        predicted: &[f64],
-        measured: &[f64],
-    ) -> Result<ftfof_model::surrogate::SeriesMetrics> {
-        let p: Vec<f32> = predicted.iter().map(|&v| v as f32).collect();
-        let t: Vec<f32> = measured.iter().map(|&v| v as f32).collect();
-        series_metrics(&p, &t, 1, p.len(), self.dt, self.manifest.config.gamma)
-            .map_err(|e| miette!("{e}"))
+        models: &dyn ForceModel,
+        samples: &ftfof_core::Samples,
+        trial: &ftfof_platform::DatasetTrial,
+    ) -> Result<(SeriesMetrics, SeriesMetrics)> {
+        let mut s = ForceSeries::default();
+        models
+            .predict(&[samples], &mut s)
+            .map_err(|e| miette!("{e}"))?;
+        let [fd_mean, _, fp_mean, _] = s.mean_and_spread(0);
+        let metrics = |predicted: &[f64], measured: &[f64]| {
+            let p: Vec<f32> = predicted.iter().map(|&v| v as f32).collect();
+            let t: Vec<f32> = measured.iter().map(|&v| v as f32).collect();
+            series_metrics(&p, &t, 1, p.len(), self.dt, self.manifest.config.gamma)
+                .map_err(|e| miette!("{e}"))
+        };
+        Ok((
+            metrics(&fd_mean, &trial.fd_n)?,
+            metrics(&fp_mean, &trial.fp_n)?,
+        ))
     }
 
     /// Measured objectives of every front row (`None` where the pad did not detach).
@@ -590,12 +583,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
             let samples = trs[k]
                 .sample(ctx.profile.samples)
                 .map_err(|e| miette!("{e}"))?;
-            let mut s = ForceSeries::default();
-            prev.forces
-                .predict(&[&samples], &mut s)
-                .map_err(|e| miette!("{e}"))?;
-            let [fd_mean, _, fp_mean, _] = s.mean_and_spread(0);
-            let (fd, fp) = (ctx.error(&fd_mean, &t.fd_n)?, ctx.error(&fp_mean, &t.fp_n)?);
+            let (fd, fp) = ctx.model_error(&prev.forces, &samples, t)?;
             fd_mse += fd.mse / n_new as f64;
             fd_peak += fd.peak_error / n_new as f64;
             fp_mse += fp.mse / n_new as f64;

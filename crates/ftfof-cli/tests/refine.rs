@@ -198,31 +198,36 @@ fn ensemble_study_reports_the_spread_and_distance_at_the_pick() {
     ));
     assert_eq!(json(&tmp.path().join("again.json"))["row"], sel["row"]);
 
-    // Without the curves the guard cannot work, and says so.
+    // Without the curves neither the guard nor the objective can work, and each says so.
     std::fs::remove_file(models.join("training-curves.safetensors")).unwrap();
-    let o = ftfof(
-        &[
-            "optimize",
-            "--profile",
-            "guarded.toml",
-            "--models",
-            "run/models",
-            "--pop",
-            "20",
-            "--gens",
-            "10",
-            "--out",
-            "guarded2",
-        ],
-        tmp.path(),
-    );
-    let (_, se) = text(&o);
-    assert!(!o.status.success());
-    // (miette wraps long lines, so check words that stay whole.)
-    assert!(
-        se.contains("max_data_distance_m") && se.contains("does not exist"),
-        "{se}"
-    );
+    for (profile, key) in [
+        ("guarded.toml", "max_data_distance_m"),
+        ("objective.toml", "data_distance_objective"),
+    ] {
+        let o = ftfof(
+            &[
+                "optimize",
+                "--profile",
+                profile,
+                "--models",
+                "run/models",
+                "--pop",
+                "20",
+                "--gens",
+                "10",
+                "--out",
+                "guarded2",
+            ],
+            tmp.path(),
+        );
+        let (_, se) = text(&o);
+        assert!(!o.status.success());
+        // (miette wraps long lines, so check words that stay whole.)
+        assert!(
+            se.contains(&format!("uncertainty.{key}")) && se.contains("does not exist"),
+            "{se}"
+        );
+    }
 }
 
 #[test]

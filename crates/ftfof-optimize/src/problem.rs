@@ -2,7 +2,7 @@
 
 use crate::error::OptimizeError;
 use crate::force::{ForceModel, ForceSeries};
-use crate::objectives::{ensemble_objective_values, objective_values};
+use crate::objectives::ensemble_objective_values;
 use ftfof_core::{BezierTrajectory, DecisionVector, FootCurve, N_DECISION, Samples};
 use ftfof_model::coverage::{Nearest, TrainingCurves};
 use ftfof_moo::{EvalError, Evaluation, Matrix, Problem};
@@ -93,15 +93,33 @@ impl<'a> FtfofProblem<'a> {
         mut self,
         curves: &'a TrainingCurves,
     ) -> Result<Self, OptimizeError> {
-        if curves.n_steps() != self.profile.samples {
-            return Err(OptimizeError::Invalid(format!(
-                "the training curves have {} samples, the profile samples {}",
-                curves.n_steps(),
-                self.profile.samples
-            )));
-        }
+        self.check_grid("training", curves)?;
         self.curves = Some(curves);
         Ok(self)
+    }
+
+    /// Curves must be sampled on the profile's grid to be compared with its candidates.
+    fn check_grid(&self, what: &str, curves: &TrainingCurves) -> Result<(), OptimizeError> {
+        if curves.n_steps() == self.profile.samples {
+            return Ok(());
+        }
+        Err(OptimizeError::Invalid(format!(
+            "the {what} curves have {} samples, the profile samples {}",
+            curves.n_steps(),
+            self.profile.samples
+        )))
+    }
+
+    /// The nearest of `curves` to a sampled trajectory (`None` without curves).
+    fn nearest_of(
+        curves: Option<&TrainingCurves>,
+        samples: &Samples,
+    ) -> Result<Option<Nearest>, OptimizeError> {
+        let Some(curves) = curves else {
+            return Ok(None);
+        };
+        let xz: Vec<[f64; 2]> = samples.position.iter().map(|p| [p.x, p.z]).collect();
+        Ok(Some(curves.nearest(&xz)?))
     }
 
     /// Adds the curves of trajectories that gave no valid force measurement on the platform: with
@@ -112,13 +130,7 @@ impl<'a> FtfofProblem<'a> {
         mut self,
         failures: &'a TrainingCurves,
     ) -> Result<Self, OptimizeError> {
-        if failures.n_steps() != self.profile.samples {
-            return Err(OptimizeError::Invalid(format!(
-                "the failure curves have {} samples, the profile samples {}",
-                failures.n_steps(),
-                self.profile.samples
-            )));
-        }
+        self.check_grid("failure", failures)?;
         self.failures = Some(failures);
         Ok(self)
     }
@@ -150,11 +162,7 @@ impl<'a> FtfofProblem<'a> {
 
     /// The nearest failed trajectory of a sampled trajectory (`None` without failure curves).
     pub fn failure_distance(&self, samples: &Samples) -> Result<Option<Nearest>, OptimizeError> {
-        let Some(f) = self.failures else {
-            return Ok(None);
-        };
-        let xz: Vec<[f64; 2]> = samples.position.iter().map(|p| [p.x, p.z]).collect();
-        Ok(Some(f.nearest(&xz)?))
+        Self::nearest_of(self.failures, samples)
     }
 
     /// The failure curves, if given.
@@ -206,11 +214,7 @@ impl<'a> FtfofProblem<'a> {
 
     /// The nearest training curve of a sampled trajectory (`None` without training curves).
     pub fn data_distance(&self, samples: &Samples) -> Result<Option<Nearest>, OptimizeError> {
-        let Some(curves) = self.curves else {
-            return Ok(None);
-        };
-        let xz: Vec<[f64; 2]> = samples.position.iter().map(|p| [p.x, p.z]).collect();
-        Ok(Some(curves.nearest(&xz)?))
+        Self::nearest_of(self.curves, samples)
     }
 
     /// Paper-order indices of the variables the optimiser moves.
@@ -292,15 +296,13 @@ impl Problem for FtfofProblem<'_> {
         s.objective_row.resize(p.objectives.len(), 0.0);
         s.mean.resize(p.objectives.len(), 0.0);
         s.spread.resize(p.objectives.len(), 0.0);
-        let guard = match (self.curves, p.uncertainty.max_data_distance_m) {
-            (Some(c), Some(max)) => Some((c, max)),
-            _ => None,
-        };
-        let fail_guard = match (self.curves, self.failures) {
-            (Some(c), Some(f)) if p.uncertainty.failure_guard => Some((c, f)),
-            _ => None,
-        };
-        let extra = usize::from(guard.is_some()) + usize::from(fail_guard.is_some());
+        // The guards' inputs when they are active (both need the training curves).
+        let max_distance = p
+            .uncertainty
+            .max_data_distance_m
+            .filter(|_| self.data_guard_active());
+        let failures = self.failures.filter(|_| self.failure_guard_active());
+        let extra = usize::from(max_distance.is_some()) + usize::from(failures.is_some());
         let dist_obj = self.distance_objective_active();
         let n_prof = p.objectives.len();
         s.distances.clear();
@@ -347,11 +349,11 @@ impl Problem for FtfofProblem<'_> {
                 if let Some(d) = d_valid {
                     distance = d.rms_m;
                 }
-                if let (Some((_, max)), Some(d)) = (guard, d_valid) {
+                if let (Some(max), Some(d)) = (max_distance, d_valid) {
                     guards[n_guards] = d.rms_m - max;
                     n_guards += 1;
                 }
-                if let (Some((_, failures)), Some(d)) = (fail_guard, d_valid)
+                if let (Some(failures), Some(d)) = (failures, d_valid)
                     && let Ok(f) = failures.nearest(&s.xz)
                 {
                     guards[n_guards] = d.rms_m - f.rms_m;
@@ -379,33 +381,23 @@ impl Problem for FtfofProblem<'_> {
             let tr = s.trajectories[i]
                 .as_ref()
                 .expect("good rows have trajectories");
-            let res = if forces.members <= 1 {
-                objective_values(
-                    p,
-                    tr,
-                    &s.samples[i],
-                    forces.detachment(k),
-                    forces.prepressure(k),
-                    &mut s.objective_row,
-                )
-            } else {
-                let kappa = p.uncertainty.kappa;
-                ensemble_objective_values(
-                    p,
-                    tr,
-                    &s.samples[i],
-                    &forces,
-                    k,
-                    &mut s.objective_row,
-                    &mut s.mean,
-                    &mut s.spread,
-                )
-                .map(|()| {
-                    for ((o, m), sd) in s.objective_row.iter_mut().zip(&s.mean).zip(&s.spread) {
-                        *o = m + kappa * sd;
-                    }
-                })
-            };
+            // One member gives its own values exactly (mean = value, spread = 0).
+            let kappa = p.uncertainty.kappa;
+            let res = ensemble_objective_values(
+                p,
+                tr,
+                &s.samples[i],
+                &forces,
+                k,
+                &mut s.objective_row,
+                &mut s.mean,
+                &mut s.spread,
+            )
+            .map(|()| {
+                for ((o, m), sd) in s.objective_row.iter_mut().zip(&s.mean).zip(&s.spread) {
+                    *o = m + kappa * sd;
+                }
+            });
             match res {
                 Ok(()) => {
                     out.f.row_mut(i)[..n_prof].copy_from_slice(&s.objective_row);
