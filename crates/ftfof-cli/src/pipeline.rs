@@ -733,8 +733,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             warm_start: None,
             quiet,
         };
-        // One import of the recordings for both pairs.
-        let profile = load_profile(&pp)?;
+        // One import of the recordings for both pairs (with the profile resolved above).
         let set = crate::train::load_training_set(&[d.join("data")], &profile, true)?;
         crate::train::train_on(
             crate::train::TrainArgs {
