@@ -207,6 +207,25 @@ fn read_set(path: &Path, p: &Profile) -> Result<Vec<TrialSpec>> {
             swing_s: d[1],
             adhesion_s: d[2],
         };
+        // The set's durations must be the profile's: the set was drawn for it, the trials are
+        // resampled onto the profile's grid, and a silently different duration (a 1-s set under
+        // a 0.6-s profile) would record trials the models then misread. Both are written in
+        // shortest round-trip form, so they compare exactly.
+        let expected = p.durations.as_array();
+        if let Some(j) = (0..3).find(|&j| d[j] != expected[j]) {
+            let name = ["d1_s", "d2_s", "d3_s"][j];
+            return Err(miette!(
+                help = "draw the set again with this profile (`ftfof sample --profile …`), or \
+                        acquire it with the profile it was drawn for",
+                "{}:{line}: column `{name}` is {} s, but the profile `{}` has segment durations \
+                 {:?} s (duration_s = {} s, phase_split): the set was drawn with another duration",
+                path.display(),
+                d[j],
+                p.name,
+                expected,
+                p.durations.total(),
+            ));
+        }
         let tr = BezierTrajectory::new(ControlPoints(pts), durations)
             .map_err(|e| miette!("{}:{line}: {e}", path.display()))?;
         specs.push(TrialSpec::bezier(

@@ -103,6 +103,12 @@ fn init_logging() {
 fn main() -> miette::Result<()> {
     init_logging();
     interrupt::install();
+    ftfof_model::gru::gemm_request().map_err(|e| {
+        miette::miette!(
+            help = "unset it, or set it to `portable` to force the matrixmultiply GEMM path",
+            "{e}"
+        )
+    })?;
     let cli = Cli::parse();
     match cli.command {
         Command::Run(a) => pipeline::run(a),

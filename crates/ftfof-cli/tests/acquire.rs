@@ -184,3 +184,34 @@ fn unknown_surface_and_missing_input_are_clear_errors() {
         "{se}"
     );
 }
+
+/// A set drawn with one duration is refused under a profile with another (it used to record
+/// 1-s trials under a 0.6-s profile without a word), naming both values and the file and line.
+#[test]
+fn a_set_with_another_duration_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(&["sample", "--n", "3", "--seed", "4", "--out", "set"], p);
+    let text_m3f = ok(&["profile", "show", "mst-m3f"], p);
+    let fast = text_m3f.replacen("duration_s = 1.0", "duration_s = 0.6", 1);
+    assert_ne!(fast, text_m3f, "the template names duration_s");
+    std::fs::write(p.join("fast.toml"), fast).unwrap();
+    let o = ftfof(
+        &[
+            "acquire",
+            "--profile",
+            "fast.toml",
+            "--set",
+            "set/trajectories.csv",
+            "--out",
+            "data",
+        ],
+        p,
+    );
+    let (_, se) = text(&o);
+    assert!(!o.status.success(), "{se}");
+    assert!(se.contains("trajectories.csv:2"), "{se}");
+    assert!(se.contains("column `d1_s` is 0.3333333333333333 s"), "{se}");
+    assert!(se.contains("[0.2, 0.2, 0.2]"), "{se}");
+    assert!(!p.join("data/manifest.json").exists());
+}

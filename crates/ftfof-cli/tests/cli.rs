@@ -187,3 +187,28 @@ fn mstq_rejects_the_analytic_baselines() {
             .unwrap();
     assert_eq!(json.as_array().unwrap().len(), 5);
 }
+
+/// The GEMM-path switch: `portable` is accepted, a typo is an error naming the variable (not
+/// silently the default path).
+#[test]
+fn gemm_path_switch_is_checked() {
+    let d = tempfile::tempdir().unwrap();
+    let run = |value: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_ftfof"))
+            .args(["profile", "list"])
+            .current_dir(d.path())
+            .env("NO_COLOR", "1")
+            .env("FTFOF_GEMM", value)
+            .output()
+            .unwrap()
+    };
+    assert!(run("portable").status.success());
+    assert!(run("auto").status.success());
+    let o = run("avx2");
+    let (_, se) = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        se.contains("FTFOF_GEMM") && se.contains("`avx2` is not a GEMM path"),
+        "{se}"
+    );
+}

@@ -29,9 +29,12 @@ fn check_run_folder(run: &Path, profile: &str, with_export: bool) {
     assert_eq!(m["profile"], profile);
     assert_eq!(m["profile_sha256"].as_str().unwrap().len(), 64);
     // What byte-identical outputs depend on besides inputs, seed and configuration.
-    assert!(
-        ["avx512", "matrixmultiply"].contains(&m["determinism"]["gemm_kernel"].as_str().unwrap())
-    );
+    let kernel = m["determinism"]["gemm_kernel"].as_str().unwrap();
+    assert!(["avx512", "matrixmultiply"].contains(&kernel), "{kernel}");
+    // CI runs these tests a second time with the portable path forced (`.ci/run`).
+    if std::env::var("FTFOF_GEMM").is_ok_and(|v| v == "portable") {
+        assert_eq!(kernel, "matrixmultiply");
+    }
     assert_eq!(m["determinism"]["threads"], "2");
     assert!(m["config"]["quick"].as_bool().unwrap());
     let stages: Vec<(String, String)> = m["stages"]

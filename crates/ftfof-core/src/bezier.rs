@@ -195,33 +195,18 @@ impl ControlPoints {
     }
 }
 
-/// One quintic segment in power basis: B(u) = Σ c_k u^k, u ∈ [0, 1].
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct PowerQuintic {
-    c: [Point3; 6],
-}
-
-impl PowerQuintic {
-    fn from_bernstein(q: &[Point3; 6]) -> Self {
-        // c_k = C(5,k) Σ_{i≤k} (−1)^{k−i} C(k,i) Q_i
-        const BINOM5: [f64; 6] = [1.0, 5.0, 10.0, 10.0, 5.0, 1.0];
-        let mut c = [Point3::ZERO; 6];
-        for (k, ck) in c.iter_mut().enumerate() {
-            let mut acc = Point3::ZERO;
-            let mut binom_ki = 1.0; // C(k, i)
-            for (i, qi) in q.iter().enumerate().take(k + 1) {
-                let sign = if (k - i) % 2 == 0 { 1.0 } else { -1.0 };
-                acc = acc + *qi * (sign * binom_ki);
-                binom_ki = binom_ki * (k - i) as f64 / (i + 1) as f64;
-            }
-            *ck = acc * BINOM5[k];
-        }
-        PowerQuintic { c }
-    }
-}
-
-/// A quintic segment ready for evaluation in time: position, velocity (already divided by the
-/// duration d) and acceleration (divided by d²) polynomials in u, each evaluated by Horner.
+/// One quintic segment ready for evaluation in time, kept in Bernstein form: the position
+/// control points Q0..Q5, the velocity hodograph's 5·(Q_{i+1} − Q_i)/d and the acceleration's
+/// 4·(H_{i+1} − H_i)/d, each evaluated by de Casteljau's algorithm.
+///
+/// Why not the power basis with Horner (what this used to be): its coefficients cancel at
+/// u = 1, so z(T3) came out as −6e-17 instead of P15z = 0 and every curve constraint that a
+/// curve touches by construction (P0 and P15 on the position box, rest points against the
+/// velocity limits) was broken by rounding — 47 % of the truly feasible MST-M3F draws were
+/// rejected. De Casteljau with the two-sided [`lerp`] below is exact at u = 0 and u = 1, exact
+/// on constant runs of control points (P0 = P1 = P2 gives exactly zero velocity and
+/// acceleration), and never leaves the bounding box of its control points, in floating point
+/// as in exact arithmetic.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct TimedQuintic {
     pos: [Point3; 6],
@@ -229,28 +214,52 @@ struct TimedQuintic {
     acc: [Point3; 4],
 }
 
+/// `a + u (b − a)` computed from the nearer end: exactly `a` at u = 0, exactly `b` at u = 1,
+/// exactly `a` when a = b, and always between `a` and `b` (rounding is monotone and the
+/// increment never exceeds the gap).
+#[inline(always)]
+fn lerp(a: f64, b: f64, u: f64) -> f64 {
+    if u <= 0.5 {
+        a + u * (b - a)
+    } else {
+        b + (1.0 - u) * (a - b)
+    }
+}
+
+/// De Casteljau evaluation of a Bezier curve with `N` control points at u ∈ [0, 1].
+#[inline(always)]
+fn de_casteljau<const N: usize>(q: &[Point3; N], u: f64) -> Point3 {
+    let mut x = [0.0; N];
+    let mut y = [0.0; N];
+    let mut z = [0.0; N];
+    for i in 0..N {
+        x[i] = q[i].x;
+        y[i] = q[i].y;
+        z[i] = q[i].z;
+    }
+    for level in 1..N {
+        for i in 0..N - level {
+            x[i] = lerp(x[i], x[i + 1], u);
+            y[i] = lerp(y[i], y[i + 1], u);
+            z[i] = lerp(z[i], z[i + 1], u);
+        }
+    }
+    Point3::new(x[0], y[0], z[0])
+}
+
 impl TimedQuintic {
     fn new(q: &[Point3; 6], d: f64) -> Self {
-        let c = PowerQuintic::from_bernstein(q).c;
-        let vel = std::array::from_fn(|k| c[k + 1] * ((k + 1) as f64 / d));
-        let acc = std::array::from_fn(|k| c[k + 2] * (((k + 2) * (k + 1)) as f64 / (d * d)));
-        TimedQuintic { pos: c, vel, acc }
+        let vel: [Point3; 5] = std::array::from_fn(|i| (q[i + 1] - q[i]) * (5.0 / d));
+        let acc = std::array::from_fn(|i| (vel[i + 1] - vel[i]) * (4.0 / d));
+        TimedQuintic { pos: *q, vel, acc }
     }
 
     #[inline]
     fn eval(&self, u: f64) -> KinematicState {
-        #[inline(always)]
-        fn horner<const N: usize>(c: &[Point3; N], u: f64) -> Point3 {
-            let mut p = c[N - 1];
-            for k in (0..N - 1).rev() {
-                p = Point3::new(p.x * u + c[k].x, p.y * u + c[k].y, p.z * u + c[k].z);
-            }
-            p
-        }
         KinematicState {
-            position: horner(&self.pos, u),
-            velocity: horner(&self.vel, u),
-            acceleration: horner(&self.acc, u),
+            position: de_casteljau(&self.pos, u),
+            velocity: de_casteljau(&self.vel, u),
+            acceleration: de_casteljau(&self.acc, u),
         }
     }
 }
@@ -329,6 +338,21 @@ impl BezierTrajectory {
         }
     }
 
+    /// The local parameter u ∈ [0, 1] of time `t` on segment `k`, which starts at `start`.
+    ///
+    /// A segment's end time maps to exactly u = 1 (and its start to u = 0): `(T3 − T2)/d3`
+    /// need not round to 1, and the endpoints must be P5, P10 and P15 bit for bit.
+    #[inline]
+    fn local_parameter(&self, k: usize, start: f64, t: f64) -> f64 {
+        if t >= self.end_times[k] {
+            1.0
+        } else if t <= start {
+            0.0
+        } else {
+            ((t - start) / self.durations.as_array()[k]).min(1.0)
+        }
+    }
+
     /// State on segment `k` at local parameter u ∈ [0, 1] (used for one-sided continuity checks).
     pub fn segment_state(&self, k: usize, u: f64) -> KinematicState {
         self.segments[k].eval(u)
@@ -344,9 +368,7 @@ impl FootCurve for BezierTrajectory {
     fn state(&self, t: f64) -> KinematicState {
         let k = self.segment_of(t);
         let start = if k == 0 { 0.0 } else { self.end_times[k - 1] };
-        let d = self.durations.as_array()[k];
-        let u = ((t - start) / d).clamp(0.0, 1.0);
-        self.segment_state(k, u)
+        self.segment_state(k, self.local_parameter(k, start, t))
     }
 
     /// Same instants and values as the default implementation, without a segment search per
@@ -360,17 +382,15 @@ impl FootCurve for BezierTrajectory {
         out.velocity.clear();
         out.acceleration.clear();
         let dur = self.end_times[2];
-        let step = dur / (n - 1) as f64;
-        let d = self.durations.as_array();
         let mut k = 0;
         let mut start = 0.0;
         for i in 0..n {
-            let t = if i == n - 1 { dur } else { i as f64 * step };
+            let t = crate::curve::grid_instant(i, n, dur, Some(&self.end_times));
             while k < 2 && t > self.end_times[k] {
                 start = self.end_times[k];
                 k += 1;
             }
-            let s = self.segments[k].eval(((t - start) / d[k]).clamp(0.0, 1.0));
+            let s = self.segments[k].eval(self.local_parameter(k, start, t));
             out.t.push(t);
             out.position.push(s.position);
             out.velocity.push(s.velocity);
@@ -451,7 +471,54 @@ mod tests {
             );
         }
         assert_eq!(tr.state(0.0).position, Point3::ZERO);
-        assert!(tr.state(1.0).position.max_abs_diff(Point3::xz(0.12, 0.0)) < 1e-15);
+        assert_eq!(tr.state(1.0).position, Point3::xz(0.12, 0.0));
+    }
+
+    /// The endpoints and joins are the control points bit for bit, whatever the durations; the
+    /// rest points have exactly zero velocity and acceleration. (The power-basis evaluation
+    /// this replaced gave z(T3) ≈ −6e-17 for the paper's optimum.)
+    #[test]
+    fn endpoints_and_joins_are_exact() {
+        for d in [
+            SegmentDurations::equal(1.0),
+            SegmentDurations::equal(0.6),
+            SegmentDurations {
+                detachment_s: 0.21,
+                swing_s: 0.5,
+                adhesion_s: 0.37,
+            },
+        ] {
+            let dv = DecisionVector::from_mm(M3F_OPT_MM);
+            let landing = Point3::xz(0.12, 0.0);
+            let tr = BezierTrajectory::from_decision(&dv, Point3::ZERO, landing, d).unwrap();
+            let cp = tr.control_points().0;
+            let [t1, t2, t3] = tr.end_times();
+            let s = tr.sample(100).unwrap();
+            assert_eq!(s.position[0], Point3::ZERO);
+            assert_eq!(*s.position.last().unwrap(), landing, "{d:?}");
+            for (i, st) in [tr.state(0.0), tr.state(t3)].iter().enumerate() {
+                assert_eq!(st.velocity, Point3::ZERO, "end {i}");
+                assert_eq!(st.acceleration, Point3::ZERO, "end {i}");
+            }
+            assert_eq!(tr.state(t1).position, cp[5]);
+            assert_eq!(tr.state(t2).position, cp[10]);
+            assert_eq!(tr.segment_state(1, 0.0).position, cp[5]);
+            assert_eq!(tr.segment_state(2, 0.0).position, cp[10]);
+            assert_eq!(tr.segment_state(2, 1.0).position, cp[15]);
+        }
+    }
+
+    #[test]
+    fn lerp_is_exact_at_the_ends_and_stays_between() {
+        for (a, b) in [(0.1, 0.3), (-6e-17, 0.064), (0.064, 0.064), (1e300, -1e300)] {
+            assert_eq!(lerp(a, b, 0.0), a);
+            assert_eq!(lerp(a, b, 1.0), b);
+            for u in [1e-17, 0.25, 0.5, 0.5000000000000001, 0.75, 1.0 - 1e-16] {
+                let v = lerp(a, b, u);
+                assert!(v >= a.min(b) && v <= a.max(b), "lerp({a}, {b}, {u}) = {v}");
+            }
+        }
+        assert_eq!(lerp(0.064, 0.064, 0.3), 0.064);
     }
 
     fn join_mismatch(tr: &BezierTrajectory) -> [f64; 3] {
@@ -579,6 +646,27 @@ mod tests {
     }
 
     proptest! {
+        /// Every sample of every segment lies in the bounding box of that segment's control
+        /// points, in floating point: a curve whose control points meet a box bound can never
+        /// be pushed past it by rounding.
+        #[test]
+        fn samples_stay_in_each_segments_control_box(
+            v in proptest::array::uniform12(-0.2f64..0.2),
+            d1 in 0.05f64..2.0, d2 in 0.05f64..2.0, d3 in 0.05f64..2.0,
+            n in 3usize..300,
+        ) {
+            let d = SegmentDurations { detachment_s: d1, swing_s: d2, adhesion_s: d3 };
+            let tr = BezierTrajectory::from_decision(&DecisionVector(v), Point3::ZERO, Point3::xz(0.12, 0.0), d).unwrap();
+            let s = tr.sample(n).unwrap();
+            for (t, p) in s.t.iter().zip(&s.position) {
+                let q = tr.control_points().segment(tr.segment_of(*t));
+                let lo = |f: fn(&Point3) -> f64| q.iter().map(f).fold(f64::INFINITY, f64::min);
+                let hi = |f: fn(&Point3) -> f64| q.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
+                prop_assert!(p.x >= lo(|p| p.x) && p.x <= hi(|p| p.x), "x at {}", t);
+                prop_assert!(p.z >= lo(|p| p.z) && p.z <= hi(|p| p.z), "z at {}", t);
+            }
+        }
+
         #[test]
         fn c2_for_random_points_and_durations(
             v in proptest::array::uniform12(-0.2f64..0.2),

@@ -15,6 +15,32 @@ pub struct KinematicState {
     pub acceleration: Point3,
 }
 
+/// The `i`-th of `n ≥ 2` instants uniform in time over [0, T]: `i·(T/(n − 1))`, the last
+/// exactly T, and an instant within rounding of a phase end time (|t − T_k| ≤ 8 ulp of T)
+/// exactly that end time.
+///
+/// Why snap: on the default grid (n = 100, equal thirds) samples 33 and 66 fall exactly on the
+/// joins T1 and T2 in exact arithmetic, but `33·(1/99)` rounds one ulp past T1. Which phase the
+/// join sample belongs to then depended on rounding — for MST-Q, whose `no_bending` rule covers
+/// detachment and swing only, that decided whether a reversal at the end of the swing counted.
+/// Snapped, the join sample is the join point itself (P5, P10 bit for bit) and lies in the
+/// closed phase interval it ends.
+pub fn grid_instant(i: usize, n: usize, duration: f64, phase_end_times: Option<&[f64; 3]>) -> f64 {
+    if i + 1 >= n {
+        return duration;
+    }
+    let t = i as f64 * (duration / (n - 1) as f64);
+    if let Some(ends) = phase_end_times {
+        let tol = 8.0 * f64::EPSILON * duration.abs();
+        for &e in &ends[..2] {
+            if (t - e).abs() <= tol {
+                return e;
+            }
+        }
+    }
+    t
+}
+
 /// A foot trajectory defined on [0, T] with analytic derivatives.
 pub trait FootCurve {
     /// Total duration T in seconds.
@@ -43,17 +69,16 @@ pub trait FootCurve {
         out.position.reserve(n);
         out.velocity.reserve(n);
         out.acceleration.reserve(n);
-        let step = dur / (n - 1) as f64;
+        let ends = self.phase_end_times();
         for i in 0..n {
-            // The last instant is exactly T (no rounding drift).
-            let t = if i == n - 1 { dur } else { i as f64 * step };
+            let t = grid_instant(i, n, dur, ends.as_ref());
             let s = self.state(t);
             out.t.push(t);
             out.position.push(s.position);
             out.velocity.push(s.velocity);
             out.acceleration.push(s.acceleration);
         }
-        out.phase_end_times = self.phase_end_times();
+        out.phase_end_times = ends;
         Ok(())
     }
 

@@ -946,16 +946,56 @@ pub fn gemm_kernel() -> &'static str {
     }
 }
 
-/// True if [`rows_gemm`] runs on this CPU (AVX-512F).
+/// The environment variable that chooses the GEMM path: unset or `auto` takes the fastest
+/// path the CPU has, `portable` forces the `matrixmultiply` path that every CPU runs. It lets
+/// an AVX-512 machine reproduce, bit for bit, what a machine without AVX-512 computes (CI runs
+/// the study tests both ways), and is read once per process.
+pub const GEMM_ENV: &str = "FTFOF_GEMM";
+
+/// The GEMM path asked for through [`GEMM_ENV`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GemmRequest {
+    /// The fastest path this CPU has (the default).
+    Auto,
+    /// The portable `matrixmultiply` path, whatever the CPU.
+    Portable,
+}
+
+/// Reads [`GEMM_ENV`]: unset or empty is [`GemmRequest::Auto`]; any value other than `auto`
+/// or `portable` is an error naming the variable and the values it takes (front ends call this
+/// at start-up so that a typo is reported instead of silently ignored).
+pub fn gemm_request() -> Result<GemmRequest, crate::ModelError> {
+    match std::env::var(GEMM_ENV) {
+        Err(std::env::VarError::NotPresent) => Ok(GemmRequest::Auto),
+        Ok(v) if v.is_empty() || v.eq_ignore_ascii_case("auto") => Ok(GemmRequest::Auto),
+        Ok(v) if v.eq_ignore_ascii_case("portable") => Ok(GemmRequest::Portable),
+        Ok(v) => Err(crate::ModelError::InvalidArgument {
+            what: GEMM_ENV.into(),
+            why: format!("`{v}` is not a GEMM path; use `auto` (the default) or `portable`"),
+        }),
+        Err(std::env::VarError::NotUnicode(_)) => Err(crate::ModelError::InvalidArgument {
+            what: GEMM_ENV.into(),
+            why: "not valid Unicode; use `auto` (the default) or `portable`".into(),
+        }),
+    }
+}
+
+/// True if [`rows_gemm`] runs: the CPU has AVX-512F and [`GEMM_ENV`] does not ask for the
+/// portable path (an invalid value counts as `auto` here; [`gemm_request`] reports it).
 fn fast_gemm_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    static FAST: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *FAST.get_or_init(|| {
+        let portable = matches!(gemm_request(), Ok(GemmRequest::Portable));
+        #[cfg(target_arch = "x86_64")]
+        {
+            !portable && std::arch::is_x86_feature_detected!("avx512f")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = portable;
+            false
+        }
+    })
 }
 
 /// How [`rows_gemm`] starts each output element before adding the products.

@@ -128,8 +128,12 @@ impl Bounds {
 ///
 /// NaN constraint values give NaN; [`constraint_violation`] rejects them instead.
 pub fn cv_of(g: &[f64], h: &[f64]) -> f64 {
-    let ieq: f64 = g.iter().map(|&v| v.max(0.0)).sum();
-    let eq: f64 = h.iter().map(|&v| (v.abs() - EQ_TOLERANCE).max(0.0)).sum();
+    // Folded from +0.0: `Iterator::sum` of an empty f64 iterator is −0.0, which an
+    // unconstrained problem would then print as "-0".
+    let ieq = g.iter().fold(0.0, |acc, &v| acc + v.max(0.0));
+    let eq = h
+        .iter()
+        .fold(0.0, |acc, &v| acc + (v.abs() - EQ_TOLERANCE).max(0.0));
     // `f64::max` ignores NaN; restore it so invalid input is visible.
     if g.iter().chain(h).any(|v| v.is_nan()) {
         return f64::NAN;
@@ -150,4 +154,21 @@ pub fn constraint_violation(g: &Matrix, h: &Matrix) -> Result<Vec<f64>> {
     g.expect_finite("G", true)?;
     h.expect_finite("H", true)?;
     Ok((0..g.rows()).map(|i| cv_of(g.row(i), h.row(i))).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An unconstrained individual's violation is +0, not the −0 an empty `sum` gives (it was
+    /// printed as "-0" in summaries and history files).
+    #[test]
+    fn unconstrained_violation_is_positive_zero() {
+        let cv = cv_of(&[], &[]);
+        assert_eq!(cv.to_bits(), 0.0f64.to_bits());
+        assert_eq!(format!("{cv}"), "0");
+        let cv = cv_of(&[-1.0, -0.5], &[5e-5]);
+        assert_eq!(cv.to_bits(), 0.0f64.to_bits());
+        assert_eq!(cv_of(&[0.25, -1.0], &[1e-4 + 0.5]), 0.75);
+    }
 }

@@ -886,18 +886,13 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
     }
 
     // The grid and the trajectory on it.
-    // The same instants as `FootCurve::sample`: t_k = k·(T/(n − 1)), the last exactly T.
-    let step = duration / (n_steps - 1) as f64;
-    let grid: Vec<f64> = (0..n_steps)
-        .map(|k| {
-            if k == n_steps - 1 {
-                duration
-            } else {
-                k as f64 * step
-            }
-        })
-        .collect();
+    // The same instants as `FootCurve::sample`: t_k = k·(T/(n − 1)), the last exactly T, the
+    // joins exactly the phase end times.
     let curve = curve_of(meta)?;
+    let ends = curve.as_ref().and_then(|c| c.phase_end_times());
+    let grid: Vec<f64> = (0..n_steps)
+        .map(|k| ftfof_core::curve::grid_instant(k, n_steps, duration, ends.as_ref()))
+        .collect();
     let (position, velocity): (Vec<[f64; 2]>, Vec<[f64; 2]>) = match &curve {
         Some(c) => grid
             .iter()
@@ -1222,7 +1217,10 @@ pub fn import_dataset(dir: &Path, opts: &ImportOptions) -> Result<ImportReport, 
                     .and_then(|m| m.simulator.as_ref())
                     .map(|s| s.flags.names())
                     .unwrap_or_default();
-                if !names.contains(&"no_complete_detachment") {
+                // The simulator may already say why (and say it once).
+                if !names.contains(&"no_complete_detachment")
+                    && !names.contains(&"photo_switch_not_fired")
+                {
                     names.push("photo_switch_not_fired");
                 }
                 let id = meta.map(|m| m.recording_id).unwrap_or_else(|| {

@@ -441,3 +441,45 @@ fn a_real_recording_with_a_custom_trajectory_imports() {
     let r = import_dataset(&t, &opts(&p)).unwrap();
     assert_eq!(r.dataset.len(), 1);
 }
+
+/// A trial that the simulator already flagged `photo_switch_not_fired` (and whose switch indeed
+/// never fires) is listed with that flag once, not twice.
+#[test]
+fn a_flag_is_listed_once() {
+    let (d, t) = one_trial();
+    edit(&t.join("force.csv"), |s| {
+        s.lines()
+            .enumerate()
+            .map(|(i, l)| {
+                if i == 0 {
+                    l.to_string()
+                } else {
+                    let mut f: Vec<&str> = l.split(',').collect();
+                    f[4] = "0";
+                    f.join(",")
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    });
+    edit(&t.join("meta.json"), |s| {
+        let e = s.replacen(
+            "\"photo_switch_not_fired\": false",
+            "\"photo_switch_not_fired\": true",
+            1,
+        );
+        assert_ne!(e, s, "meta.json carries the simulator's flags");
+        e
+    });
+    let p = profile();
+    let e = import_dataset(d.path(), &opts(&p)).unwrap_err();
+    let ftfof_platform::ImportError::Empty {
+        excluded_flagged, ..
+    } = e
+    else {
+        panic!("expected an empty data set, got {e}");
+    };
+    assert_eq!(excluded_flagged.len(), 1);
+    assert_eq!(excluded_flagged[0].1, vec!["photo_switch_not_fired"]);
+}

@@ -110,7 +110,7 @@ pub fn sample_climbable(
         }
         let ng = ev.values.g.len();
         for (i, h) in ev.values.h.iter().enumerate() {
-            if *h != 0.0 {
+            if !crate::constraints::equality_met(*h) {
                 counts[ng + i] += 1;
                 ok = false;
             }

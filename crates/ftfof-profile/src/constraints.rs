@@ -47,7 +47,19 @@ pub struct CurveConstraints {
     pub detachment_corridor: Option<[f64; 2]>,
 }
 
-/// Constraint values of one trajectory: g ≤ 0 feasible, h = 0 feasible.
+/// Tolerance on the equality constraints: |h| ≤ 1e-4 counts as satisfied, as in pymoo's
+/// `calc_cv` and `ftfof_moo::EQ_TOLERANCE`, so the climbable set, `ftfof evaluate` and NSGA-II
+/// agree on what is feasible.
+///
+/// The tolerance policy (README, "Decisions"): inequalities are feasible at g ≤ 0 with **no**
+/// tolerance — sound because a curve that touches a bound by construction (P0 and P15 on the
+/// position box, the rest points against the velocity limits, a run of equal control points
+/// on the corridor) touches it exactly in floating point too (`ftfof_core::bezier` evaluates in
+/// Bernstein form); the only equality, f_s6 = 0 (no_bending, radians), takes pymoo's 1e-4 rad,
+/// far below any turn that matters and above the rounding of a turn of exactly 90°.
+pub const EQUALITY_TOLERANCE: f64 = 1e-4;
+
+/// Constraint values of one trajectory: g ≤ 0 feasible, |h| ≤ [`EQUALITY_TOLERANCE`] feasible.
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct ConstraintValues {
     /// Inequality values, in [`CurveConstraints::inequality_names`] order.
@@ -57,10 +69,15 @@ pub struct ConstraintValues {
 }
 
 impl ConstraintValues {
-    /// True when every g ≤ 0 and every h = 0 exactly.
+    /// True when every g ≤ 0 and every |h| ≤ [`EQUALITY_TOLERANCE`].
     pub fn is_feasible(&self) -> bool {
-        self.g.iter().all(|g| *g <= 0.0) && self.h.iter().all(|h| *h == 0.0)
+        self.g.iter().all(|g| *g <= 0.0) && self.h.iter().all(|h| equality_met(*h))
     }
+}
+
+/// Whether an equality value meets its constraint (|h| ≤ [`EQUALITY_TOLERANCE`]; NaN never).
+pub fn equality_met(h: f64) -> bool {
+    h.abs() <= EQUALITY_TOLERANCE
 }
 
 const BOX_NAMES: [&str; 4] = ["x_min", "x_max", "z_min", "z_max"];
@@ -105,7 +122,7 @@ impl CurveConstraints {
         v
     }
 
-    /// Names of the constraints that `values` break (g > 0, or h ≠ 0).
+    /// Names of the constraints that `values` break (g > 0, or |h| > [`EQUALITY_TOLERANCE`]).
     pub fn violated(&self, values: &ConstraintValues) -> Vec<String> {
         let ineq = self
             .inequality_names()
@@ -116,7 +133,7 @@ impl CurveConstraints {
             .equality_names()
             .into_iter()
             .zip(&values.h)
-            .filter(|(_, h)| **h != 0.0);
+            .filter(|(_, h)| !equality_met(**h));
         ineq.chain(eq).map(|(n, _)| n).collect()
     }
 
@@ -265,15 +282,12 @@ fn phase_bending(samples: &Samples, phases: &[Phase]) -> Result<f64, CoreError> 
     // does not create a fake corner between its neighbours.
     let mut total = 0.0;
     let mut run: Vec<ftfof_core::Point3> = Vec::with_capacity(samples.len());
+    // Phases are closed intervals: a sample on a join (the grid puts it exactly at T1 or T2)
+    // is the end of one phase and the start of the next, and is included if either is.
     let included = |t: f64| {
-        let phase = if t <= t1 {
-            Phase::Detachment
-        } else if t <= t2 {
-            Phase::Swing
-        } else {
-            Phase::Adhesion
-        };
-        phases.contains(&phase)
+        (t <= t1 && phases.contains(&Phase::Detachment))
+            || (t >= t1 && t <= t2 && phases.contains(&Phase::Swing))
+            || (t >= t2 && phases.contains(&Phase::Adhesion))
     };
     for (t, p) in samples.t.iter().zip(&samples.position) {
         if included(*t) {

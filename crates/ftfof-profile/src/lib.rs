@@ -32,7 +32,9 @@ pub use builtin::{BUILTIN_PROFILES, builtin, builtin_text};
 pub use climbable::{
     ClimbableSet, ClimbableTrajectory, Evaluator, random_feasible_bezier, sample_climbable,
 };
-pub use constraints::{ConstraintValues, CurveConstraints, Phase};
+pub use constraints::{
+    ConstraintValues, CurveConstraints, EQUALITY_TOLERANCE, Phase, equality_met,
+};
 pub use error::{DecodeError, DecodeErrorKind, ProfileError, SampleError};
 pub use leg::{LegSource, ProfileLeg};
 pub use policy::{ConstraintPolicy, VariableKind, VariableSpec};
