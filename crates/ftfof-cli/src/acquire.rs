@@ -217,13 +217,13 @@ fn read_set(path: &Path, p: &Profile) -> Result<Vec<TrialSpec>> {
             return Err(miette!(
                 help = "draw the set again with this profile (`ftfof sample --profile …`), or \
                         acquire it with the profile it was drawn for",
-                "{}:{line}: column `{name}` is {} s, but the profile `{}` has segment durations \
-                 {:?} s (duration_s = {} s, phase_split): the set was drawn with another duration",
+                "{}:{line}: column `{name}` is {} s, but the profile `{}` (duration_s = {} s) \
+                 has segment durations {:?} s: the set was drawn with another duration",
                 path.display(),
                 d[j],
                 p.name,
-                expected,
                 p.durations.total(),
+                expected,
             ));
         }
         let tr = BezierTrajectory::new(ControlPoints(pts), durations)

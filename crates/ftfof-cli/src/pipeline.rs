@@ -587,6 +587,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     // How long the study will take and whether training fits in memory, before any stage runs.
     crate::estimate::announce(&cfg, &profile, a.quiet, a.json)?;
     let quiet = a.quiet || a.json;
+    let json = a.json;
     set_quiet(quiet);
     let dir = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!(
@@ -735,6 +736,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         };
         // One import of the recordings for both pairs (with the profile resolved above).
         let set = crate::train::load_training_set(&[d.join("data")], &profile, true)?;
+        std::fs::create_dir_all(d.join("models"))
+            .into_diagnostic()
+            .wrap_err_with(|| format!("cannot create {}", d.join("models").display()))?;
+        set.record_exclusions(&d.join("models"), json)?;
         crate::train::train_on(
             crate::train::TrainArgs {
                 ensemble: cfg.ensemble,

@@ -12,7 +12,7 @@ use ftfof_model::train::{
     Trainer, write_loss_csv,
 };
 use ftfof_platform::{FlagPolicy, ImportOptions, Target as SeriesTarget, import_dataset};
-use miette::{IntoDiagnostic, Result, miette};
+use miette::{IntoDiagnostic, Result, WrapErr, miette};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -195,6 +195,58 @@ pub struct TrainingSet {
     /// no valid force measurement (did not detach, photo switch not fired, foot low when the
     /// plate arrived): (trial id, path). The failure guard keeps the optimiser away from them.
     pub failed: Vec<(String, Vec<[f64; 2]>)>,
+    /// Trials of the climbable set left out of the models' data by the flag policy: (trial id,
+    /// its flags), in folder order.
+    pub excluded: Vec<(String, Vec<&'static str>)>,
+}
+
+/// The file, in a models folder, that lists the trials the flag policy excluded.
+pub const EXCLUDED_TRIALS_FILE: &str = "excluded_trials.csv";
+
+impl TrainingSet {
+    /// Writes [`EXCLUDED_TRIALS_FILE`] into `out` (`trial,flags`, flags joined by `;`) when a
+    /// trial was excluded, prints one line with the count per flag and that file (instead of a
+    /// line per trial: an MST-Q study excludes a few hundred), and under `--json` one
+    /// `excluded_trials` event with the whole list. Returns the file written, if any.
+    pub fn record_exclusions(&self, out: &Path, json: bool) -> Result<Option<PathBuf>> {
+        if self.excluded.is_empty() {
+            return Ok(None);
+        }
+        let mut csv = String::from("trial,flags\n");
+        let mut counts: std::collections::BTreeMap<&str, usize> = Default::default();
+        for (id, flags) in &self.excluded {
+            csv.push_str(&format!("{id},{}\n", flags.join(";")));
+            for f in flags {
+                *counts.entry(f).or_default() += 1;
+            }
+        }
+        let path = out.join(EXCLUDED_TRIALS_FILE);
+        crate::output::write_atomic(&path, csv.as_bytes())?;
+        let per_flag = counts
+            .iter()
+            .map(|(f, n)| format!("{n} {f}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        crate::say!(
+            "excluded {} flagged trial(s) from the models' data ({per_flag}; a trial can carry \
+             several flags); listed in {}",
+            self.excluded.len(),
+            path.display()
+        );
+        if json {
+            let trials: Vec<serde_json::Value> = self
+                .excluded
+                .iter()
+                .map(|(id, flags)| serde_json::json!({"trial": id, "flags": flags}))
+                .collect();
+            println!(
+                "{}",
+                serde_json::json!({"event": "excluded_trials", "count": self.excluded.len(),
+                    "per_flag": counts, "file": path, "trials": trials})
+            );
+        }
+        Ok(Some(path))
+    }
 }
 
 /// The commanded path of a failed trial on the profile's grid, when its metadata defines the
@@ -227,6 +279,7 @@ pub fn load_training_set(
     };
     let mut seen = std::collections::HashMap::new();
     let mut failed = Vec::new();
+    let mut excluded = Vec::new();
     for dir in data {
         let report = match import_dataset(dir, &opts) {
             Ok(r) => r,
@@ -251,10 +304,11 @@ pub fn load_training_set(
                 ));
             }
         };
-        for (id, _) in &report.excluded_flagged {
+        for (id, flags) in &report.excluded_flagged {
             if id.starts_with("baseline-") {
                 continue;
             }
+            excluded.push((id.clone(), flags.clone()));
             if let Some(path) = failed_path(&dir.join(id), profile.samples) {
                 failed.push((id.clone(), path));
             }
@@ -265,9 +319,6 @@ pub fn load_training_set(
                 s.dir.display(),
                 s.problems.len()
             );
-        }
-        for (id, flags) in &report.excluded_flagged {
-            crate::say!("excluded flagged trial {id}: {}", flags.join(", "));
         }
         // Keep only the trials of the climbable set: baseline runs are for the comparison.
         for t in report.dataset.trials {
@@ -295,13 +346,21 @@ pub fn load_training_set(
             all.trials.len()
         ));
     }
-    Ok(TrainingSet { data: all, failed })
+    Ok(TrainingSet {
+        data: all,
+        failed,
+        excluded,
+    })
 }
 
 /// `ftfof train`.
 pub fn train(a: TrainArgs) -> Result<()> {
     let profile = load_profile(&a.profile)?;
     let set = load_training_set(&a.data, &profile, a.skip_bad)?;
+    std::fs::create_dir_all(&a.out)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot create {}", a.out.display()))?;
+    set.record_exclusions(&a.out, false)?;
     train_on(a, &profile, &set)
 }
 

@@ -209,9 +209,10 @@ fn a_set_with_another_duration_is_refused() {
         p,
     );
     let (_, se) = text(&o);
+    let se = se.replace("\n  │ ", " ");
     assert!(!o.status.success(), "{se}");
     assert!(se.contains("trajectories.csv:2"), "{se}");
     assert!(se.contains("column `d1_s` is 0.3333333333333333 s"), "{se}");
-    assert!(se.contains("[0.2, 0.2, 0.2]"), "{se}");
+    assert!(se.contains("(duration_s = 0.6 s)"), "{se}");
     assert!(!p.join("data/manifest.json").exists());
 }

@@ -246,6 +246,19 @@ fn quick_run_for_mst_q_reports_the_baselines_that_fail_its_constraints() {
     assert!(so.contains("surface glass"), "{so}");
     assert!(so.contains("baselines that cannot satisfy MST-Q's constraints: polynomial, cycloid, low-impact-cycloid, mit-cheetah"), "{so}");
     check_run_folder(&d.path().join("q"), "MST-Q", false);
+    // Flagged trials: one summary line with the count per flag and the file listing them, not
+    // a line per trial.
+    assert!(!so.contains("excluded flagged trial "), "{so}");
+    let list = std::fs::read_to_string(d.path().join("q/models/excluded_trials.csv")).unwrap();
+    let n = list.lines().count() - 1;
+    assert!(list.starts_with("trial,flags\n") && n > 0, "{list}");
+    assert!(
+        so.contains(&format!(
+            "excluded {n} flagged trial(s) from the models' data ("
+        )),
+        "{so}"
+    );
+    assert!(so.contains("excluded_trials.csv"), "{so}");
     let table = json(&d.path().join("q/compare/table.json"));
     assert!(
         table["paper"].is_null(),

@@ -964,7 +964,7 @@ pub enum GemmRequest {
 /// Reads [`GEMM_ENV`]: unset or empty is [`GemmRequest::Auto`]; any value other than `auto`
 /// or `portable` is an error naming the variable and the values it takes (front ends call this
 /// at start-up so that a typo is reported instead of silently ignored).
-pub fn gemm_request() -> Result<GemmRequest, crate::ModelError> {
+pub fn gemm_request() -> crate::Result<GemmRequest> {
     match std::env::var(GEMM_ENV) {
         Err(std::env::VarError::NotPresent) => Ok(GemmRequest::Auto),
         Ok(v) if v.is_empty() || v.eq_ignore_ascii_case("auto") => Ok(GemmRequest::Auto),
