@@ -292,7 +292,19 @@ pub fn run_compare(
                     detachment_jitter_reduction_pct: None,
                     meets_profile_constraints: ok,
                     violated,
-                    flags: skipped.problems.iter().map(|p| p.to_string()).collect(),
+                    // Paths relative to the comparison folder, so that the same study in two
+                    // folders writes the same table.
+                    flags: skipped
+                        .problems
+                        .iter()
+                        .map(|p| {
+                            let file = p.file.strip_prefix(&a.out).unwrap_or(&p.file);
+                            match p.line {
+                                Some(l) => format!("{}:{l}: {}", file.display(), p.message),
+                                None => format!("{}: {}", file.display(), p.message),
+                            }
+                        })
+                        .collect(),
                     lift_height_m: lift,
                 }
             }

@@ -136,6 +136,85 @@ pub struct RoundRecord {
     pub hv_platform: Option<f64>,
     /// Front rows that did not detach on the platform.
     pub front_not_detached: usize,
+    /// The trajectories this round added to the archive of measured ones (see [`Archived`]).
+    #[serde(default)]
+    pub archived: Vec<Archived>,
+    /// The best measured trajectory after this round (see [`best_measured`]).
+    #[serde(default)]
+    pub best_so_far: Option<Archived>,
+}
+
+/// A trajectory of the refinement that has been measured: round 0's pick, each round's
+/// candidates and each round's pick, with its measured objectives.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Archived {
+    /// Trial id (`round-R-pick`, or the candidate's `refine-rR-KK`).
+    pub id: String,
+    /// The round that measured it (0 = the one-shot run).
+    pub round: usize,
+    /// `pick` (an RHS pick of a round's front) or `candidate`.
+    pub source: String,
+    /// The optimiser's unit-cube coordinates of the free variables.
+    pub unit: Vec<f64>,
+    /// What the platform (or the rig) measured; `objectives` are the profile's, in priority
+    /// order, computed from the recording as from a surrogate's series.
+    pub measured: Measured,
+}
+
+/// The file of the refined result: the best measured trajectory, ready for `ftfof export`.
+pub const BEST_TRAJECTORY_FILE: &str = "best.trajectory.json";
+
+/// The best measured trajectory of `archive` given the previous best: the RHS (the profile's
+/// α, β and priorities) over the measured Pareto front of every archived trajectory that
+/// detached gives a challenger, which replaces the incumbent only if the RHS prefers it when
+/// the two are compared alone — for two rows that is the lower first-priority objective, ties
+/// going down the priority order. So the best-so-far never gets worse in what the profile
+/// ranks first, round after round, while any round's pick or candidate can win.
+pub fn best_measured(
+    archive: &[Archived],
+    incumbent: Option<&Archived>,
+    alpha: f64,
+    beta: f64,
+) -> Result<Option<Archived>> {
+    let scored: Vec<&Archived> = archive
+        .iter()
+        .filter(|a| a.measured.detached && a.measured.objectives.is_some())
+        .collect();
+    if scored.is_empty() {
+        return Ok(incumbent.cloned());
+    }
+    let rows: Vec<Vec<f64>> = scored
+        .iter()
+        .map(|a| a.measured.objectives.clone().unwrap_or_default())
+        .collect();
+    let f = Matrix::from_rows(&rows).map_err(|e| miette!("{e}"))?;
+    let front = ftfof_moo::non_dominated_sort(&f, Some(1)).map_err(|e| miette!("{e}"))?;
+    let first: Vec<usize> = front.first().cloned().unwrap_or_default();
+    let front_rows: Vec<Vec<f64>> = first.iter().map(|&i| rows[i].clone()).collect();
+    let fm = Matrix::from_rows(&front_rows).map_err(|e| miette!("{e}"))?;
+    let pick = ftfof_moo::rhs::redundancy_hierarchical_strategy(&fm, alpha, beta)
+        .map_err(|e| miette!("{e}"))?
+        .chosen;
+    let challenger = scored[first[pick]];
+    let Some(inc) = incumbent.filter(|i| i.measured.objectives.is_some()) else {
+        return Ok(Some(challenger.clone()));
+    };
+    if inc.unit == challenger.unit {
+        return Ok(Some(inc.clone()));
+    }
+    let pair = Matrix::from_rows(&[
+        inc.measured.objectives.clone().unwrap_or_default(),
+        challenger.measured.objectives.clone().unwrap_or_default(),
+    ])
+    .map_err(|e| miette!("{e}"))?;
+    let head_to_head = ftfof_moo::rhs::redundancy_hierarchical_strategy(&pair, alpha, beta)
+        .map_err(|e| miette!("{e}"))?
+        .chosen;
+    Ok(Some(if head_to_head == 0 {
+        inc.clone()
+    } else {
+        challenger.clone()
+    }))
 }
 
 /// `refine.json`.
@@ -153,6 +232,8 @@ struct RefineSummary {
     platform_bounds: (Vec<f64>, Vec<f64>),
     /// Why the refinement stopped before `--rounds`, if it did.
     stopped_early: Option<String>,
+    /// The best measured trajectory over every round (written as `best.trajectory.json`).
+    best: Option<Archived>,
     rounds: Vec<RoundRecord>,
 }
 
@@ -293,6 +374,29 @@ impl Context {
             m.fp_peak_error_n = Some(fp.peak_error);
         }
         Ok(m)
+    }
+
+    /// The measurement of a trial recorded on a rig (imported), scored like [`Self::measure`]
+    /// scores a virtual one.
+    fn measured_from_recording(
+        &self,
+        tr: &BezierTrajectory,
+        trial: &ftfof_platform::DatasetTrial,
+    ) -> Result<Measured> {
+        let p = &self.profile;
+        let samples = tr.sample(p.samples).map_err(|e| miette!("{e}"))?;
+        let mut obj = vec![0.0; p.objectives.len()];
+        objective_values(p, tr, &samples, &trial.fd_n, &trial.fp_n, &mut obj)
+            .map_err(|e| miette!("measured objectives of {}: {e}", trial.id))?;
+        Ok(Measured {
+            detached: true,
+            max_detachment_force_n: Some(trial.features.max_fd_n),
+            max_prepressure_n: Some(trial.features.max_fp_n),
+            max_detachment_jitter_mps2: trial.features.max_abs_accel_detachment_mps2,
+            max_body_jitter_mps2: trial.features.max_abs_accel_mps2,
+            objectives: Some(obj),
+            ..Measured::default()
+        })
     }
 
     /// The models' error on a measured trial of `samples` (ensemble mean against the measured
@@ -439,20 +543,38 @@ pub fn refine(a: RefineArgs) -> Result<()> {
             hv_surrogate: hv_of(&surrogate_rows, &surrogate_bounds),
             hv_platform: hv_of(&platform_rows, &platform_bounds),
             front_not_detached: measured.iter().filter(|m| m.is_none()).count(),
+            archived: Vec::new(),
+            best_so_far: None,
         }
     };
+    let (alpha, beta) = (ctx.profile.rhs_alpha, ctx.profile.rhs_beta);
+    let external = a.platform == RefinePlatform::External;
     let mut data_dirs = vec![a.run.join("data")];
     let pick0 = ctx.measure(
         &ctx.trajectory(front0.x.row(front0.pick))?,
         Some(&models0.forces),
     )?;
-    let mut records = vec![front_record(
+    let mut record0 = front_record(
         0,
         &front0,
         &measured0,
-        pick0,
+        pick0.clone(),
         count_trials(&data_dirs, &ctx)?,
-    )];
+    );
+    // With a rig, only its recordings count as measurements: the picks are measured on the
+    // virtual platform, so they enter the archive as the next round's first candidate.
+    if !external {
+        record0.archived.push(Archived {
+            id: "round-0-pick".into(),
+            round: 0,
+            source: "pick".into(),
+            unit: front0.x.row(front0.pick).to_vec(),
+            measured: pick0,
+        });
+    }
+    record0.best_so_far = best_measured(&record0.archived, None, alpha, beta)?;
+    let mut archive: Vec<Archived> = record0.archived.clone();
+    let mut records = vec![record0];
     let (mut prev_models, mut prev_opt) = (a.run.join("models"), a.run.join("optimize"));
     let mut stopped: Option<String> = None;
 
@@ -467,6 +589,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                 "== refine: round {round} is done (from {})",
                 record_path.display()
             );
+            archive.extend(rec.archived.iter().cloned());
             records.push(rec);
             prev_models = rdir.join("models");
             prev_opt = rdir.join("optimize");
@@ -700,9 +823,49 @@ pub fn refine(a: RefineArgs) -> Result<()> {
             &ctx.trajectory(new_front.x.row(new_front.pick))?,
             Some(&models.forces),
         )?;
-        let mut rec = front_record(round, &new_front, &measured, pick, set.data.len());
+        let mut rec = front_record(round, &new_front, &measured, pick.clone(), set.data.len());
         rec.candidates = ids.len();
         rec.candidates_detached = n_new;
+        // The archive: this round's candidates (measured with the fixed measurement seed on
+        // the virtual platform, from their recordings with a rig), then its pick. A trajectory
+        // already archived (a round's first candidate is the previous round's pick) is not
+        // added again.
+        let mut added: Vec<Archived> = Vec::new();
+        for (k, (&i, id)) in chosen.iter().zip(&ids).enumerate() {
+            let unit = front.x.row(i).to_vec();
+            if archive.iter().chain(&added).any(|e| e.unit == unit) {
+                continue;
+            }
+            let measured = if external {
+                match new_trials.iter().find(|t| t.id == *id) {
+                    Some(t) => ctx.measured_from_recording(&trs[k], t)?,
+                    None => Measured::default(),
+                }
+            } else {
+                ctx.measure(&trs[k], None)?
+            };
+            added.push(Archived {
+                id: id.clone(),
+                round,
+                source: "candidate".into(),
+                unit,
+                measured,
+            });
+        }
+        let pick_unit = new_front.x.row(new_front.pick).to_vec();
+        if !external && !archive.iter().chain(&added).any(|e| e.unit == pick_unit) {
+            added.push(Archived {
+                id: format!("round-{round}-pick"),
+                round,
+                source: "pick".into(),
+                unit: pick_unit,
+                measured: pick,
+            });
+        }
+        archive.extend(added.iter().cloned());
+        rec.archived = added;
+        let incumbent = records.last().and_then(|r| r.best_so_far.clone());
+        rec.best_so_far = best_measured(&archive, incumbent.as_ref(), alpha, beta)?;
         if n_new > 0 {
             rec.new_points_fd_mse_n2 = Some(fd_mse);
             rec.new_points_fd_peak_error_n = Some(fd_peak);
@@ -721,6 +884,38 @@ pub fn refine(a: RefineArgs) -> Result<()> {
         say_round(last);
     }
     write_rounds(&dir, &ctx, &records)?;
+    write_archive(&dir, &ctx, &archive)?;
+    let best = records.last().and_then(|r| r.best_so_far.clone());
+    if let Some(b) = &best {
+        let tr = ctx.trajectory(&b.unit)?;
+        let file = ftfof_profile::TrajectoryFile::new(&tr, Some(&ctx.profile.name), None);
+        let path = dir.join(BEST_TRAJECTORY_FILE);
+        write_atomic(&path, file.to_json().as_bytes())?;
+        say!(
+            "best measured trajectory: {} ({} of round {}): max F_d {} N, max jitter {} m/s², detachment jitter {} m/s²; written to {}",
+            b.id,
+            b.source,
+            b.round,
+            opt(b.measured.max_detachment_force_n, 3),
+            opt(b.measured.max_body_jitter_mps2, 1),
+            opt(b.measured.max_detachment_jitter_mps2, 1),
+            path.display()
+        );
+        // Its Table 2 row against the baselines, with the run's compare seed (so the baselines
+        // are measured exactly as in the run's own table).
+        crate::compare::compare(crate::compare::CompareArgs {
+            profile: ctx.profile_arg.clone(),
+            trajectory: path,
+            surface: cfg.surface.clone(),
+            lift: cfg.lift_m,
+            seed: cfg.seed,
+            out: dir.join("best-compare"),
+            force: true,
+            quiet: true,
+        })?;
+    } else {
+        say!("no measured trajectory detached: there is no best measured trajectory");
+    }
     write_json(
         &dir.join("refine.json"),
         &RefineSummary {
@@ -739,6 +934,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
             surrogate_bounds,
             platform_bounds,
             stopped_early: stopped,
+            best,
             rounds: records,
         },
     )?;
@@ -765,6 +961,57 @@ fn say_round(r: &RoundRecord) {
     );
 }
 
+/// `archive.csv`: every measured trajectory of the refinement, in the order measured.
+fn write_archive(dir: &Path, ctx: &Context, archive: &[Archived]) -> Result<()> {
+    let mut header: Vec<String> = [
+        "id",
+        "round",
+        "source",
+        "detached",
+        "max_detachment_force_n",
+        "max_prepressure_n",
+        "max_detachment_jitter_mps2",
+        "max_body_jitter_mps2",
+    ]
+    .map(String::from)
+    .to_vec();
+    header.extend(
+        ctx.profile
+            .objectives
+            .iter()
+            .map(|o| format!("measured_{}", o.code())),
+    );
+    header.extend(
+        ctx.profile
+            .free_variables()
+            .iter()
+            .map(|&i| format!("u_{}", DECISION_VARIABLE_NAMES[i])),
+    );
+    let o = |v: Option<f64>| v.map(num).unwrap_or_default();
+    let rows: Vec<Vec<String>> = archive
+        .iter()
+        .map(|e| {
+            let m = &e.measured;
+            let mut row = vec![
+                e.id.clone(),
+                e.round.to_string(),
+                e.source.clone(),
+                m.detached.to_string(),
+                o(m.max_detachment_force_n),
+                o(m.max_prepressure_n),
+                o(m.max_detachment_jitter_mps2),
+                o(m.max_body_jitter_mps2),
+            ];
+            for k in 0..ctx.profile.objectives.len() {
+                row.push(o(m.objectives.as_ref().and_then(|v| v.get(k).copied())));
+            }
+            row.extend(e.unit.iter().map(|v| num(*v)));
+            row
+        })
+        .collect();
+    write_csv(&dir.join("archive.csv"), &header, &rows)
+}
+
 /// `rounds.csv`: one line per round (0 = one-shot).
 fn write_rounds(dir: &Path, ctx: &Context, records: &[RoundRecord]) -> Result<()> {
     let mut header: Vec<String> = [
@@ -786,12 +1033,21 @@ fn write_rounds(dir: &Path, ctx: &Context, records: &[RoundRecord]) -> Result<()
         "front_not_detached",
         "hv_surrogate",
         "hv_platform",
+        "best_id",
+        "best_round",
+        "best_source",
+        "best_max_detachment_force_n",
+        "best_max_body_jitter_mps2",
+        "best_max_detachment_jitter_mps2",
     ]
     .map(String::from)
     .to_vec();
     for o in &ctx.profile.objectives {
         header.push(format!("pick_measured_{}", o.code()));
         header.push(format!("pick_predicted_{}", o.code()));
+    }
+    for o in &ctx.profile.objectives {
+        header.push(format!("best_measured_{}", o.code()));
     }
     let o = |v: Option<f64>| v.map(num).unwrap_or_default();
     let rows: Vec<Vec<String>> = records
@@ -817,6 +1073,13 @@ fn write_rounds(dir: &Path, ctx: &Context, records: &[RoundRecord]) -> Result<()
                 o(r.hv_surrogate),
                 o(r.hv_platform),
             ];
+            let best = r.best_so_far.as_ref();
+            row.push(best.map(|b| b.id.clone()).unwrap_or_default());
+            row.push(best.map(|b| b.round.to_string()).unwrap_or_default());
+            row.push(best.map(|b| b.source.clone()).unwrap_or_default());
+            row.push(o(best.and_then(|b| b.measured.max_detachment_force_n)));
+            row.push(o(best.and_then(|b| b.measured.max_body_jitter_mps2)));
+            row.push(o(best.and_then(|b| b.measured.max_detachment_jitter_mps2)));
             // The profile's objectives (a data_distance objective has no measured counterpart).
             for k in 0..ctx.profile.objectives.len() {
                 row.push(o(r
@@ -825,6 +1088,11 @@ fn write_rounds(dir: &Path, ctx: &Context, records: &[RoundRecord]) -> Result<()
                     .as_ref()
                     .and_then(|m| m.get(k).copied())));
                 row.push(o(r.pick_predicted_objectives.get(k).copied()));
+            }
+            for k in 0..ctx.profile.objectives.len() {
+                row.push(o(best
+                    .and_then(|b| b.measured.objectives.as_ref())
+                    .and_then(|m| m.get(k).copied())));
             }
             row
         })
@@ -835,6 +1103,55 @@ fn write_rounds(dir: &Path, ctx: &Context, records: &[RoundRecord]) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn entry(id: &str, objectives: Option<[f64; 2]>) -> Archived {
+        Archived {
+            id: id.into(),
+            round: 0,
+            source: "candidate".into(),
+            unit: vec![id.len() as f64, id.as_bytes()[0] as f64],
+            measured: Measured {
+                detached: objectives.is_some(),
+                objectives: objectives.map(|o| o.to_vec()),
+                ..Measured::default()
+            },
+        }
+    }
+
+    #[test]
+    fn best_measured_never_gets_worse_in_the_first_priority() {
+        let (a, b) = (0.9, 0.9);
+        // No detached trajectory: nothing to choose.
+        assert_eq!(
+            best_measured(&[entry("x", None)], None, a, b).unwrap(),
+            None
+        );
+        // A dominated trajectory never wins.
+        let round1 = vec![entry("a", Some([2.0, 1.0])), entry("b", Some([3.0, 2.0]))];
+        let best1 = best_measured(&round1, None, a, b).unwrap().unwrap();
+        assert_eq!(best1.id, "a", "b is dominated by a");
+        // A later trajectory better in the first objective replaces it …
+        let mut round2 = round1.clone();
+        round2.push(entry("c", Some([1.0, 9.0])));
+        let best2 = best_measured(&round2, Some(&best1), a, b).unwrap().unwrap();
+        assert_eq!(best2.id, "c");
+        // … one worse in the first objective never does, even where the RHS over the whole
+        // archive prefers it: on the front {c (1, 9), d (1.05, 0), e (3, −1)} level 0 drops e
+        // (3 > 1 + 0.9·2) and level 1 drops c (9 > 0.9·9), so the RHS alone would pick d.
+        let mut round3 = round2.clone();
+        round3.push(entry("d", Some([1.05, 0.0])));
+        round3.push(entry("ee", Some([3.0, -1.0])));
+        assert_eq!(best_measured(&round3, None, a, b).unwrap().unwrap().id, "d");
+        let best3 = best_measured(&round3, Some(&best2), a, b).unwrap().unwrap();
+        assert_eq!(best3.id, "c");
+        // Ties in the first objective go down the priority order.
+        let tie = vec![entry("e", Some([1.0, 3.0])), entry("f", Some([1.0, 2.0]))];
+        let inc = entry("e", Some([1.0, 3.0]));
+        assert_eq!(
+            best_measured(&tie, Some(&inc), a, b).unwrap().unwrap().id,
+            "f"
+        );
+    }
 
     #[test]
     fn candidates_start_at_the_pick_and_spread_out() {

@@ -216,3 +216,52 @@ fn a_set_with_another_duration_is_refused() {
     assert!(se.contains("(duration_s = 0.6 s)"), "{se}");
     assert!(!p.join("data/manifest.json").exists());
 }
+
+/// A comparison row that did not detach names its recording relative to the comparison
+/// folder, so the same comparison in two folders writes the same table.json.
+#[test]
+fn a_non_detaching_row_names_no_absolute_path() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    // A foot path that never rises more than 1 mm: the pad cannot peel off.
+    let mut pts = vec![[0.0, 0.0, 0.0]; 3];
+    for k in 3..13 {
+        pts.push([0.01 * k as f64, 0.0, 0.001]);
+    }
+    pts.extend(vec![[0.12, 0.0, 0.0]; 3]);
+    let file = serde_json::json!({
+        "format": "ftfof-trajectory",
+        "version": 1,
+        "profile": "MST-M3F",
+        "control_points_m": pts,
+        "segment_durations_s": [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+    });
+    std::fs::write(p.join("low.trajectory.json"), file.to_string()).unwrap();
+    let mut tables = Vec::new();
+    for out in ["one", "elsewhere/two"] {
+        ok(
+            &[
+                "compare",
+                "--trajectory",
+                "low.trajectory.json",
+                "--out",
+                out,
+                "--quiet",
+            ],
+            p,
+        );
+        tables.push(std::fs::read_to_string(p.join(out).join("table.json")).unwrap());
+    }
+    let t: serde_json::Value = serde_json::from_str(&tables[0]).unwrap();
+    let optimal = t["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["trajectory"] == "optimal")
+        .unwrap();
+    assert_eq!(optimal["detached"], false, "{optimal}");
+    let flags = optimal["flags"].to_string();
+    assert!(flags.contains("recordings/optimal/"), "{flags}");
+    assert!(!flags.contains(&p.display().to_string()), "{flags}");
+    assert_eq!(tables[0], tables[1]);
+}

@@ -282,6 +282,70 @@ fn refine_rounds_grow_the_data_set_measure_the_picks_and_resume() {
     let summary = json(&tmp.path().join("run/refine/refine.json"));
     assert_eq!(summary["rounds"].as_array().unwrap().len(), 3);
 
+    // The archive of measured trajectories: round 0's pick, then each round's candidates and
+    // pick, each once (a round's first candidate is the previous pick, already archived).
+    let archive = csv_rows(&tmp.path().join("run/refine/archive.csv"));
+    let ah = &archive[0];
+    let ac = |name: &str| ah.iter().position(|x| x == name).unwrap();
+    assert_eq!(archive[1][ac("id")], "round-0-pick");
+    let ids: Vec<&str> = archive[1..].iter().map(|r| r[ac("id")].as_str()).collect();
+    assert!(!ids.contains(&"refine-r1-00"), "{ids:?}");
+    assert!(
+        ids.contains(&"refine-r1-01") && ids.contains(&"refine-r2-02"),
+        "{ids:?}"
+    );
+    let units: Vec<String> = archive[1..]
+        .iter()
+        .map(|r| r[ac("u_P5x")..].join(","))
+        .collect();
+    let mut unique = units.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(unique.len(), units.len(), "each trajectory once");
+    // The best measured one so far never gets worse in the first-priority objective, and the
+    // last is the refined result, with its own comparison table.
+    let first = format!(
+        "best_measured_{}",
+        &h[c("pick_measured_f_s1")]["pick_measured_".len()..]
+    );
+    let best: Vec<f64> = rounds[1..]
+        .iter()
+        .map(|r| r[c(&first)].parse().unwrap())
+        .collect();
+    assert!(best.windows(2).all(|w| w[1] <= w[0]), "{best:?}");
+    let best_id = &rounds[3][c("best_id")];
+    assert!(ids.contains(&best_id.as_str()), "{best_id} is archived");
+    let best_row = archive[1..]
+        .iter()
+        .find(|r| &r[ac("id")] == best_id)
+        .unwrap();
+    assert_eq!(
+        best_row[ac("measured_f_s1")].parse::<f64>().unwrap(),
+        best[2]
+    );
+    let file = json(&tmp.path().join("run/refine/best.trajectory.json"));
+    assert_eq!(file["profile"], "MST-M3F");
+    assert_eq!(summary["best"]["id"], best_id.as_str());
+    // Its Table 2 row against the baselines, all measured with the run's compare seed: when
+    // the best is the one-shot pick, that is the run's own table.
+    let table = json(&tmp.path().join("run/refine/best-compare/table.json"));
+    let names: Vec<&str> = table["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["trajectory"].as_str().unwrap())
+        .collect();
+    assert!(
+        names.contains(&"optimal") && names.contains(&"polynomial"),
+        "{names:?}"
+    );
+    if best_id == "round-0-pick" {
+        assert_eq!(
+            table["rows"],
+            json(&tmp.path().join("run/compare/table.json"))["rows"]
+        );
+    }
+
     // A rerun continues after the finished rounds: nothing is redone, the table is the same.
     let before = std::fs::read(tmp.path().join("run/refine/rounds.csv")).unwrap();
     let t0 = std::fs::metadata(tmp.path().join("run/refine/round-1/round.json"))
@@ -313,6 +377,10 @@ fn refine_rounds_grow_the_data_set_measure_the_picks_and_resume() {
     assert!(
         html.contains("Closed-loop refinement"),
         "report lacks the section"
+    );
+    assert!(
+        html.contains("best measured so far"),
+        "report lacks the best so far"
     );
 }
 
@@ -404,6 +472,14 @@ fn refine_for_a_real_rig_writes_the_candidates_and_waits_for_recordings() {
     assert_eq!(rounds.len(), 3, "header + rounds 0 and 1");
     let cands = csv_rows(&tmp.path().join("run/refine/round-1/candidates.csv"));
     assert_eq!(cands.len(), 3);
+    // With a rig, the archive holds the recorded candidates only (the picks are measured on
+    // the virtual platform), and the best of them is the refined result.
+    let archive = csv_rows(&tmp.path().join("run/refine/archive.csv"));
+    let ids: Vec<&str> = archive[1..].iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(ids, ["refine-r1-00", "refine-r1-01"]);
+    if archive[1..].iter().any(|r| r[3] == "true") {
+        assert!(tmp.path().join("run/refine/best.trajectory.json").exists());
+    }
     // Not a run folder: a clear error.
     let o = ftfof(&["refine", "--run", "nowhere"], tmp.path());
     let (_, se) = text(&o);

@@ -1699,6 +1699,13 @@ fn refinement(run: &Run<'_>) -> String {
         ("pick_fd_peak_error_n", "F_d peak error at the pick (N)", 3),
         ("hv_surrogate", "HV (surrogate)", 4),
         ("hv_platform", "HV (platform)", 4),
+        ("best_id", "best measured so far", 0),
+        ("best_max_detachment_force_n", "best so far: max F_d (N)", 3),
+        (
+            "best_max_body_jitter_mps2",
+            "best so far: max jitter (m/s²)",
+            3,
+        ),
     ];
     let idx: Vec<Option<usize>> = cols
         .iter()
@@ -1770,6 +1777,11 @@ fn refinement(run: &Run<'_>) -> String {
         for (c, name, color) in [
             ("pick_max_detachment_force_n", "max F_d", "#1f77b4"),
             (
+                "best_max_detachment_force_n",
+                "max F_d of the best measured so far",
+                "#2ca02c",
+            ),
+            (
                 "pick_fd_peak_error_n",
                 "F_d peak error of the models",
                 "#d62728",
@@ -1787,7 +1799,10 @@ fn refinement(run: &Run<'_>) -> String {
         }
         s.push_str(&chart_or_na(
             line_chart(&chart),
-            "Round 0 is one-shot FTFOF.",
+            "Round 0 is one-shot FTFOF. The best measured so far is chosen among every \
+             trajectory measured up to that round (the picks and the candidates) by the RHS on \
+             the measured objectives, and replaces the previous best only when it is at least as \
+             good in the first-priority objective; it is written as refine/best.trajectory.json.",
         ));
     }
     s
