@@ -460,8 +460,9 @@ fn print_constraints(p: &Profile, cv: &ConstraintValues) {
     }
 }
 
-/// `ftfof evaluate`.
-pub fn evaluate(a: EvaluateArgs) -> Result<()> {
+/// `ftfof evaluate`: whether the trajectory meets every curve constraint (`main` turns `false`
+/// into exit status 2).
+pub fn evaluate(a: EvaluateArgs) -> Result<bool> {
     let p = load_profile(&a.profile)?;
     let dv = match (&a.decision, &a.unit) {
         (Some(d), None) => {
@@ -523,7 +524,7 @@ pub fn evaluate(a: EvaluateArgs) -> Result<()> {
         write_samples(&out, &s)?;
         crate::say!("wrote {}", out.display());
     }
-    Ok(())
+    Ok(cv.is_feasible())
 }
 
 /// Arguments of `ftfof baselines`.

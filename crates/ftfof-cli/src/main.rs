@@ -8,6 +8,7 @@ mod diagnostics;
 mod estimate;
 mod interrupt;
 mod kinematics;
+mod lock;
 mod optimize;
 mod output;
 mod pipeline;
@@ -30,10 +31,16 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run the whole pipeline on a profile (default: the built-in MST-M3F).
+    #[command(
+        after_help = "Exit status: 0 when every stage is done (or not applicable); 1 when a stage failed (the manifest records it as \"failed\" with its error and report.html says so at the top), when the run was interrupted, or on any other error."
+    )]
     Run(pipeline::RunArgs),
     /// Draw the climbable trajectory set of a profile.
     Sample(commands::SampleArgs),
     /// Check one trajectory (a decision vector) against a profile and sample it.
+    #[command(
+        after_help = "Exit status: 0 feasible (every curve constraint met); 2 NOT feasible; 1 error (the input could not be checked)."
+    )]
     Evaluate(commands::EvaluateArgs),
     /// Sample the baseline trajectories and check them against a profile's constraints.
     Baselines(commands::BaselinesArgs),
@@ -107,7 +114,15 @@ fn main() -> miette::Result<()> {
     match cli.command {
         Command::Run(a) => pipeline::run(a),
         Command::Sample(a) => commands::sample(a),
-        Command::Evaluate(a) => commands::evaluate(a),
+        Command::Evaluate(a) => {
+            if commands::evaluate(a)? {
+                Ok(())
+            } else {
+                use std::io::Write;
+                let _ = std::io::stdout().flush();
+                std::process::exit(2)
+            }
+        }
         Command::Baselines(a) => commands::baselines(a),
         Command::Limits(a) => kinematics::limits(a),
         Command::Export(a) => kinematics::export(a),

@@ -546,9 +546,14 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         let total = per_gen * generations.saturating_sub(1) as f64;
         if total > progress::ANNOUNCE_AFTER_S {
             crate::say!(
-                "NSGA-II {pop} x {generations}: one generation takes {:.0} ms, so about {} in all (Ctrl-C writes a checkpoint; --resume continues)",
+                "NSGA-II {pop} x {generations}: one generation takes {:.0} ms, so about {} in all (Ctrl-C writes a checkpoint; {} continues)",
                 per_gen * 1e3,
-                progress::human_duration(total)
+                progress::human_duration(total),
+                if crate::output::in_run() {
+                    "rerunning `ftfof run`"
+                } else {
+                    "--resume"
+                }
             );
         }
         record(&st, &mut hv, &mut history);
@@ -587,7 +592,7 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         if interrupted {
             pb.finish_and_clear();
             return Err(miette!(
-                help = "rerun the same command with --resume (or rerun `ftfof run`) to continue",
+                help = crate::output::resume_help(),
                 "interrupted at generation {} of {generations}; checkpoint written to {}",
                 state.n_gen(),
                 ckpt_path.display()

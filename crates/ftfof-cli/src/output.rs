@@ -19,6 +19,30 @@ pub fn is_quiet() -> bool {
     QUIET.load(Ordering::Relaxed)
 }
 
+/// Set while `ftfof run` drives the stages, so that a stage's advice names what works for
+/// `run` (which has no `--resume` or `--allow-limit-violations`) rather than for the subcommand.
+static IN_RUN: AtomicBool = AtomicBool::new(false);
+
+/// Marks the stages as driven by `ftfof run`.
+pub fn set_in_run(v: bool) {
+    IN_RUN.store(v, Ordering::Relaxed);
+}
+
+/// Whether the stages are driven by `ftfof run`.
+pub fn in_run() -> bool {
+    IN_RUN.load(Ordering::Relaxed)
+}
+
+/// Advice after an interrupt with a checkpoint: `ftfof run` continues by itself, a subcommand
+/// needs `--resume`.
+pub fn resume_help() -> &'static str {
+    if in_run() {
+        "rerun `ftfof run` with the same options to continue from the checkpoint"
+    } else {
+        "rerun the same command with --resume to continue"
+    }
+}
+
 /// `println!` unless the human-readable output is silenced.
 #[macro_export]
 macro_rules! say {
@@ -76,4 +100,9 @@ pub fn write_csv(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result
 /// Shortest round-trip formatting of a float (deterministic across runs and platforms).
 pub fn num(v: f64) -> String {
     format!("{v}")
+}
+
+/// A Unix time as a UTC date (`2026-12-17 15:52:24 UTC`).
+pub fn utc_date(secs: u64) -> String {
+    ftfof_report::utc_date(secs)
 }

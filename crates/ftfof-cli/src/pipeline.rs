@@ -320,6 +320,9 @@ struct Runner {
     force: bool,
     json: bool,
     record_while_running: bool,
+    /// The first stage that failed (not interrupted): later stages are not run, the report is
+    /// still built (it says which stage failed and why), and `run` then exits with this error.
+    failure: Option<miette::Report>,
 }
 
 impl Runner {
@@ -336,6 +339,11 @@ impl Runner {
     }
 
     /// Runs (or skips) one stage. `f` gets `resume = true` when the same stage was interrupted.
+    ///
+    /// An interrupt is returned as an error at once (the stage stays "running" and the next run
+    /// continues it). Any other failure is recorded as "failed" with its message, kept in
+    /// `self.failure`, and `Ok` is returned so that `run` can still build the report; every later
+    /// stage except the report is then not run.
     fn stage(
         &mut self,
         name: &str,
@@ -348,6 +356,9 @@ impl Runner {
                 help = "rerun `ftfof run` with the same options to continue",
                 "interrupted before stage `{name}`"
             ));
+        }
+        if self.failure.is_some() && name != "report" {
+            return Ok(());
         }
         let prev = self.previous.get(name).cloned();
         if !self.force
@@ -419,17 +430,42 @@ impl Runner {
                 self.save()
             }
             Err(e) => {
-                // An interrupted or failed stage stays "running" so that the next run continues it.
+                // An interrupted stage stays "running" so that the next run continues it; a
+                // failed one is "failed", with its error (and the causes) as the message.
+                let interrupted = crate::interrupt::requested();
                 let wall = rec.wall_time_s;
-                rec.message = Some(format!("{e}"));
+                let message = error_chain(&e);
+                rec.status = if interrupted { "running" } else { "failed" }.into();
+                rec.message = Some(message.clone());
                 self.save()?;
-                self.event(serde_json::json!({"event": "stage", "stage": name, "status": "failed", "wall_time_s": wall, "error": format!("{e}")}));
-                Err(e.wrap_err(format!(
-                    "stage `{name}` failed (rerun `ftfof run` with the same options to continue)"
-                )))
+                let status = if interrupted { "interrupted" } else { "failed" };
+                self.event(serde_json::json!({"event": "stage", "stage": name, "status": status, "wall_time_s": wall, "error": message}));
+                if interrupted {
+                    return Err(e.wrap_err(format!(
+                        "stage `{name}` interrupted (rerun `ftfof run` with the same options to continue)"
+                    )));
+                }
+                let e = e.wrap_err(format!("stage `{name}` failed"));
+                if self.failure.is_none() {
+                    self.failure = Some(e);
+                } else {
+                    eprintln!("error: {e:?}");
+                }
+                Ok(())
             }
         }
     }
+}
+
+/// An error and its causes on one line (`outer: cause: cause`).
+fn error_chain(e: &miette::Report) -> String {
+    let mut parts = Vec::new();
+    let mut cur: Option<&dyn std::error::Error> = Some(e.as_ref());
+    while let Some(err) = cur {
+        parts.push(err.to_string());
+        cur = err.source();
+    }
+    parts.join(": ")
 }
 
 fn fingerprint(parts: &[&str]) -> String {
@@ -513,18 +549,48 @@ fn resolve(
         lift_m: study.compare.lift_m,
         rate_hz: study.export.rate_hz.unwrap_or(1000.0),
     };
-    if cfg.sample_n < 10 {
-        return Err(miette!(
-            "[sample] n = {}: the pipeline needs at least 10 trajectories (85/15 split)",
-            cfg.sample_n
-        ));
-    }
     Ok((cfg, profile))
 }
 
-/// Refuses, before the first stage runs, settings that a later stage would refuse (so a NaN
-/// learning rate is not discovered after sampling and acquisition).
-fn check_settings(cfg: &RunConfig) -> Result<()> {
+/// A study setting that a stage would refuse: `[table] key` and why.
+#[derive(Debug)]
+struct SettingError {
+    table: &'static str,
+    key: &'static str,
+    message: String,
+}
+
+fn setting(table: &'static str, key: &'static str, message: impl Into<String>) -> SettingError {
+    SettingError {
+        table,
+        key,
+        message: message.into(),
+    }
+}
+
+/// Refuses, before the first stage runs, every setting that a later stage would refuse (so a
+/// NaN learning rate or `generations = 0` is not discovered after sampling, acquisition and
+/// training). The profile itself was validated when it was loaded.
+fn check_settings(cfg: &RunConfig, profile: &ftfof_profile::Profile) -> Result<(), SettingError> {
+    if cfg.sample_n < 10 {
+        return Err(setting(
+            "sample",
+            "n",
+            format!(
+                "n = {}: the pipeline needs at least 10 trajectories (85/15 split)",
+                cfg.sample_n
+            ),
+        ));
+    }
+    if cfg.hidden == 0 {
+        return Err(setting("train", "hidden", "hidden = 0: need at least 1"));
+    }
+    if cfg.batch == 0 {
+        return Err(setting("train", "batch", "batch = 0: need at least 1"));
+    }
+    if cfg.epochs == 0 {
+        return Err(setting("train", "epochs", "epochs = 0: need at least 1"));
+    }
     ftfof_model::train::TrainConfig {
         hidden_size: cfg.hidden,
         loss: ftfof_model::train::LossKind::Dilate {
@@ -542,28 +608,120 @@ fn check_settings(cfg: &RunConfig) -> Result<()> {
         ..Default::default()
     }
     .validate()
-    .map_err(|e| miette!("[train] {e}"))?;
+    .map_err(|e| {
+        let key = match &e {
+            ftfof_model::ModelError::InvalidArgument { what, .. } => [
+                "alpha", "gamma", "lr", "clip", "patience", "epochs", "batch",
+            ]
+            .into_iter()
+            .find(|k| what.contains(k))
+            .unwrap_or(""),
+            _ => "",
+        };
+        setting("train", key, e.to_string())
+    })?;
     if !(1..=64).contains(&cfg.ensemble) {
-        return Err(miette!(
-            "[train] ensemble = {}: need 1 to 64 members",
-            cfg.ensemble
+        return Err(setting(
+            "train",
+            "ensemble",
+            format!("ensemble = {}: need 1 to 64 members", cfg.ensemble),
         ));
     }
-    if cfg.population == 0 {
-        return Err(miette!("[optimize] population = 0: need at least 1"));
+    // What `ftfof optimize` requires of --pop and --generations.
+    if cfg.population < 4 {
+        return Err(setting(
+            "optimize",
+            "population",
+            format!("population = {}: NSGA-II needs at least 4", cfg.population),
+        ));
+    }
+    if cfg.generations < 1 {
+        return Err(setting(
+            "optimize",
+            "generations",
+            format!("generations = {}: need at least 1", cfg.generations),
+        ));
+    }
+    if let Err(e) = ftfof_platform::params::PlatformParams::from_profile(profile, &cfg.surface) {
+        return Err(setting("acquire", "surface", e.to_string()));
     }
     if !(cfg.rate_hz.is_finite() && cfg.rate_hz > 0.0) {
-        return Err(miette!(
-            "[export] rate_hz = {} must be finite and > 0",
-            cfg.rate_hz
+        return Err(setting(
+            "export",
+            "rate_hz",
+            format!("rate_hz = {} must be finite and > 0", cfg.rate_hz),
         ));
     }
     if let Some(l) = cfg.lift_m
         && !(l.is_finite() && l > 0.0)
     {
-        return Err(miette!("[compare] lift_m = {l} must be finite and > 0"));
+        return Err(setting(
+            "compare",
+            "lift_m",
+            format!("lift_m = {l} must be finite and > 0"),
+        ));
     }
     Ok(())
+}
+
+/// Byte range of `key` in table `[table]` of a study file's text (or of a dotted
+/// `table.key` at the top), for pointing at the line of a refused setting.
+fn study_key_span(text: &str, table: &str, key: &str) -> Option<std::ops::Range<usize>> {
+    let mut current = String::new();
+    let mut offset = 0;
+    for line in text.split_inclusive('\n') {
+        let start = offset;
+        offset += line.len();
+        let trimmed = line.trim_start();
+        let indent = line.len() - trimmed.len();
+        if let Some(h) = trimmed.strip_prefix('[') {
+            current = h.split(']').next().unwrap_or("").trim().to_string();
+            continue;
+        }
+        let Some((lhs, _)) = trimmed.split_once('=') else {
+            continue;
+        };
+        let lhs = lhs.trim();
+        let dotted = format!("{table}.{key}");
+        if (current == table && lhs == key) || (current.is_empty() && lhs == dotted) {
+            return Some(start + indent..start + indent + lhs.len());
+        }
+    }
+    None
+}
+
+/// The refused setting as a diagnostic: in the study file at its key's line when the study sets
+/// it, else naming the `--quick` or built-in default it came from.
+fn setting_diagnostic(e: &SettingError, study: Option<&Path>) -> miette::Report {
+    let key = if e.key.is_empty() {
+        format!("[{}]", e.table)
+    } else {
+        format!("[{}] {}", e.table, e.key)
+    };
+    if let Some(path) = study
+        && let Ok(text) = std::fs::read_to_string(path)
+        && let Some(span) = (!e.key.is_empty())
+            .then(|| study_key_span(&text, e.table, e.key))
+            .flatten()
+    {
+        let err = ftfof_profile::ProfileError::at(
+            format!(
+                "invalid setting in study file {}: {key}: {}",
+                path.display(),
+                e.message
+            ),
+            Some(span),
+        );
+        return crate::diagnostics::ProfileDiagnostic::new(err, &path.display().to_string(), &text)
+            .into();
+    }
+    miette!(
+        "invalid setting {key} (from the defaults{}): {}",
+        study
+            .map(|p| format!(" and study file {}", p.display()))
+            .unwrap_or_default(),
+        e.message
+    )
 }
 
 fn git_revision() -> Option<String> {
@@ -580,12 +738,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         None => Study::default(),
     };
     let (cfg, profile) = resolve(&a, &study, a.study.as_deref().and_then(Path::parent))?;
-    check_settings(&cfg).wrap_err_with(|| match &a.study {
-        Some(p) => format!("invalid setting in study file {}", p.display()),
-        None => "invalid setting".into(),
-    })?;
-    // How long the study will take and whether training fits in memory, before any stage runs.
-    crate::estimate::announce(&cfg, &profile, a.quiet, a.json)?;
+    check_settings(&cfg, &profile).map_err(|e| setting_diagnostic(&e, a.study.as_deref()))?;
     let quiet = a.quiet || a.json;
     set_quiet(quiet);
     let dir = a.out.clone().unwrap_or_else(|| {
@@ -598,6 +751,11 @@ pub fn run(a: RunArgs) -> Result<()> {
     std::fs::create_dir_all(&dir)
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot create run folder {}", dir.display()))?;
+    // One process per run folder, released when `run` returns (also on errors and Ctrl-C).
+    let _lock = crate::lock::acquire(&dir, "run")?;
+    crate::output::set_in_run(true);
+    // How long the study will take and whether training fits in memory, before any stage runs.
+    crate::estimate::announce(&cfg, &profile, a.quiet, a.json)?;
     let previous: BTreeMap<String, StageRecord> = match ftfof_core::limits::read_capped_to_string(
         &dir.join("manifest.json"),
         ftfof_core::limits::MAX_TEXT_BYTES,
@@ -646,6 +804,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         force: a.force,
         json: a.json,
         record_while_running: true,
+        failure: None,
     };
     write_atomic(&dir.join("profile.toml"), profile_text.as_bytes())?;
     say!("== profile and foot structure constraint policy");
@@ -822,10 +981,8 @@ pub fn run(a: RunArgs) -> Result<()> {
                 allow_limit_violations: false,
             })
         });
-        if let Err(e) = r {
-            // The study's results stand without the export; say why it failed and go on.
-            eprintln!("warning: {e:?}");
-        }
+        // A failed export is a failed run (recorded, reported, non-zero exit).
+        r?;
     } else {
         say!("\n== export: the profile has no [leg], so there is no joint-space export");
         runner.manifest.stages.push(StageRecord {
@@ -840,17 +997,20 @@ pub fn run(a: RunArgs) -> Result<()> {
         runner.save()?;
     }
 
-    // report: the page of the whole run (last, so it sees every stage's outputs and the manifest)
+    // report: the page of the whole run (last, so it sees every stage's outputs and the manifest;
+    // built also after a failed stage, whose failure it shows at the top)
     let stage_fps: Vec<String> = runner
         .manifest
         .stages
         .iter()
-        .map(|s| s.fingerprint.clone())
+        .map(|s| format!("{} {}", s.fingerprint, s.status))
         .collect();
     let mut parts: Vec<&str> = vec!["report"];
     parts.extend(stage_fps.iter().map(String::as_str));
     let fp_report = fingerprint(&parts);
+    // The manifest the report reads is final but for the report's own record and time.
     runner.manifest.wall_time_s = started.elapsed().as_secs_f64();
+    runner.save()?;
     runner.record_while_running = false;
     let d = dir.clone();
     runner.stage("report", &fp_report, &["report.html"], |_| {
@@ -875,7 +1035,13 @@ pub fn run(a: RunArgs) -> Result<()> {
                 "{} {:.1} s{}",
                 s.name,
                 s.wall_time_s,
-                if s.skipped { " (skipped)" } else { "" }
+                if s.skipped {
+                    " (skipped)"
+                } else if s.status == "failed" {
+                    " (FAILED)"
+                } else {
+                    ""
+                }
             )
         })
         .collect();
@@ -889,9 +1055,18 @@ pub fn run(a: RunArgs) -> Result<()> {
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
             .unwrap_or(serde_json::Value::Null);
-        runner.event(serde_json::json!({"event": "done", "run": dir.display().to_string(), "wall_time_s": runner.manifest.wall_time_s, "table": table}));
+        let failed = runner
+            .manifest
+            .stages
+            .iter()
+            .find(|s| s.status == "failed")
+            .map(|s| s.name.clone());
+        runner.event(serde_json::json!({"event": "done", "run": dir.display().to_string(), "wall_time_s": runner.manifest.wall_time_s, "failed_stage": failed, "table": table}));
     }
-    Ok(())
+    match runner.failure.take() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
 }
 
 #[cfg(test)]

@@ -363,6 +363,12 @@ pub fn refine(a: RefineArgs) -> Result<()> {
     if a.rounds == 0 || a.batch == 0 {
         return Err(miette!("--rounds and --batch must be at least 1"));
     }
+    // One process per run folder (a `run` or another `refine` on it is refused).
+    let _lock = if a.run.is_dir() {
+        Some(crate::lock::acquire(&a.run, "refine")?)
+    } else {
+        None
+    };
     let manifest_path = a.run.join("manifest.json");
     let manifest: RunManifest = serde_json::from_str(
         &read_text(&manifest_path)

@@ -523,8 +523,7 @@ pub fn train_on(a: TrainArgs, profile: &ftfof_profile::Profile, set: &TrainingSe
             }
             if crate::interrupt::requested() {
                 return Err(miette!(
-                    help =
-                        "rerun the same command with --resume (or rerun `ftfof run`) to continue",
+                    help = crate::output::resume_help(),
                     "{member_name}: interrupted after epoch {}; checkpoint written to {}",
                     trainer.epoch(),
                     ckpt.display()

@@ -12,10 +12,12 @@
 //!   figure and table of the study (see the crate README for its sections).
 
 pub mod chart;
+pub mod date;
 pub mod report;
 pub mod star;
 pub mod svg;
 
+pub use date::utc_date;
 pub use report::{SECTIONS, build_report, default_report_path};
 pub use star::star_coordinates_svg;
 
