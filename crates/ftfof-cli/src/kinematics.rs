@@ -422,10 +422,19 @@ pub fn export(a: ExportArgs) -> Result<()> {
             shown.join("\n")
         );
         if !a.allow_limit_violations {
-            return Err(miette!(
-                help = "slow the trajectory down, change it, or pass --allow-limit-violations to write it anyway",
-                "{summary}"
-            ));
+            // Under `ftfof run` a rerun gives the same optimum, and `run` has no
+            // --allow-limit-violations: name the export command that writes it anyway.
+            let help = match (&a.trajectory, &a.out) {
+                (Some(t), Some(o)) if crate::output::in_run() => format!(
+                    "rerunning cannot change this (same inputs, same optimum); to write it anyway: `ftfof export --profile {} --trajectory {} --rate {} --out {} --allow-limit-violations`",
+                    a.profile,
+                    t.display(),
+                    a.rate,
+                    o.display()
+                ),
+                _ => "slow the trajectory down, change it, or pass --allow-limit-violations to write it anyway".into(),
+            };
+            return Err(miette!(help = help, "{summary}"));
         }
         eprintln!("warning: {summary}");
     }

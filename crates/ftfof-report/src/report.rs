@@ -58,7 +58,58 @@ table{border-collapse:collapse;font-size:13px;margin:8px 0}th,td{border:1px soli
 th{background:#f2f2f2;text-align:left}td.num{text-align:right;font-variant-numeric:tabular-nums}
 pre{background:#f7f7f7;border:1px solid #ddd;padding:8px;overflow:auto;max-height:520px;font-size:12px}
 .na{color:#7a4f00;background:#fff6e0;border-left:4px solid #e0a000;padding:4px 8px}
-.lead{color:#444;font-size:14px}";
+.lead{color:#444;font-size:14px}
+.failed{color:#8a1010;background:#fdecec;border-left:4px solid #c02020;padding:6px 10px}";
+
+/// The manifest's stages that failed or were interrupted: (name, status, message).
+fn unfinished_stages(manifest: &Value) -> Vec<(String, String, String)> {
+    manifest
+        .get("stages")
+        .and_then(Value::as_array)
+        .map(|stages| {
+            stages
+                .iter()
+                .filter_map(|st| {
+                    let status = st.get("status")?.as_str()?;
+                    (status == "failed" || status == "running").then(|| {
+                        let text = |k: &str| {
+                            st.get(k)
+                                .and_then(Value::as_str)
+                                .unwrap_or_default()
+                                .to_string()
+                        };
+                        (text("name"), status.to_string(), text("message"))
+                    })
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The banner at the top of the page for each stage that failed or was interrupted.
+fn failure_banner(run: &Run<'_>) -> String {
+    let mut s = String::new();
+    for (name, status, message) in unfinished_stages(&run.manifest) {
+        let what = if status == "failed" {
+            format!("Stage `{name}` failed")
+        } else {
+            format!("Stage `{name}` was interrupted (rerun `ftfof run` to continue it)")
+        };
+        let why = if message.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", relative_msg(run.dir, &message))
+        };
+        let _ = writeln!(
+            s,
+            "<p class=\"failed\"><strong>{}</strong>{}. The sections of the stages after it are \
+             missing or stale.</p>",
+            esc(&what),
+            esc(&why)
+        );
+    }
+    s
+}
 
 /// A short "not available: …" note.
 fn na(msg: &str) -> String {
@@ -449,6 +500,7 @@ pub fn build_report(run_dir: &Path) -> Result<String, ReportError> {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| run_dir.display().to_string())
     )));
+    page.push_str(&failure_banner(&run));
     page.push_str("<nav><ol>\n");
     for (id, h) in SECTIONS {
         let _ = writeln!(page, "<li><a href=\"#{id}\">{}</a></li>", esc(h));
@@ -472,7 +524,15 @@ fn summary(run: &Run<'_>) -> String {
     };
     let rows: Vec<Vec<String>> = obj
         .iter()
-        .filter_map(|(k, v)| scalar_text(v).map(|t| vec![k.clone(), t]))
+        .filter_map(|(k, v)| {
+            scalar_text(v).map(|t| match v.as_u64() {
+                // A date a reader can use, with the raw value for scripts.
+                Some(secs) if k == "started_unix_s" => {
+                    vec![k.clone(), format!("{} ({t})", crate::date::utc_date(secs))]
+                }
+                _ => vec![k.clone(), t],
+            })
+        })
         .collect();
     if rows.is_empty() {
         s.push_str(&na("the manifest has no top-level scalar fields"));
@@ -1795,6 +1855,15 @@ fn refinement(run: &Run<'_>) -> String {
 
 fn export(run: &Run<'_>) -> String {
     let dir = run.dir.join("export");
+    if let Some((_, _, message)) = unfinished_stages(&run.manifest)
+        .into_iter()
+        .find(|(n, st, _)| n == "export" && st == "failed")
+    {
+        return na(&format!(
+            "the export stage failed: {}",
+            relative_msg(run.dir, &message)
+        ));
+    }
     let Ok(rd) = std::fs::read_dir(&dir) else {
         return na(
             "export/ is missing (run `ftfof export --trajectory RUN/optimize/selected.trajectory.json`)",

@@ -1,0 +1,212 @@
+//! The first run tells the truth (issue 18): exit codes and failed stages, one process per run
+//! folder, the whole study validated before the first stage.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+mod common;
+use common::{ftfof, text};
+
+/// A study small enough for seconds in a debug build.
+const TINY: &str = "[sample]\nn = 24\n[train]\nhidden = 4\nepochs = 2\npatience = 2\nmse_comparison = false\n[optimize]\npopulation = 8\ngenerations = 2\n";
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(
+        &std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn a_failed_stage_fails_the_run_is_recorded_and_reported() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("tiny.toml"), TINY).unwrap();
+    // The export cannot write its folder: a file is in the way.
+    std::fs::create_dir_all(d.path().join("r")).unwrap();
+    std::fs::write(d.path().join("r/export"), "in the way").unwrap();
+    let o = ftfof(
+        &["run", "--quick", "--study", "tiny.toml", "--out", "r"],
+        d.path(),
+    );
+    let (so, se) = text(&o);
+    assert!(!o.status.success(), "a failed stage exited 0:\n{so}\n{se}");
+    assert!(se.contains("stage `export` failed"), "{se}");
+    // No advice that cannot work for `run`.
+    assert!(
+        !se.contains("pass --allow-limit-violations") && !se.contains("--resume"),
+        "{se}"
+    );
+    assert!(so.contains("export") && so.contains("(FAILED)"), "{so}");
+    let m = json(&d.path().join("r/manifest.json"));
+    let stage = |name: &str| {
+        m["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == name)
+            .unwrap_or_else(|| panic!("no stage {name}: {m}"))
+            .clone()
+    };
+    assert_eq!(stage("export")["status"], "failed");
+    assert!(
+        !stage("export")["message"]
+            .as_str()
+            .unwrap_or_default()
+            .is_empty()
+    );
+    assert_eq!(stage("report")["status"], "done");
+    // The manifest was final (wall time) when the report was built; the report says what failed.
+    assert!(m["wall_time_s"].as_f64().unwrap() > 0.0);
+    let page = std::fs::read_to_string(d.path().join("r/report.html")).unwrap();
+    assert!(page.contains("Stage `export` failed"), "no failure banner");
+    assert!(page.contains("the export stage failed"));
+    assert!(!page.contains("export/ is missing (run"));
+    assert!(
+        page.contains(" UTC ("),
+        "started_unix_s is not shown as a date"
+    );
+    assert!(!page.contains("<td>wall_time_s</td><td>0.0</td>"));
+    // Nothing was left holding the folder.
+    assert!(!d.path().join("r/run.lock").exists());
+}
+
+#[test]
+fn study_settings_are_checked_before_any_stage_naming_file_key_and_line() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("s.toml"),
+        "seed = 3\n[optimize]\npopulation = 8\ngenerations = 0\n",
+    )
+    .unwrap();
+    let o = ftfof(
+        &["run", "--quick", "--study", "s.toml", "--out", "r"],
+        d.path(),
+    );
+    let (_, se) = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        se.contains("s.toml:4:1") && se.contains("[optimize] generations"),
+        "{se}"
+    );
+    assert!(!se.contains("--generations"), "names the flag: {se}");
+    assert!(!d.path().join("r").exists(), "a stage ran before the check");
+    std::fs::write(d.path().join("s.toml"), "[acquire]\nsurface = \"ice\"\n").unwrap();
+    let o = ftfof(
+        &["run", "--quick", "--study", "s.toml", "--out", "r"],
+        d.path(),
+    );
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("s.toml:2:1") && se.contains("ice"),
+        "{se}"
+    );
+    std::fs::write(d.path().join("s.toml"), "[sample]\nn = 5\n").unwrap();
+    let o = ftfof(
+        &["run", "--quick", "--study", "s.toml", "--out", "r"],
+        d.path(),
+    );
+    let (_, se) = text(&o);
+    assert!(!o.status.success() && se.contains("s.toml:2:1"), "{se}");
+    assert!(!d.path().join("r").exists());
+}
+
+#[test]
+fn evaluate_exits_2_when_not_feasible_and_documents_its_codes() {
+    let d = tempfile::tempdir().unwrap();
+    let paper = "2.3,18.3,31.4,108.8,123.7,124.5,23.6,25.5,29.0,48.6,30.5,11.1";
+    let o = ftfof(&["evaluate", "--mm", "--decision", paper], d.path());
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o).1);
+    // P4z at 200 mm lifts the curve above the position box.
+    let high = "2.3,18.3,31.4,108.8,123.7,124.5,23.6,200,29.0,48.6,30.5,11.1";
+    let o = ftfof(&["evaluate", "--mm", "--decision", high], d.path());
+    let (so, _) = text(&o);
+    assert!(so.contains("NOT feasible"), "{so}");
+    assert_eq!(o.status.code(), Some(2));
+    let o = ftfof(&["evaluate", "--decision", "1,2"], d.path());
+    assert_eq!(o.status.code(), Some(1));
+    let help = text(&ftfof(&["evaluate", "--help"], d.path())).0;
+    assert!(
+        help.contains("Exit status") && help.contains("2 NOT feasible"),
+        "{help}"
+    );
+}
+
+/// Waits until `path` exists (the holder has taken its lock).
+fn wait_for(path: &Path) {
+    let t = Instant::now();
+    while !path.exists() {
+        assert!(
+            t.elapsed() < Duration::from_secs(120),
+            "{} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn one_process_per_run_folder_and_a_killed_holders_lock_is_taken_over() {
+    let d = tempfile::tempdir().unwrap();
+    // Training that never ends by itself: the holder is killed below.
+    std::fs::write(
+        d.path().join("slow.toml"),
+        "[sample]\nn = 24\n[train]\nhidden = 4\nepochs = 100000\npatience = 100000\n",
+    )
+    .unwrap();
+    let mut holder = std::process::Command::new(env!("CARGO_BIN_EXE_ftfof"))
+        .args([
+            "run",
+            "--quick",
+            "--study",
+            "slow.toml",
+            "--out",
+            "r",
+            "--quiet",
+        ])
+        .current_dir(d.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let pid = holder.id();
+    let lock = d.path().join("r/run.lock");
+    wait_for(&lock);
+    let info = json(&lock);
+    assert_eq!(info["pid"], pid);
+    assert_eq!(info["command"], "run");
+    // A second run and a refine on the same folder are refused, naming the holder.
+    for args in [
+        &["run", "--quick", "--study", "slow.toml", "--out", "r"][..],
+        &["refine", "--run", "r"][..],
+    ] {
+        let o = ftfof(args, d.path());
+        let (_, se) = text(&o);
+        assert!(
+            !o.status.success()
+                && se.contains("is in use by `ftfof run`")
+                && se.contains(&format!("PID {pid} ")),
+            "{args:?}: {se}"
+        );
+    }
+    assert!(
+        holder.try_wait().unwrap().is_none(),
+        "the holder ended early"
+    );
+    // SIGKILL: no chance to remove the lock.
+    holder.kill().unwrap();
+    holder.wait().unwrap();
+    assert!(lock.exists());
+    // The next process sees a dead holder, takes the lock over and releases it when it ends
+    // (here on an error: the run is not finished).
+    let o = ftfof(&["refine", "--run", "r"], d.path());
+    let (_, se) = text(&o);
+    assert!(
+        se.contains("taking over the stale lock") && se.contains(&format!("PID {pid} ")),
+        "{se}"
+    );
+    assert!(!o.status.success() && se.contains("is not done"), "{se}");
+    assert!(
+        !lock.exists(),
+        "the lock was not released on the error path"
+    );
+}
