@@ -55,6 +55,51 @@ pub struct ExportArgs {
     /// Report joint-limit violations as warnings and write the files anyway.
     #[arg(long)]
     pub allow_limit_violations: bool,
+    /// Export a trajectory file written for another profile (its `profile` name or its landing
+    /// point differs), e.g. for a variant of the same robot; P0 must still be this profile's start.
+    #[arg(long)]
+    pub allow_other_profile: bool,
+}
+
+/// Refuses a trajectory written for another profile than `p`: by the file's `profile` name and
+/// by its landing point P15 against the profile's. With `allow`, both are warnings.
+pub(crate) fn check_written_for(
+    path: &Path,
+    file_profile: Option<&str>,
+    landing: ftfof_core::Point3,
+    p: &Profile,
+    allow: bool,
+) -> Result<()> {
+    let mut problems = Vec::new();
+    if let Some(name) = file_profile
+        && !name.eq_ignore_ascii_case(&p.name)
+    {
+        problems.push(format!(
+            "it was written for profile {name}, not for {}",
+            p.name
+        ));
+    }
+    if landing.max_abs_diff(p.landing) > 1e-9 {
+        problems.push(format!(
+            "its landing point P15 = ({}, {}, {}) m is not {}'s P15 = ({}, {}, {}) m",
+            landing.x, landing.y, landing.z, p.name, p.landing.x, p.landing.y, p.landing.z
+        ));
+    }
+    if problems.is_empty() {
+        return Ok(());
+    }
+    let what = format!("{}: {}", path.display(), problems.join("; "));
+    if allow {
+        eprintln!("warning: {what} (--allow-other-profile)");
+        return Ok(());
+    }
+    Err(miette!(
+        help = format!(
+            "pass the profile it was written for (--profile), or --allow-other-profile to export it with {} anyway",
+            p.name
+        ),
+        "{what}"
+    ))
 }
 
 fn fmt_joints(q: &[f64]) -> String {
@@ -365,6 +410,13 @@ pub fn export(a: ExportArgs) -> Result<()> {
             let tr = f
                 .to_trajectory()
                 .map_err(|e| miette!("trajectory file {}: {e}", path.display()))?;
+            check_written_for(
+                path,
+                f.profile.as_deref(),
+                tr.control_points().0[15],
+                &p,
+                a.allow_other_profile,
+            )?;
             let p0 = tr.control_points().0[0];
             if p0.max_abs_diff(p.start) > 1e-9 {
                 return Err(miette!(

@@ -1144,10 +1144,64 @@ pub(crate) fn read_pareto(path: &Path, profile: &Profile) -> Result<(Matrix, Mat
     ))
 }
 
+/// Refuses a front optimised for another profile: the profile named by the `optimize.json`
+/// beside it, and the landing point P15 of its first row.
+fn check_front_profile(path: &Path, profile: &Profile) -> Result<()> {
+    let summary = path.with_file_name("optimize.json");
+    let name = std::fs::read_to_string(&summary)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["profile"].as_str().map(str::to_string));
+    if let Some(n) = &name
+        && !n.eq_ignore_ascii_case(&profile.name)
+    {
+        return Err(miette!(
+            help = format!("pass --profile for {n}, the profile it was optimised for"),
+            "{}: the front was optimised for profile {n} (says {}), not for {}",
+            path.display(),
+            summary.display(),
+            profile.name
+        ));
+    }
+    let mut rd = csv::Reader::from_path(path)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read {}", path.display()))?;
+    let headers = rd.headers().into_diagnostic()?.clone();
+    let cols: Option<Vec<usize>> = ["P15x_m", "P15y_m", "P15z_m"]
+        .iter()
+        .map(|c| headers.iter().position(|h| h == *c))
+        .collect();
+    if let (Some(cols), Some(Ok(rec))) = (cols, rd.records().next()) {
+        let v: Option<Vec<f64>> = cols
+            .iter()
+            .map(|&c| rec.get(c).and_then(|t| t.parse().ok()))
+            .collect();
+        if let Some(v) = v {
+            let landing = ftfof_core::Point3::new(v[0], v[1], v[2]);
+            if landing.max_abs_diff(profile.landing) > 1e-9 {
+                return Err(miette!(
+                    help = "pass --profile for the profile the front was optimised for",
+                    "{}: its trajectories land at P15 = ({}, {}, {}) m, not at {}'s P15 = ({}, {}, {}) m: the front was optimised for another profile",
+                    path.display(),
+                    v[0],
+                    v[1],
+                    v[2],
+                    profile.name,
+                    profile.landing.x,
+                    profile.landing.y,
+                    profile.landing.z
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// `ftfof select`.
 pub fn select_cmd(a: SelectArgs) -> Result<()> {
     let profile = load_profile(&a.profile)?;
     let problem = FtfofProblem::new(&profile, &NoForces).map_err(|e| miette!("{e}"))?;
+    check_front_profile(&a.pareto, &profile)?;
     let (x, f, codes) = read_pareto(&a.pareto, &profile)?;
     let alpha = a.alpha.unwrap_or(profile.rhs_alpha);
     let beta = a.beta.unwrap_or(profile.rhs_beta);

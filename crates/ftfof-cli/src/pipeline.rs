@@ -979,6 +979,7 @@ pub fn run(a: RunArgs) -> Result<()> {
                 rate: cfg.rate_hz,
                 out: Some(d.join("export")),
                 allow_limit_violations: false,
+                allow_other_profile: false,
             })
         });
         // A failed export is a failed run (recorded, reported, non-zero exit).

@@ -210,3 +210,123 @@ fn one_process_per_run_folder_and_a_killed_holders_lock_is_taken_over() {
         "the lock was not released on the error path"
     );
 }
+
+/// A trajectory file of a paper optimum: the profile's own end points, `name` in the file.
+fn trajectory_file(dir: &Path, profile: &str, name: Option<&str>, mm: [f64; 12]) -> String {
+    let p = ftfof_profile::builtin(profile).unwrap();
+    let dv = ftfof_core::DecisionVector::from_mm(mm);
+    let tr = ftfof_core::BezierTrajectory::from_decision(
+        &dv,
+        p.start,
+        p.landing,
+        ftfof_core::SegmentDurations::equal(1.0),
+    )
+    .unwrap();
+    let f = ftfof_profile::TrajectoryFile::new(&tr, name, Some(&dv));
+    let file = format!("{profile}-{}.json", name.unwrap_or("anon"));
+    std::fs::write(dir.join(&file), f.to_json()).unwrap();
+    file
+}
+
+#[test]
+fn export_and_select_refuse_inputs_written_for_another_profile() {
+    let d = tempfile::tempdir().unwrap();
+    let m3f = [
+        2.3, 18.3, 31.4, 108.8, 123.7, 124.5, 23.6, 25.5, 29.0, 48.6, 30.5, 11.1,
+    ];
+    let q = [
+        0.0, 0.0, 0.0, 65.0, 65.0, 65.0, 10.0, 15.0, 19.0, 15.0, 1.0, -38.34,
+    ];
+    let export = |file: &str, extra: &[&str]| {
+        let mut args = vec![
+            "export",
+            "--profile",
+            "mst-m3f",
+            "--trajectory",
+            file,
+            "--allow-limit-violations",
+            "--rate",
+            "100",
+            "--out",
+            "e",
+        ];
+        args.extend(extra);
+        ftfof(&args, d.path())
+    };
+    // Named for MST-Q.
+    let named = trajectory_file(d.path(), "mst-m3f", Some("MST-Q"), m3f);
+    let o = export(&named, &[]);
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("written for profile MST-Q, not for MST-M3F"),
+        "{se}"
+    );
+    // Unnamed, but it lands where MST-Q lands.
+    let anon = trajectory_file(d.path(), "mst-q", None, q);
+    let o = export(&anon, &[]);
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("landing point P15 = (0.065"),
+        "{se}"
+    );
+    // The explicit override writes it, with a warning.
+    let o = export(&named, &["--allow-other-profile"]);
+    let (_, se) = text(&o);
+    assert!(o.status.success() && se.contains("warning"), "{se}");
+    let own = trajectory_file(d.path(), "mst-m3f", Some("MST-M3F"), m3f);
+    let o = export(&own, &[]);
+    assert!(o.status.success(), "{}", text(&o).1);
+
+    // A front optimised for MST-Q.
+    common::write_untrained_model(&d.path().join("fd.safetensors"), 1, "detachment", 100);
+    common::write_untrained_model(&d.path().join("fp.safetensors"), 2, "prepressure", 100);
+    let o = ftfof(
+        &[
+            "optimize",
+            "--profile",
+            "mst-q",
+            "--fd",
+            "fd.safetensors",
+            "--fp",
+            "fp.safetensors",
+            "--pop",
+            "8",
+            "--generations",
+            "2",
+            "--out",
+            "o",
+        ],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o).1);
+    let select = |profile: &str| {
+        ftfof(
+            &[
+                "select",
+                "--profile",
+                profile,
+                "--pareto",
+                "o/pareto.csv",
+                "--out",
+                "chosen.json",
+            ],
+            d.path(),
+        )
+    };
+    let o = select("mst-m3f");
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("optimised for profile MST-Q") && se.contains("MST-M3F"),
+        "{se}"
+    );
+    // Without optimize.json beside it, the landing point gives it away.
+    std::fs::remove_file(d.path().join("o/optimize.json")).unwrap();
+    let o = select("mst-m3f");
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("land at P15 = (0.065"),
+        "{se}"
+    );
+    let o = select("mst-q");
+    assert!(o.status.success(), "{}", text(&o).1);
+}
