@@ -260,11 +260,10 @@ pub fn load_training_set(
             }
         }
         for s in &report.skipped {
-            crate::say!(
-                "skipped bad trial {} ({} problem(s))",
-                s.dir.display(),
-                s.problems.len()
-            );
+            crate::say!("skipped bad trial {}:", s.dir.display());
+            for pr in &s.problems {
+                crate::say!("    {pr}");
+            }
         }
         for (id, flags) in &report.excluded_flagged {
             crate::say!("excluded flagged trial {id}: {}", flags.join(", "));

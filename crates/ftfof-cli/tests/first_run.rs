@@ -330,3 +330,79 @@ fn export_and_select_refuse_inputs_written_for_another_profile() {
     let o = select("mst-q");
     assert!(o.status.success(), "{}", text(&o).1);
 }
+
+#[test]
+fn a_truncated_recording_is_skipped_with_its_reason_or_named_with_its_line() {
+    let d = tempfile::tempdir().unwrap();
+    let o = ftfof(
+        &["sample", "--n", "4", "--seed", "2", "--out", "s"],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o).1);
+    let o = ftfof(
+        &[
+            "acquire",
+            "--set",
+            "s/trajectories.csv",
+            "--out",
+            "data",
+            "--quiet",
+        ],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o).1);
+    // Cut force.csv of one trial in the middle of a line.
+    let force = d.path().join("data/sample-00001/force.csv");
+    let body = std::fs::read_to_string(&force).unwrap();
+    let cut = body.len() / 2;
+    let cut = body[..cut].rfind('\n').unwrap() + 4;
+    std::fs::write(&force, &body[..cut]).unwrap();
+    let broken_line = body[..cut].lines().count();
+
+    // Without --skip-bad: refused, naming the file and the line of the parse error.
+    for args in [
+        &["import", "data"][..],
+        &[
+            "train", "--data", "data", "--epochs", "1", "--hidden", "4", "--out", "m",
+        ][..],
+    ] {
+        let o = ftfof(args, d.path());
+        let (_, se) = text(&o);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(
+            se.contains(&format!("sample-00001/force.csv:{broken_line}")),
+            "{args:?}: {se}"
+        );
+    }
+    // With --skip-bad: the good trials are used, the bad one listed with both reasons.
+    let o = ftfof(&["import", "data", "--skip-bad"], d.path());
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    assert!(
+        so.contains("skipped 1 bad trial")
+            && so.contains(&format!("force.csv:{broken_line}"))
+            && so.contains("content hash"),
+        "{so}"
+    );
+    let o = ftfof(
+        &[
+            "train",
+            "--data",
+            "data",
+            "--skip-bad",
+            "--epochs",
+            "1",
+            "--hidden",
+            "4",
+            "--out",
+            "m",
+        ],
+        d.path(),
+    );
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    assert!(
+        so.contains("skipped bad trial") && so.contains(&format!("force.csv:{broken_line}")),
+        "{so}"
+    );
+}

@@ -1085,13 +1085,15 @@ pub enum ImportError {
     /// The folder cannot be read or holds no trial.
     #[error("{0}")]
     Folder(String),
-    /// The manifest is unreadable or does not match the folder.
+    /// The manifest is unreadable. (A file that fails its hash is a problem of its trial:
+    /// [`ImportError::Refused`], or skipped with `skip_bad`.)
     #[error("the data set's manifest does not match its files:\n{}", list(.0))]
     Manifest(Vec<Problem>),
     /// Some trials are bad and `skip_bad` was not given.
     #[error(
-        "{} trial(s) have problems; the data set is refused (skip bad trials to import the others):\n{}",
+        "{} trial(s) have problems, the first at {}; the data set is refused (skip bad trials to import the others):\n{}",
         .0.len(),
+        first_place(.0),
         list(&.0.iter().flat_map(|s| s.problems.iter().cloned()).collect::<Vec<_>>())
     )]
     Refused(Vec<SkippedTrial>),
@@ -1109,13 +1111,27 @@ pub enum ImportError {
     },
 }
 
+/// `file:line` (or `file`) of the first problem of the first bad trial.
+fn first_place(bad: &[SkippedTrial]) -> String {
+    match bad.first().and_then(|s| s.problems.first()) {
+        Some(p) => match p.line {
+            Some(l) => format!("{}:{l}", p.file.display()),
+            None => p.file.display().to_string(),
+        },
+        None => "?".into(),
+    }
+}
+
 fn list(ps: &[Problem]) -> String {
     ps.iter().map(|p| format!("  {p}\n")).collect()
 }
 
 /// Lists the trial folders of a data set: from `manifest.json` when present (checking every
-/// content hash), otherwise every sub-folder holding a `meta.json`, in name order.
-fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<PathBuf>, ImportError> {
+/// content hash: a file that fails its hash, or cannot be read, is a problem of its trial),
+/// otherwise every sub-folder holding a `meta.json`, in name order.
+type TrialDirs = Vec<(PathBuf, Vec<Problem>)>;
+
+fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<TrialDirs, ImportError> {
     let mpath = dir.join("manifest.json");
     if mpath.exists() {
         let text = read_capped_to_string(&mpath, MAX_TEXT_BYTES, "a data-set manifest")
@@ -1128,10 +1144,10 @@ fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<PathBuf>, Im
                 format!("not a valid manifest: {e}"),
             )])
         })?;
-        let mut problems = Vec::new();
         let mut dirs = Vec::new();
         for e in &m.trials {
             let tdir = dir.join(&e.dir);
+            let mut problems = Vec::new();
             for (name, hash) in &e.files {
                 let p = tdir.join(name);
                 // Every file a manifest lists is a recording file; the series limit covers the
@@ -1162,10 +1178,7 @@ fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<PathBuf>, Im
                     )),
                 }
             }
-            dirs.push(tdir);
-        }
-        if !problems.is_empty() {
-            return Err(ImportError::Manifest(problems));
+            dirs.push((tdir, problems));
         }
         return Ok(dirs);
     }
@@ -1180,7 +1193,7 @@ fn trial_dirs(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<PathBuf>, Im
         .filter(|p| p.is_dir() && p.join("meta.json").exists())
         .collect();
     dirs.sort();
-    Ok(dirs)
+    Ok(dirs.into_iter().map(|d| (d, Vec::new())).collect())
 }
 
 /// Imports a data set folder (or a single trial folder).
@@ -1193,7 +1206,7 @@ pub fn import_dataset(dir: &Path, opts: &ImportOptions) -> Result<ImportReport, 
     }
     let mut warnings = Vec::new();
     let dirs = if dir.join("meta.json").exists() && !dir.join("manifest.json").exists() {
-        vec![dir.to_path_buf()]
+        vec![(dir.to_path_buf(), Vec::new())]
     } else {
         trial_dirs(dir, &mut warnings)?
     };
@@ -1206,8 +1219,20 @@ pub fn import_dataset(dir: &Path, opts: &ImportOptions) -> Result<ImportReport, 
     let mut bad = Vec::new();
     let mut trials = Vec::new();
     let mut excluded = Vec::new();
-    for d in &dirs {
-        match read_recording(d) {
+    for (d, file_problems) in &dirs {
+        let recording = read_recording(d);
+        if !file_problems.is_empty() {
+            // A file that fails its hash: the trial is bad; its parse problems (with their
+            // lines) come first, as they say what is wrong with the file.
+            let mut problems = recording.err().unwrap_or_default();
+            problems.extend(file_problems.iter().cloned());
+            bad.push(SkippedTrial {
+                dir: d.clone(),
+                problems,
+            });
+            continue;
+        }
+        match recording {
             // A well-formed recording of a pad that never detached is a failed trial, not a bad
             // file: under the default policy it is excluded and listed like a flagged one.
             Err(problems)

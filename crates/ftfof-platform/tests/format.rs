@@ -309,13 +309,30 @@ fn a_bad_trial_refuses_the_data_set_unless_skipped_and_listed() {
         s.replacen("0.001,", "0.0010,", 1)
     });
     match import_dataset(d.path(), &opts(&p)) {
-        Err(ImportError::Manifest(ps)) => {
+        Err(ImportError::Refused(bad)) => {
+            assert_eq!(bad.len(), 1);
+            let ps = &bad[0].problems;
             assert_eq!(ps.len(), 1);
             assert_eq!(ps[0].kind, ProblemKind::HashMismatch);
             assert!(ps[0].file.ends_with("sample-00001/force.csv"));
         }
-        other => panic!("expected a manifest error, got {other:?}"),
+        other => panic!("expected a refusal, got {other:?}"),
     }
+    // With skip_bad the trial that fails its hash is skipped and listed, the other imported.
+    let report = import_dataset(
+        d.path(),
+        &ImportOptions {
+            skip_bad: true,
+            ..opts(&p)
+        },
+    )
+    .unwrap();
+    assert_eq!(report.dataset.len(), 1);
+    assert_eq!(report.skipped.len(), 1);
+    assert_eq!(
+        report.skipped[0].problems[0].kind,
+        ProblemKind::HashMismatch
+    );
     // Without the manifest the folder is imported trial by trial: break one trial's data.
     std::fs::remove_file(d.path().join("manifest.json")).unwrap();
     edit(&d.path().join("sample-00001/force.csv"), |s| {
