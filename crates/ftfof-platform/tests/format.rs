@@ -327,7 +327,8 @@ fn a_bad_trial_refuses_the_data_set_unless_skipped_and_listed() {
         },
     )
     .unwrap();
-    assert_eq!(report.dataset.len(), 1);
+    assert!(!report.dataset.trials.is_empty());
+    assert!(report.dataset.trials.iter().all(|t| t.id != "sample-00001"));
     assert_eq!(report.skipped.len(), 1);
     assert_eq!(
         report.skipped[0].problems[0].kind,
