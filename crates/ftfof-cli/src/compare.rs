@@ -62,12 +62,13 @@ pub struct CompareRow {
     pub max_body_jitter_mps2: Option<f64>,
     /// Max body jitter during detachment only ([0, t_switch + 50 ms]), m/s².
     pub max_detachment_jitter_mps2: Option<f64>,
-    /// Reduction of max F_d against the polynomial baseline, % (positive = lower).
-    pub detachment_reduction_pct: Option<f64>,
-    /// Reduction of max jitter against the polynomial baseline, %.
-    pub jitter_reduction_pct: Option<f64>,
-    /// Reduction of the detachment jitter against the polynomial baseline, %.
-    pub detachment_jitter_reduction_pct: Option<f64>,
+    /// Change of max F_d against the polynomial baseline, % (negative = lower; the sign
+    /// convention of every file `compare` writes, and the paper's).
+    pub fd_change_vs_polynomial_pct: Option<f64>,
+    /// Change of max jitter against the polynomial baseline, % (negative = lower).
+    pub jitter_change_vs_polynomial_pct: Option<f64>,
+    /// Change of the detachment jitter against the polynomial baseline, % (negative = lower).
+    pub detachment_jitter_change_vs_polynomial_pct: Option<f64>,
     /// Whether the trajectory meets the profile's curve constraints.
     pub meets_profile_constraints: bool,
     /// The constraints it breaks.
@@ -262,9 +263,9 @@ pub fn run_compare(
                 max_prepressure_n: Some(t.features.max_fp_n),
                 max_body_jitter_mps2: t.features.max_abs_accel_mps2,
                 max_detachment_jitter_mps2: t.features.max_abs_accel_detachment_mps2,
-                detachment_reduction_pct: None,
-                jitter_reduction_pct: None,
-                detachment_jitter_reduction_pct: None,
+                fd_change_vs_polynomial_pct: None,
+                jitter_change_vs_polynomial_pct: None,
+                detachment_jitter_change_vs_polynomial_pct: None,
                 meets_profile_constraints: ok,
                 violated,
                 flags: t.flags.names().iter().map(|s| s.to_string()).collect(),
@@ -287,9 +288,9 @@ pub fn run_compare(
                     max_prepressure_n: None,
                     max_body_jitter_mps2: None,
                     max_detachment_jitter_mps2: None,
-                    detachment_reduction_pct: None,
-                    jitter_reduction_pct: None,
-                    detachment_jitter_reduction_pct: None,
+                    fd_change_vs_polynomial_pct: None,
+                    jitter_change_vs_polynomial_pct: None,
+                    detachment_jitter_change_vs_polynomial_pct: None,
                     meets_profile_constraints: ok,
                     violated,
                     flags: skipped.problems.iter().map(|p| p.to_string()).collect(),
@@ -300,15 +301,16 @@ pub fn run_compare(
         rows.push(row);
     }
     if let Some(poly) = rows.iter().find(|r| r.trajectory == "polynomial").cloned() {
-        let reduction = |base: Option<f64>, x: Option<f64>| match (base, x) {
-            (Some(b), Some(v)) if b > 0.0 => Some(100.0 * (b - v) / b),
+        let change = |base: Option<f64>, x: Option<f64>| match (base, x) {
+            (Some(b), Some(v)) if b > 0.0 => Some(100.0 * (v - b) / b),
             _ => None,
         };
         for r in &mut rows {
-            r.detachment_reduction_pct =
-                reduction(poly.max_detachment_force_n, r.max_detachment_force_n);
-            r.jitter_reduction_pct = reduction(poly.max_body_jitter_mps2, r.max_body_jitter_mps2);
-            r.detachment_jitter_reduction_pct = reduction(
+            r.fd_change_vs_polynomial_pct =
+                change(poly.max_detachment_force_n, r.max_detachment_force_n);
+            r.jitter_change_vs_polynomial_pct =
+                change(poly.max_body_jitter_mps2, r.max_body_jitter_mps2);
+            r.detachment_jitter_change_vs_polynomial_pct = change(
                 poly.max_detachment_jitter_mps2,
                 r.max_detachment_jitter_mps2,
             );
@@ -325,17 +327,27 @@ pub fn run_compare(
             })
             .collect()
     });
+    let has_paper = paper.is_some();
     let table = CompareTable {
         profile: p.name.clone(),
         surface: params.surface.id.clone(),
         duration_s: duration,
         rows,
         paper,
-        note: "ours: the virtual platform (physics-model.md), sensed force and IMU-mode acceleration of one run each \
-(max jitter over the whole trial includes the landing impact; the detachment column stops 50 ms after the photo switch); \
-the paper's: MST-M3F on real hardware (force on the platform, jitter from the robot's body IMU while climbing). \
-Reductions are against the polynomial baseline."
-            .into(),
+        note: format!(
+            "ours: the virtual platform (physics-model.md), sensed force and IMU-mode acceleration of one run each \
+(max jitter over the whole trial includes the landing impact; the detachment column stops 50 ms after the photo switch); {} \
+Changes are against the polynomial baseline, in % (negative = lower).",
+            if has_paper {
+                "the paper's: MST-M3F on real hardware (force on the platform, jitter from the robot's body IMU while climbing)."
+                    .to_string()
+            } else {
+                format!(
+                    "the paper reports Table 2 for MST-M3F only, so there are no paper figures for {}.",
+                    p.name
+                )
+            }
+        ),
     };
     write_json(&a.out.join("table.json"), &table)?;
     let header: Vec<String> = [
@@ -345,8 +357,9 @@ Reductions are against the polynomial baseline."
         "max_fp_N",
         "max_jitter_mps2",
         "max_detachment_jitter_mps2",
-        "fd_reduction_pct",
-        "jitter_reduction_pct",
+        "fd_change_vs_polynomial_pct",
+        "jitter_change_vs_polynomial_pct",
+        "detachment_jitter_change_vs_polynomial_pct",
         "meets_constraints",
         "violated",
         "flags",
@@ -365,8 +378,9 @@ Reductions are against the polynomial baseline."
                 opt(r.max_prepressure_n),
                 opt(r.max_body_jitter_mps2),
                 opt(r.max_detachment_jitter_mps2),
-                opt(r.detachment_reduction_pct),
-                opt(r.jitter_reduction_pct),
+                opt(r.fd_change_vs_polynomial_pct),
+                opt(r.jitter_change_vs_polynomial_pct),
+                opt(r.detachment_jitter_change_vs_polynomial_pct),
                 r.meets_profile_constraints.to_string(),
                 r.violated.join(" "),
                 r.flags.join(" "),
@@ -385,7 +399,7 @@ pub fn markdown(t: &CompareTable) -> String {
         "Comparison on the virtual platform ({}, surface {}, T = {} s)\n\n",
         t.profile, t.surface, t.duration_s
     );
-    s.push_str("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | jitter in detachment (m/s²) | F_d vs polynomial | jitter vs polynomial | detachment jitter vs polynomial | profile constraints |\n|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | jitter in detachment (m/s²) | F_d change vs polynomial (%) | jitter change vs polynomial (%) | detachment jitter change vs polynomial (%) | profile constraints |\n|---|---|---|---|---|---|---|---|---|\n");
     for r in &t.rows {
         let pct = |v: Option<f64>| {
             // Signed change against the polynomial: −55 % means 55 % lower.
@@ -393,7 +407,7 @@ pub fn markdown(t: &CompareTable) -> String {
                 if x.abs() < 0.5 {
                     "0 %".to_string()
                 } else {
-                    format!("{:+.0} %", -x)
+                    format!("{x:+.0} %")
                 }
             })
             .unwrap_or_else(|| "-".into())
@@ -415,9 +429,9 @@ pub fn markdown(t: &CompareTable) -> String {
             f(r.max_prepressure_n, 2),
             f(r.max_body_jitter_mps2, 1),
             f(r.max_detachment_jitter_mps2, 1),
-            pct(r.detachment_reduction_pct),
-            pct(r.jitter_reduction_pct),
-            pct(r.detachment_jitter_reduction_pct),
+            pct(r.fd_change_vs_polynomial_pct),
+            pct(r.jitter_change_vs_polynomial_pct),
+            pct(r.detachment_jitter_change_vs_polynomial_pct),
             cons
         ));
     }
@@ -455,6 +469,11 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             unfit.join(", ")
         );
     }
-    crate::say!("wrote {}", a.out.join("table.json").display());
+    crate::say!(
+        "wrote {}, {} and {}",
+        a.out.join("table.md").display(),
+        a.out.join("table.csv").display(),
+        a.out.join("table.json").display()
+    );
     Ok(())
 }

@@ -592,9 +592,12 @@ fn summary(run: &Run<'_>) -> String {
                         .map(|(i, v)| {
                             let name = names.get(i).cloned().unwrap_or_else(|| format!("f{i}"));
                             format!(
-                                "{name} = {}",
-                                v.as_f64().map(|x| fmt_sig(x, 5)).unwrap_or_default()
+                                "{name} = {} {}",
+                                v.as_f64().map(|x| fmt_sig(x, 5)).unwrap_or_default(),
+                                objective_unit(&name)
                             )
+                            .trim_end()
+                            .to_string()
                         })
                         .collect()
                 })
@@ -1139,7 +1142,128 @@ fn dilate_vs_mse(run: &Run<'_>) -> String {
     let mut header: Vec<&str> = vec!["validation metric"];
     header.extend(cols.iter().map(|c| c.0.as_str()));
     s.push_str(&html_table(&header, &rows));
+    if let Some(sentence) = dilate_trade_off(&cols) {
+        s.push_str(&para(&sentence));
+    }
     s + &notes
+}
+
+/// One sentence on what the DILATE-vs-MSE figures of this run show: per target, DILATE's MSE
+/// against the MSE model's, and its peak-force and peak-timing errors (from the sidecars).
+fn dilate_trade_off(cols: &[(String, serde_json::Map<String, Value>)]) -> Option<String> {
+    let metric = |target: &str, dir: &str, k: &str| {
+        cols.iter()
+            .find(|(label, _)| {
+                label.starts_with(&format!("{target},")) && label.ends_with(&format!("({dir}/)"))
+            })
+            .and_then(|(_, m)| m.get(k))
+            .and_then(Value::as_f64)
+            .filter(|v| v.is_finite())
+    };
+    let cmp = |d: f64, m: f64| {
+        if d < m {
+            "lower"
+        } else if d > m {
+            "higher"
+        } else {
+            "equal"
+        }
+    };
+    let mut parts = Vec::new();
+    let (mut wins, mut losses): (Vec<String>, Vec<String>) = (Vec::new(), Vec::new());
+    for target in ["F_d", "F_p"] {
+        let (Some(dm), Some(mm)) = (
+            metric(target, "models", "mse"),
+            metric(target, "models-mse", "mse"),
+        ) else {
+            continue;
+        };
+        let ratio = if mm > 0.0 { dm / mm } else { f64::INFINITY };
+        let mut p = if ratio >= 1.5 {
+            format!(
+                "{target}: DILATE's MSE is {} the MSE model's ({} vs {} N²)",
+                format!("{}×", fmt_sig(ratio, 2)),
+                fmt_sig(dm, 3),
+                fmt_sig(mm, 3)
+            )
+        } else if ratio <= 1.0 / 1.5 {
+            format!(
+                "{target}: DILATE's MSE is {} of the MSE model's ({} vs {} N²)",
+                format!("1/{}", fmt_sig(1.0 / ratio, 2)),
+                fmt_sig(dm, 3),
+                fmt_sig(mm, 3)
+            )
+        } else {
+            format!(
+                "{target}: DILATE's MSE is close to the MSE model's ({} vs {} N²)",
+                fmt_sig(dm, 3),
+                fmt_sig(mm, 3)
+            )
+        };
+        tally(dm, mm, format!("{target} MSE"), &mut wins, &mut losses);
+        if let (Some(dp), Some(mp)) = (
+            metric(target, "models", "peak_error"),
+            metric(target, "models-mse", "peak_error"),
+        ) {
+            p.push_str(&format!(
+                ", its peak error {} ({} vs {} N)",
+                cmp(dp, mp),
+                fmt_sig(dp, 3),
+                fmt_sig(mp, 3)
+            ));
+            tally(
+                dp,
+                mp,
+                format!("{target} peak error"),
+                &mut wins,
+                &mut losses,
+            );
+        }
+        if let (Some(dt), Some(mt)) = (
+            metric(target, "models", "peak_time_error"),
+            metric(target, "models-mse", "peak_time_error"),
+        ) {
+            p.push_str(&format!(
+                ", its peak timing error {} ({:.0} vs {:.0} ms)",
+                cmp(dt, mt),
+                dt * 1e3,
+                mt * 1e3
+            ));
+            tally(
+                dt,
+                mt,
+                format!("{target} peak timing"),
+                &mut wins,
+                &mut losses,
+            );
+        }
+        parts.push(p);
+    }
+    if parts.is_empty() {
+        return None;
+    }
+    let verdict = match (wins.is_empty(), losses.is_empty()) {
+        (true, _) => "in this run DILATE is better than MSE on none of these figures, although the paper chose it for the shape and timing of the force curves".to_string(),
+        (false, true) => "in this run DILATE is at least as good as MSE on every one of these figures".to_string(),
+        (false, false) => format!(
+            "the paper chose DILATE for the shape and timing of the force curves; in this run it trades {} for {}",
+            losses.join(", "),
+            wins.join(", ")
+        ),
+    };
+    Some(format!(
+        "What the figures show: {}; {verdict}.",
+        parts.join("; ")
+    ))
+}
+
+/// Counts one DILATE-vs-MSE figure (lower is better) as a win or a loss for DILATE.
+fn tally(dilate: f64, mse: f64, what: String, wins: &mut Vec<String>, losses: &mut Vec<String>) {
+    if dilate < mse {
+        wins.push(what);
+    } else if dilate > mse {
+        losses.push(what);
+    }
 }
 
 fn loss_curves(run: &Run<'_>) -> String {
@@ -1156,7 +1280,10 @@ fn loss_curves(run: &Run<'_>) -> String {
             Axis::new("loss", ""),
         )
         .size(580.0, 340.0);
-        for (stem, target, color) in [("fd", "F_d", "#1f77b4"), ("fp", "F_p", "#2ca02c")] {
+        for (stem, target, color, val_color) in [
+            ("fd", "F_d", "#1f77b4", "#0b3a5e"),
+            ("fp", "F_p", "#2ca02c", "#14561a"),
+        ] {
             match read_csv(run.dir, &format!("{dir}/{stem}.loss.csv")) {
                 Ok((h, rows)) => {
                     let (Some(ep), Some(tr), Some(va)) = (
@@ -1184,9 +1311,9 @@ fn loss_curves(run: &Run<'_>) -> String {
                                 format!("{target} validation"),
                                 ep.iter().copied().zip(va).collect(),
                             )
-                            .color(color)
+                            .color(val_color)
                             .dashed()
-                            .width(1.5),
+                            .width(2.2),
                         );
                 }
                 Err(e) => notes.push_str(&na(&e)),
@@ -1195,12 +1322,30 @@ fn loss_curves(run: &Run<'_>) -> String {
         if !chart.series.is_empty() {
             s.push_str(&chart_or_na(
                 line_chart(&chart),
-                "Solid with markers: training loss; dashed: validation loss.",
+                "Solid with markers: training loss; dashed, darker and drawn on top: validation loss.",
             ));
         }
     }
     s.push_str("</div>\n");
     s + &notes
+}
+
+/// The unit of an objective by its code (f_s7, the jitter z-score excess, has none).
+fn objective_unit(code: &str) -> &'static str {
+    match code {
+        "f_s1" | "f_s2" | "f_s3" => "N",
+        "f_s4" | "f_s5" | "data_distance" => "m",
+        "f_s6" => "rad",
+        _ => "",
+    }
+}
+
+/// `code (unit)`, or the code alone when it has no unit.
+fn with_unit(code: &str) -> String {
+    match objective_unit(code) {
+        "" => code.to_string(),
+        u => format!("{code} ({u})"),
+    }
 }
 
 /// The front's objective matrix and names from pareto.csv.
@@ -1265,7 +1410,11 @@ fn pareto(run: &Run<'_>) -> String {
         &format!(
             "{} trajectories, objectives {}.",
             f.rows(),
-            names.join(", ")
+            names
+                .iter()
+                .map(|n| with_unit(n))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     ));
     if names.len() >= 2 {
@@ -1273,18 +1422,20 @@ fn pareto(run: &Run<'_>) -> String {
         let labels: Vec<String> = (0..f.rows())
             .map(|i| {
                 format!(
-                    "row {i}: {} = {}, {} = {}",
+                    "row {i}: {} = {} {}, {} = {} {}",
                     names[0],
                     fmt_sig(f.get(i, 0), 5),
+                    objective_unit(&names[0]),
                     names[1],
-                    fmt_sig(f.get(i, 1), 5)
+                    fmt_sig(f.get(i, 1), 5),
+                    objective_unit(&names[1])
                 )
             })
             .collect();
         let mut chart = Chart::new(
             format!("{} vs {}", names[1], names[0]),
-            Axis::new(names[0].clone(), ""),
-            Axis::new(names[1].clone(), ""),
+            Axis::new(names[0].clone(), objective_unit(&names[0])),
+            Axis::new(names[1].clone(), objective_unit(&names[1])),
         )
         .size(560.0, 420.0)
         .series(
@@ -1414,7 +1565,7 @@ fn comparison(run: &Run<'_>) -> String {
     let f = |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or_else(|| "–".into());
     let pct = |v: Option<f64>| {
         v.map(|x| {
-            let s = format!("{:+.0} %", -x);
+            let s = format!("{x:+.0} %");
             if s == "-0 %" || s == "+0 %" {
                 "0 %".to_string()
             } else {
@@ -1465,9 +1616,9 @@ fn comparison(run: &Run<'_>) -> String {
             f(get("max_body_jitter_mps2"), 1),
             f(paper_of(&name, "max_body_jitter_mps2"), 1),
             f(get("max_detachment_jitter_mps2"), 1),
-            pct(get("detachment_reduction_pct")),
-            pct(get("jitter_reduction_pct")),
-            pct(get("detachment_jitter_reduction_pct")),
+            pct(get("fd_change_vs_polynomial_pct")),
+            pct(get("jitter_change_vs_polynomial_pct")),
+            pct(get("detachment_jitter_change_vs_polynomial_pct")),
             cons,
             flags.join(", "),
         ]);
@@ -1486,9 +1637,9 @@ fn comparison(run: &Run<'_>) -> String {
         "max jitter (m/s²)",
         "paper (m/s²)",
         "jitter in detachment (m/s²)",
-        "F_d vs polynomial",
-        "jitter vs polynomial",
-        "detachment jitter vs polynomial",
+        "F_d change vs polynomial (%)",
+        "jitter change vs polynomial (%)",
+        "detachment jitter change vs polynomial (%)",
         "profile constraints",
         "platform flags",
     ];
@@ -1502,6 +1653,9 @@ fn comparison(run: &Run<'_>) -> String {
         }
     }
     s.push_str(&html_table(&header, &table));
+    for sentence in contradictions(rows, paper) {
+        s.push_str(&format!("<p>{}</p>\n", esc(&sentence)));
+    }
     if paper.is_none() {
         s.push_str(&na(
             "the paper's figures (the paper reports Table 2 for MST-M3F only)",
@@ -1535,6 +1689,88 @@ fn comparison(run: &Run<'_>) -> String {
     }
     s.push_str("</div>\n");
     s
+}
+
+/// A sentence of interpretation for each headline result (the optimum against the polynomial:
+/// max F_d, whole-trial body jitter) whose sign contradicts the paper's, from the run's numbers.
+fn contradictions(rows: &[Value], paper: Option<&Vec<Value>>) -> Vec<String> {
+    let Some(paper) = paper else {
+        return Vec::new();
+    };
+    let row = |name: &str| rows.iter().find(|r| r["trajectory"].as_str() == Some(name));
+    let paper_value = |name: &str, k: &str| {
+        paper
+            .iter()
+            .find(|r| r["trajectory"].as_str() == Some(name))
+            .and_then(|r| r[k].as_f64())
+    };
+    let (Some(opt), Some(poly)) = (row("optimal"), row("polynomial")) else {
+        return Vec::new();
+    };
+    let pct = |x: f64| format!("{x:+.0} %");
+    let mut out = Vec::new();
+    for (value_key, change_key, what, unit) in [
+        (
+            "max_detachment_force_n",
+            "fd_change_vs_polynomial_pct",
+            "maximum detachment force",
+            "N",
+        ),
+        (
+            "max_body_jitter_mps2",
+            "jitter_change_vs_polynomial_pct",
+            "whole-trial body jitter",
+            "m/s²",
+        ),
+    ] {
+        let (Some(ours), Some(p_opt), Some(p_poly)) = (
+            opt[change_key].as_f64(),
+            paper_value("optimal", value_key),
+            paper_value("polynomial", value_key),
+        ) else {
+            continue;
+        };
+        let theirs = 100.0 * (p_opt - p_poly) / p_poly;
+        if ours.round() == 0.0 || ours.signum() == theirs.signum() {
+            continue;
+        }
+        let mut s = format!(
+            "The optimum's {what} is {} against the polynomial here, while the paper reports {}.",
+            pct(ours),
+            pct(theirs)
+        );
+        if value_key == "max_body_jitter_mps2"
+            && let (Some(whole), Some(det)) = (
+                opt["max_body_jitter_mps2"].as_f64(),
+                opt["max_detachment_jitter_mps2"].as_f64(),
+            )
+        {
+            let det_change = opt["detachment_jitter_change_vs_polynomial_pct"].as_f64();
+            if det < whole * (1.0 - 1e-9) {
+                s.push_str(&format!(
+                    " The optimum's maximum ({} {unit}) occurs at the landing, after the detachment window; during detachment, the jitter the paper discusses, it is {} {unit}{}.",
+                    fmt_sig(whole, 3),
+                    fmt_sig(det, 3),
+                    det_change
+                        .map(|c| format!(" ({} against the polynomial)", pct(c)))
+                        .unwrap_or_default()
+                ));
+            } else {
+                s.push_str(&format!(
+                    " The optimum's maximum ({} {unit}) occurs during detachment, so it is not the landing impact of the virtual platform.",
+                    fmt_sig(whole, 3)
+                ));
+            }
+            if let Some(pw) = poly["max_body_jitter_mps2"].as_f64() {
+                s.push_str(&format!(
+                    " The polynomial's maximum is {} {unit}.",
+                    fmt_sig(pw, 3)
+                ));
+            }
+        }
+        out.push(s);
+    }
+    out
 }
 
 fn history(run: &Run<'_>) -> String {
@@ -1584,13 +1820,20 @@ fn history(run: &Run<'_>) -> String {
         Axis::new("trajectories", "").including(0.0).integer(),
     )
     .size(580.0, 340.0);
-    for (col, name, color) in [
-        ("front_size", "front size", "#1f77b4"),
-        ("n_feasible", "feasible", "#2ca02c"),
+    // The front is a subset of the feasible set, so the two lines often coincide: the feasible
+    // count is drawn first and wide, the front size on top, dashed.
+    for (col, name, color, width, dashed) in [
+        ("n_feasible", "feasible", "#98df8a", 4.0, false),
+        ("front_size", "front size", "#1f77b4", 1.8, true),
     ] {
         if let Some(v) = column(&h, &rows, col) {
-            chart = chart
-                .series(Series::line(name, gen_.iter().copied().zip(v).collect()).color(color));
+            let mut ser = Series::line(name, gen_.iter().copied().zip(v).collect())
+                .color(color)
+                .width(width);
+            if dashed {
+                ser = ser.dashed();
+            }
+            chart = chart.series(ser);
         }
     }
     s.push_str(&chart_or_na(
@@ -1703,7 +1946,7 @@ fn uncertainty(run: &Run<'_>) -> String {
                         Axis::new(name, "N"),
                     )
                     .size(580.0, 300.0)
-                    .series(Series::line("mean", line(0.0)).color("#1f77b4").width(1.8))
+                    // The band first, the mean on top (with one model the band is the mean).
                     .series(
                         Series::line("mean + spread", line(1.0))
                             .color("#d62728")
@@ -1713,7 +1956,8 @@ fn uncertainty(run: &Run<'_>) -> String {
                         Series::line("mean − spread", line(-1.0))
                             .color("#2ca02c")
                             .dashed(),
-                    ),
+                    )
+                    .series(Series::line("mean", line(0.0)).color("#1f77b4").width(2.2)),
                 ),
                 "Predicted by the surrogates; with one model pair the band is empty.",
             ));

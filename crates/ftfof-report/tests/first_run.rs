@@ -1,0 +1,110 @@
+//! The report explains a run (issue 18): which stage failed, dates, results that contradict the
+//! paper, the DILATE-vs-MSE trade-off, in sentences computed from the run's own files.
+
+use ftfof_report::build_report;
+use std::path::Path;
+
+fn write(dir: &Path, rel: &str, text: &str) {
+    let p = dir.join(rel);
+    std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+    std::fs::write(p, text).unwrap();
+}
+
+fn sidecar(kind: &str, mse: f64, peak: f64, timing: f64) -> String {
+    format!(
+        r#"{{"loss": {{"kind": "{kind}"}}, "metrics": {{"mse": {mse}, "peak_error": {peak}, "peak_time_error": {timing}}}}}"#
+    )
+}
+
+#[test]
+fn the_report_says_what_failed_and_interprets_the_headline_results() {
+    let d = tempfile::tempdir().unwrap();
+    let run = d.path();
+    write(
+        run,
+        "manifest.json",
+        r#"{"tool": "ftfof", "version": "0.1.0", "profile": "MST-M3F", "started_unix_s": 1798761599, "wall_time_s": 12.5,
+            "stages": [{"name": "sample", "status": "done", "wall_time_s": 0.5},
+                       {"name": "export", "status": "failed", "wall_time_s": 0.1, "message": "15 joint-limit violation(s) in 1001 samples"}]}"#,
+    );
+    // Whole-trial jitter up against the polynomial (the paper: down), its maximum at landing.
+    write(
+        run,
+        "compare/table.json",
+        r#"{"profile": "MST-M3F", "surface": "painted", "duration_s": 1.0, "note": "n",
+            "rows": [
+              {"trajectory": "optimal", "detached": true, "max_detachment_force_n": 4.0, "max_prepressure_n": 5.0,
+               "max_body_jitter_mps2": 260.0, "max_detachment_jitter_mps2": 50.0,
+               "fd_change_vs_polynomial_pct": -43.0, "jitter_change_vs_polynomial_pct": 103.1,
+               "detachment_jitter_change_vs_polynomial_pct": -61.0, "meets_profile_constraints": true, "violated": [], "flags": []},
+              {"trajectory": "polynomial", "detached": true, "max_detachment_force_n": 7.0, "max_prepressure_n": 5.1,
+               "max_body_jitter_mps2": 128.0, "max_detachment_jitter_mps2": 128.0,
+               "fd_change_vs_polynomial_pct": 0.0, "jitter_change_vs_polynomial_pct": 0.0,
+               "detachment_jitter_change_vs_polynomial_pct": 0.0, "meets_profile_constraints": true, "violated": [], "flags": []}],
+            "paper": [
+              {"trajectory": "polynomial", "max_detachment_force_n": 7.49, "max_prepressure_n": 5.41, "max_body_jitter_mps2": 327.27},
+              {"trajectory": "optimal", "max_detachment_force_n": 5.40, "max_prepressure_n": 5.85, "max_body_jitter_mps2": 58.41}]}"#,
+    );
+    write(run, "models/fd.json", &sidecar("dilate", 1.97, 0.30, 0.05));
+    write(run, "models-mse/fd.json", &sidecar("mse", 0.12, 0.50, 0.01));
+    let page = build_report(run).unwrap();
+
+    // Which stage failed and why, at the top (before the sections).
+    let banner = page
+        .find("Stage `export` failed")
+        .expect("no failure banner");
+    assert!(banner < page.find("<nav>").unwrap());
+    assert!(page.contains("15 joint-limit violation(s)"));
+    assert!(page.contains("the export stage failed"));
+    assert!(!page.contains("export/ is missing (run"));
+    // A date, not a raw number.
+    assert!(
+        page.contains("2026-12-31 23:59:59 UTC (1798761599)"),
+        "no date"
+    );
+    // The contradiction, explained from the run's numbers, beside the table.
+    assert!(
+        page.contains("whole-trial body jitter is +103 % against the polynomial here, while the paper reports -82 %"),
+        "no interpretation"
+    );
+    assert!(page.contains("occurs at the landing"));
+    // F_d agrees with the paper (both lower): no sentence for it.
+    assert!(!page.contains("maximum detachment force is -43 %"));
+    // DILATE vs MSE in one sentence from the sidecars.
+    assert!(
+        page.contains("DILATE's MSE is 16× the MSE model's (1.97 vs 0.120 N²)"),
+        "no DILATE-vs-MSE sentence: {}",
+        page.find("What the figures")
+            .map(|i| &page[i..(i + 400).min(page.len())])
+            .unwrap_or("none")
+    );
+    assert!(page.contains("its peak error lower (0.300 vs 0.500 N)"));
+    assert!(page.contains("its peak timing error higher (50 vs 10 ms)"));
+    assert!(
+        page.contains("in this run it trades F_d MSE, F_d peak timing for F_d peak error"),
+        "no verdict"
+    );
+    // The sign convention is named in the header.
+    assert!(page.contains("jitter change vs polynomial (%)"));
+}
+
+#[test]
+fn no_interpretation_without_paper_figures() {
+    let d = tempfile::tempdir().unwrap();
+    let run = d.path();
+    write(
+        run,
+        "manifest.json",
+        r#"{"tool": "ftfof", "profile": "MST-Q", "stages": []}"#,
+    );
+    write(
+        run,
+        "compare/table.json",
+        r#"{"profile": "MST-Q", "surface": "glass", "duration_s": 1.0, "note": "n", "paper": null,
+            "rows": [{"trajectory": "optimal", "detached": true, "max_body_jitter_mps2": 260.0,
+                      "jitter_change_vs_polynomial_pct": 103.0, "meets_profile_constraints": true}]}"#,
+    );
+    let page = build_report(run).unwrap();
+    assert!(!page.contains("while the paper reports"));
+    assert!(!page.contains("class=\"failed\""));
+}
