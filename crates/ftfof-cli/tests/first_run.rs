@@ -406,3 +406,78 @@ fn a_truncated_recording_is_skipped_with_its_reason_or_named_with_its_line() {
         "{so}"
     );
 }
+
+#[test]
+fn compare_files_share_one_sign_convention_and_name_paper_figures_only_where_they_exist() {
+    let d = tempfile::tempdir().unwrap();
+    let m3f = [
+        2.3, 18.3, 31.4, 108.8, 123.7, 124.5, 23.6, 25.5, 29.0, 48.6, 30.5, 11.1,
+    ];
+    let q = [
+        0.0, 0.0, 0.0, 65.0, 65.0, 65.0, 10.0, 15.0, 19.0, 15.0, 1.0, -38.34,
+    ];
+    let files = [
+        (
+            "mst-m3f",
+            trajectory_file(d.path(), "mst-m3f", Some("MST-M3F"), m3f),
+        ),
+        (
+            "mst-q",
+            trajectory_file(d.path(), "mst-q", Some("MST-Q"), q),
+        ),
+    ];
+    for (profile, file) in &files {
+        let out = format!("c-{profile}");
+        let o = ftfof(
+            &[
+                "compare",
+                "--profile",
+                profile,
+                "--trajectory",
+                file,
+                "--out",
+                &out,
+            ],
+            d.path(),
+        );
+        let (so, se) = text(&o);
+        assert!(o.status.success(), "{se}");
+        assert!(
+            so.contains("table.md,") && so.contains("table.csv and") && so.contains("table.json"),
+            "{so}"
+        );
+        let md = std::fs::read_to_string(d.path().join(&out).join("table.md")).unwrap();
+        let table = json(&d.path().join(&out).join("table.json"));
+        let mut rd = csv::Reader::from_path(d.path().join(&out).join("table.csv")).unwrap();
+        let header = rd.headers().unwrap().clone();
+        let col = header
+            .iter()
+            .position(|h| h == "fd_change_vs_polynomial_pct")
+            .expect("the csv names the convention");
+        assert!(md.contains("F_d change vs polynomial (%)"), "{md}");
+        let optimal = &table["rows"][0];
+        assert_eq!(optimal["trajectory"], "optimal");
+        let rec = rd.records().next().unwrap().unwrap();
+        if let Some(json_v) = optimal["fd_change_vs_polynomial_pct"].as_f64() {
+            let csv_v: f64 = rec[col].parse().unwrap();
+            assert_eq!(csv_v, json_v);
+            // The Markdown row shows the same signed number.
+            let md_row = md.lines().find(|l| l.starts_with("| optimal |")).unwrap();
+            if json_v.abs() >= 0.5 {
+                assert!(
+                    md_row.contains(&format!("{json_v:+.0} %")),
+                    "{md_row} vs {json_v}"
+                );
+            }
+        }
+        let note = table["note"].as_str().unwrap();
+        if *profile == "mst-m3f" {
+            assert!(note.contains("MST-M3F on real hardware"), "{note}");
+        } else {
+            assert!(
+                !note.contains("on real hardware") && note.contains("no paper figures for MST-Q"),
+                "{note}"
+            );
+        }
+    }
+}
