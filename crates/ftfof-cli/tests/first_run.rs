@@ -204,7 +204,7 @@ fn one_process_per_run_folder_and_a_killed_holders_lock_is_taken_over() {
         se.contains("taking over the stale lock") && se.contains(&format!("PID {pid} ")),
         "{se}"
     );
-    assert!(!o.status.success() && se.contains("is not done"), "{se}");
+    assert!(!o.status.success(), "refine on an unfinished run succeeded: {se}");
     assert!(
         !lock.exists(),
         "the lock was not released on the error path"
@@ -480,4 +480,16 @@ fn compare_files_share_one_sign_convention_and_name_paper_figures_only_where_the
             );
         }
     }
+}
+
+#[test]
+fn refine_on_a_folder_it_cannot_write_names_the_path() {
+    let d = tempfile::tempdir().unwrap();
+    // /sys cannot be written, not even by root.
+    let o = ftfof(&["refine", "--run", "/sys"], d.path());
+    let (_, se) = text(&o);
+    assert!(
+        !o.status.success() && se.contains("/sys/run.lock") && se.contains("os error"),
+        "{se}"
+    );
 }

@@ -58,6 +58,11 @@ fn sigint_during_optimisation_checkpoints_and_the_rerun_matches_an_uninterrupted
         "an interrupted run must not report success"
     );
     assert!(stderr.contains("interrupted at generation"), "{stderr}");
+    // The advice is what works for `run`: rerun it (it has no --resume).
+    assert!(
+        stderr.contains("rerun `ftfof run` with the same options") && !stderr.contains("--resume"),
+        "{stderr}"
+    );
     assert_eq!(
         manifest_stage_status(&run, "optimize").as_deref(),
         Some("running")
