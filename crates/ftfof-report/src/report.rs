@@ -1181,15 +1181,15 @@ fn dilate_trade_off(cols: &[(String, serde_json::Map<String, Value>)]) -> Option
         let ratio = if mm > 0.0 { dm / mm } else { f64::INFINITY };
         let mut p = if ratio >= 1.5 {
             format!(
-                "{target}: DILATE's MSE is {} the MSE model's ({} vs {} N²)",
-                format!("{}×", fmt_sig(ratio, 2)),
+                "{target}: DILATE's MSE is {}× the MSE model's ({} vs {} N²)",
+                fmt_sig(ratio, 2),
                 fmt_sig(dm, 3),
                 fmt_sig(mm, 3)
             )
         } else if ratio <= 1.0 / 1.5 {
             format!(
-                "{target}: DILATE's MSE is {} of the MSE model's ({} vs {} N²)",
-                format!("1/{}", fmt_sig(1.0 / ratio, 2)),
+                "{target}: DILATE's MSE is 1/{} of the MSE model's ({} vs {} N²)",
+                fmt_sig(1.0 / ratio, 2),
                 fmt_sig(dm, 3),
                 fmt_sig(mm, 3)
             )
