@@ -204,7 +204,10 @@ fn one_process_per_run_folder_and_a_killed_holders_lock_is_taken_over() {
         se.contains("taking over the stale lock") && se.contains(&format!("PID {pid} ")),
         "{se}"
     );
-    assert!(!o.status.success(), "refine on an unfinished run succeeded: {se}");
+    assert!(
+        !o.status.success(),
+        "refine on an unfinished run succeeded: {se}"
+    );
     assert!(
         !lock.exists(),
         "the lock was not released on the error path"
