@@ -739,6 +739,9 @@ pub fn run(a: RunArgs) -> Result<()> {
     };
     let (cfg, profile) = resolve(&a, &study, a.study.as_deref().and_then(Path::parent))?;
     check_settings(&cfg, &profile).map_err(|e| setting_diagnostic(&e, a.study.as_deref()))?;
+    // How long the study will take and whether training fits in memory, before any stage runs
+    // (and before the run folder is created).
+    crate::estimate::announce(&cfg, &profile, a.quiet, a.json)?;
     let quiet = a.quiet || a.json;
     set_quiet(quiet);
     let dir = a.out.clone().unwrap_or_else(|| {
@@ -754,8 +757,6 @@ pub fn run(a: RunArgs) -> Result<()> {
     // One process per run folder, released when `run` returns (also on errors and Ctrl-C).
     let _lock = crate::lock::acquire(&dir, "run")?;
     crate::output::set_in_run(true);
-    // How long the study will take and whether training fits in memory, before any stage runs.
-    crate::estimate::announce(&cfg, &profile, a.quiet, a.json)?;
     let previous: BTreeMap<String, StageRecord> = match ftfof_core::limits::read_capped_to_string(
         &dir.join("manifest.json"),
         ftfof_core::limits::MAX_TEXT_BYTES,

@@ -219,8 +219,8 @@ fn broken_study_files_name_the_key() {
             "study_nan_lr.toml",
             &[
                 "invalid setting in study file",
-                "study_nan_lr.toml",
-                "[train] invalid argument lr: NaN must be finite and > 0",
+                "study_nan_lr.toml:3:1",
+                "[train] lr: invalid argument lr: NaN must be finite and > 0",
             ][..],
         ),
     ] {
