@@ -65,7 +65,13 @@ fn a_failed_stage_fails_the_run_is_recorded_and_reported() {
         page.contains(" UTC ("),
         "started_unix_s is not shown as a date"
     );
-    assert!(!page.contains("<td>wall_time_s</td><td>0.0</td>"));
+    // The run summary shows the final wall time, not the 0.0 of an unfinished manifest.
+    let key = "<td>wall_time_s</td><td class=\"num\">";
+    let at = page.find(key).expect("no wall_time_s row") + key.len();
+    let shown: f64 = page[at..at + page[at..].find('<').unwrap()]
+        .parse()
+        .unwrap();
+    assert!(shown > 0.0, "wall_time_s {shown} in the report");
     // Nothing was left holding the folder.
     assert!(!d.path().join("r/run.lock").exists());
 }
