@@ -108,3 +108,45 @@ fn no_interpretation_without_paper_figures() {
     assert!(!page.contains("while the paper reports"));
     assert!(!page.contains("class=\"failed\""));
 }
+
+#[test]
+fn objectives_carry_units_and_coinciding_lines_stay_visible() {
+    let d = tempfile::tempdir().unwrap();
+    let run = d.path();
+    write(
+        run,
+        "manifest.json",
+        r#"{"tool": "ftfof", "profile": "MST-M3F", "stages": []}"#,
+    );
+    write(
+        run,
+        "optimize/optimize.json",
+        r#"{"objectives": ["f_s1", "f_s5"]}"#,
+    );
+    write(
+        run,
+        "optimize/pareto.csv",
+        "row,f_s1,f_s5\n0,4.1,0.02\n1,4.5,0.01\n",
+    );
+    // Every feasible trajectory is on the front: the two count lines coincide.
+    write(
+        run,
+        "optimize/history.csv",
+        "generation,n_evals,n_feasible,front_size,hypervolume\n1,8,3,3,0.1\n2,16,5,5,0.2\n3,24,8,8,0.3\n",
+    );
+    let page = build_report(run).unwrap();
+    assert!(page.contains("objectives f_s1 (N), f_s5 (m)"), "no units");
+    // The front size is drawn after (on top of) the feasible count, and dashed.
+    let feasible = page
+        .find("<title>feasible</title>")
+        .expect("no feasible line");
+    let front = page
+        .find("<title>front size</title>")
+        .expect("no front-size line");
+    assert!(
+        front > feasible,
+        "the front size is drawn under the feasible count"
+    );
+    let line_start = page[..front].rfind("<polyline").unwrap();
+    assert!(page[line_start..front].contains("stroke-dasharray"));
+}
