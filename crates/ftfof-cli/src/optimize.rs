@@ -526,7 +526,11 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
             })?;
         if ck.fingerprint != fingerprint {
             return Err(miette!(
-                help = "rerun without --resume to start over",
+                help = if crate::output::in_run() {
+                    "rerun `ftfof run` with --force to start the stages over"
+                } else {
+                    "rerun without --resume to start over"
+                },
                 "--resume: {} was written for other inputs or settings (profile, models, initial rows, NSGA-II parameters or seed differ)",
                 ckpt_path.display()
             ));
