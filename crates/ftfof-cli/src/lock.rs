@@ -67,9 +67,18 @@ pub fn host() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-/// Whether a process with this id is running on this machine.
+/// Whether a process with this id is running on this machine and may be an `ftfof` (a PID
+/// reused by an unrelated program after the holder died does not keep the lock; when the
+/// command line cannot be read, the process is assumed to be the holder).
 fn alive(pid: u32) -> bool {
-    Path::new(&format!("/proc/{pid}")).exists()
+    let dir = format!("/proc/{pid}");
+    if !Path::new(&dir).exists() {
+        return false;
+    }
+    match std::fs::read(format!("{dir}/cmdline")) {
+        Ok(cmd) => cmd.is_empty() || String::from_utf8_lossy(&cmd).contains("ftfof"),
+        Err(_) => true,
+    }
 }
 
 fn read_lock(path: &Path) -> Option<LockInfo> {
@@ -192,6 +201,24 @@ mod tests {
             std::process::id()
         );
         drop(lock);
+        // A PID reused by an unrelated live program after the holder died.
+        let mut other = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .unwrap();
+        let reused = LockInfo {
+            pid: other.id(),
+            ..dead.clone()
+        };
+        std::fs::write(
+            d.path().join(LOCK_FILE),
+            serde_json::to_string(&reused).unwrap(),
+        )
+        .unwrap();
+        let taken = acquire(d.path(), "run");
+        let _ = other.kill();
+        let _ = other.wait();
+        drop(taken.unwrap());
         // A holder on another host cannot be checked, so it is respected.
         let remote = LockInfo {
             host: format!("{}-elsewhere", host()),
