@@ -314,11 +314,10 @@ pub fn load_training_set(
             }
         }
         for s in &report.skipped {
-            crate::say!(
-                "skipped bad trial {} ({} problem(s))",
-                s.dir.display(),
-                s.problems.len()
-            );
+            crate::say!("skipped bad trial {}:", s.dir.display());
+            for pr in &s.problems {
+                crate::say!("    {pr}");
+            }
         }
         // Keep only the trials of the climbable set: baseline runs are for the comparison.
         for t in report.dataset.trials {
@@ -582,8 +581,7 @@ pub fn train_on(a: TrainArgs, profile: &ftfof_profile::Profile, set: &TrainingSe
             }
             if crate::interrupt::requested() {
                 return Err(miette!(
-                    help =
-                        "rerun the same command with --resume (or rerun `ftfof run`) to continue",
+                    help = crate::output::resume_help(),
                     "{member_name}: interrupted after epoch {}; checkpoint written to {}",
                     trainer.epoch(),
                     ckpt.display()
