@@ -164,57 +164,56 @@ pub struct Archived {
 /// The file of the refined result: the best measured trajectory, ready for `ftfof export`.
 pub const BEST_TRAJECTORY_FILE: &str = "best.trajectory.json";
 
-/// The best measured trajectory of `archive` given the previous best: the RHS (the profile's
-/// α, β and priorities) over the measured Pareto front of every archived trajectory that
-/// detached gives a challenger, which replaces the incumbent only if the RHS prefers it when
-/// the two are compared alone — for two rows that is the lower first-priority objective, ties
-/// going down the priority order. So the best-so-far never gets worse in what the profile
-/// ranks first, round after round, while any round's pick or candidate can win.
+/// The best measured trajectory of `archive` given the previous best: among the archived
+/// trajectories that detached and are at least as good as the previous best in the
+/// first-priority measured objective (all of them in round 0), the RHS (the profile's α, β and
+/// priorities) chooses on their measured Pareto front. So the best-so-far never gets worse in
+/// what the profile ranks first, round after round, while any round's pick or candidate can
+/// win and the lower priorities decide among the ones that qualify.
+///
+/// Why not the RHS over the whole archive: an archive is not a converged front — the
+/// candidates are spread out on purpose — so the RHS's first level (keep what lies within 90 %
+/// of the first objective's range) keeps nearly everything and the lowest priorities pick,
+/// and the answer could jump back to a trajectory with several times the detachment force.
 pub fn best_measured(
     archive: &[Archived],
     incumbent: Option<&Archived>,
     alpha: f64,
     beta: f64,
 ) -> Result<Option<Archived>> {
-    let scored: Vec<&Archived> = archive
+    let first = |a: &Archived| {
+        a.measured
+            .objectives
+            .as_ref()
+            .and_then(|o| o.first().copied())
+    };
+    let bar = incumbent.and_then(first);
+    let eligible: Vec<&Archived> = archive
         .iter()
-        .filter(|a| a.measured.detached && a.measured.objectives.is_some())
+        .chain(incumbent.filter(|i| !archive.iter().any(|a| a.unit == i.unit)))
+        .filter(|a| a.measured.detached)
+        .filter(|a| match (first(a), bar) {
+            (Some(v), Some(b)) => v <= b,
+            (Some(_), None) => true,
+            (None, _) => false,
+        })
         .collect();
-    if scored.is_empty() {
+    if eligible.is_empty() {
         return Ok(incumbent.cloned());
     }
-    let rows: Vec<Vec<f64>> = scored
+    let rows: Vec<Vec<f64>> = eligible
         .iter()
         .map(|a| a.measured.objectives.clone().unwrap_or_default())
         .collect();
     let f = Matrix::from_rows(&rows).map_err(|e| miette!("{e}"))?;
-    let front = ftfof_moo::non_dominated_sort(&f, Some(1)).map_err(|e| miette!("{e}"))?;
-    let first: Vec<usize> = front.first().cloned().unwrap_or_default();
-    let front_rows: Vec<Vec<f64>> = first.iter().map(|&i| rows[i].clone()).collect();
+    let fronts = ftfof_moo::non_dominated_sort(&f, Some(1)).map_err(|e| miette!("{e}"))?;
+    let front: Vec<usize> = fronts.first().cloned().unwrap_or_default();
+    let front_rows: Vec<Vec<f64>> = front.iter().map(|&i| rows[i].clone()).collect();
     let fm = Matrix::from_rows(&front_rows).map_err(|e| miette!("{e}"))?;
     let pick = ftfof_moo::rhs::redundancy_hierarchical_strategy(&fm, alpha, beta)
         .map_err(|e| miette!("{e}"))?
         .chosen;
-    let challenger = scored[first[pick]];
-    let Some(inc) = incumbent.filter(|i| i.measured.objectives.is_some()) else {
-        return Ok(Some(challenger.clone()));
-    };
-    if inc.unit == challenger.unit {
-        return Ok(Some(inc.clone()));
-    }
-    let pair = Matrix::from_rows(&[
-        inc.measured.objectives.clone().unwrap_or_default(),
-        challenger.measured.objectives.clone().unwrap_or_default(),
-    ])
-    .map_err(|e| miette!("{e}"))?;
-    let head_to_head = ftfof_moo::rhs::redundancy_hierarchical_strategy(&pair, alpha, beta)
-        .map_err(|e| miette!("{e}"))?
-        .chosen;
-    Ok(Some(if head_to_head == 0 {
-        inc.clone()
-    } else {
-        challenger.clone()
-    }))
+    Ok(Some(eligible[front[pick]].clone()))
 }
 
 /// `refine.json`.
@@ -888,6 +887,15 @@ pub fn refine(a: RefineArgs) -> Result<()> {
     say_round(&records[0]);
     if let Some(last) = records.last() {
         say_round(last);
+    }
+    // The best-so-far chain is a function of the archive: recomputed here, so that rounds
+    // read back from their round.json follow the same rule as the new ones.
+    let mut prefix: Vec<Archived> = Vec::new();
+    let mut incumbent: Option<Archived> = None;
+    for r in records.iter_mut() {
+        prefix.extend(r.archived.iter().cloned());
+        incumbent = best_measured(&prefix, incumbent.as_ref(), alpha, beta)?;
+        r.best_so_far = incumbent.clone();
     }
     write_rounds(&dir, &ctx, &records)?;
     write_archive(&dir, &ctx, &archive)?;

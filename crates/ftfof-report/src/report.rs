@@ -2104,9 +2104,9 @@ fn refinement(run: &Run<'_>) -> String {
         s.push_str(&chart_or_na(
             line_chart(&chart),
             "Round 0 is one-shot FTFOF. The best measured so far is chosen among every \
-             trajectory measured up to that round (the picks and the candidates) by the RHS on \
-             the measured objectives, and replaces the previous best only when it is at least as \
-             good in the first-priority objective; it is written as refine/best.trajectory.json.",
+             trajectory measured up to that round (the picks and the candidates) that is at least \
+             as good as the previous best in the first-priority objective, by the RHS on the \
+             measured objectives; the last is written as refine/best.trajectory.json.",
         ));
     }
     s
