@@ -40,7 +40,6 @@ fn main() {
     let opt = DecisionVector::from_mm([
         2.3, 18.3, 31.4, 108.8, 123.7, 124.5, 23.6, 25.5, 29.0, 48.6, 30.5, 11.1,
     ]);
-    let vert = DecisionVector::from_mm(ftfof_platform::reference::VERTICAL_LIFT_M3F_MM);
     let q = ftfof_profile::builtin("mst-q").unwrap();
     for surface in ["glass", "painted"] {
         let p = PlatformParams::from_profile(&q, surface).unwrap();
@@ -89,11 +88,14 @@ fn main() {
                         .unwrap(),
                 ),
             ),
-            ("vertical30", Box::new(pr.trajectory(&vert).unwrap())),
             (
-                "vlift30",
+                "vertical30",
+                Box::new(ftfof_platform::reference::VerticalLift::reference(&pr)),
+            ),
+            (
+                "flat30",
                 Box::new(ftfof_platform::reference::VerticalLift::for_profile(
-                    &pr, 0.030,
+                    &pr, 0.030, 0.030,
                 )),
             ),
         ];

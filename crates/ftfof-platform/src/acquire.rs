@@ -100,7 +100,10 @@ impl TrialSpec {
             start_point_m: xz(v.start),
             landing_point_m: xz(v.landing),
             duration_s: v.end_times[2],
-            params: BTreeMap::from([("lift_height_m".to_string(), v.height_m)]),
+            params: BTreeMap::from([
+                ("lift_height_m".to_string(), v.height_m),
+                ("apex_height_m".to_string(), v.apex_m),
+            ]),
         };
         TrialSpec {
             id: id.into(),

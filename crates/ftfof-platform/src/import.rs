@@ -782,10 +782,15 @@ pub fn curve_of(meta: &Meta) -> Result<Option<Box<dyn FootCurve + Send + Sync>>,
             let end_times = tr
                 .segment_end_times_s
                 .ok_or("a vertical lift needs segment_end_times_s")?;
+            let height_m = lift()?;
+            // Recordings written before the documented curve (issue 14 §6) have no apex: their
+            // swing was flat at the lift height, which is the apex = lift case.
+            let apex_m = tr.params.get("apex_height_m").copied().unwrap_or(height_m);
             Ok(Some(Box::new(VerticalLift {
                 start,
                 landing,
-                height_m: lift()?,
+                height_m,
+                apex_m,
                 end_times,
             })))
         }

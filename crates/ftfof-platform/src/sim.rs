@@ -800,9 +800,12 @@ pub fn simulate(
         // The landing dynamics start once the plate is ready and the commanded foot comes within
         // a few millimetres of the plate top (before that the foot is in the air and exerts no
         // force), on the servo's quasi-static tracking error so that no spurious transient
-        // appears.
+        // appears. The plate is there only from t_plate_ready on: the sub-steps of (t_{i−1}, t_i]
+        // may touch it only when t_{i−1} is at or after the plate-ready sample (issue 14 §5:
+        // the photo switch, the module and the plate run on one clock, so a touchdown never
+        // precedes t_plate_ready).
         if leg.is_none()
-            && plate_ready_idx.is_some()
+            && plate_ready_idx.is_some_and(|k| i > k)
             && kin[i - 1].position.z.min(z) < delta_off + LANDING_APPROACH_M
         {
             let zs = kin[i - 1].position.z - m_leg * kin[i - 1].acceleration.z / k_s;

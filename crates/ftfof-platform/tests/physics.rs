@@ -1,9 +1,9 @@
 //! Physical behaviour of the virtual platform (physics-model.md §3, reference figures §3.10).
 
-use ftfof_core::{
-    Baseline, BaselineKind, BezierTrajectory, DecisionVector, FootCurve, SegmentDurations,
+use ftfof_core::{Baseline, BaselineKind, DecisionVector, FootCurve, SegmentDurations};
+use ftfof_platform::reference::{
+    PAPER_OPTIMUM_M3F_MM, PAPER_OPTIMUM_Q_MM, VerticalLift, paper_optimum,
 };
-use ftfof_platform::reference::{PAPER_OPTIMUM_M3F_MM, PAPER_OPTIMUM_Q_MM, paper_optimum};
 use ftfof_platform::{
     FootParams, PlatformParams, RobotInfo, Simulation, TrialSpec, derive, record_trial, simulate,
 };
@@ -15,10 +15,10 @@ fn m3f(t: f64) -> Profile {
     p
 }
 
-/// The vertical-lift reference of physics-model.md §3.10 (`reference::VERTICAL_LIFT_M3F_MM`):
-/// a quintic straight up to 30 mm, a swing, a quintic straight down.
-fn vertical_lift(p: &Profile) -> BezierTrajectory {
-    paper_optimum(p, ftfof_platform::reference::VERTICAL_LIFT_M3F_MM).unwrap()
+/// The vertical-lift reference row of physics-model.md §3.10 as documented: a quintic straight
+/// up to 30 mm, a half-sine swing to a 50 mm apex, a quintic straight down.
+fn vertical_lift(p: &Profile) -> VerticalLift {
+    VerticalLift::reference(p)
 }
 
 fn baseline(p: &Profile, kind: BaselineKind) -> Baseline {
@@ -190,12 +190,7 @@ fn reference_figures_within_15_percent_and_ranked() {
         ),
         (
             "vertical lift",
-            TrialSpec::bezier(
-                "vert",
-                vertical_lift(&p),
-                None,
-                ftfof_platform::TrajectoryType::FtfofBezier5x3,
-            ),
+            TrialSpec::vertical_lift("vert", vertical_lift(&p)),
             [12.72, 5.06, 284.0, 12.78],
         ),
     ];
@@ -495,4 +490,41 @@ fn sensor_chain_noise_quantisation_and_tare() {
     // Delay and cross-talk stay in their ranges.
     assert!((0.005..=0.025).contains(&s.draws.delay_s));
     assert!((0.01..=0.02).contains(&s.draws.crosstalk));
+}
+
+/// Issue 14 §5: the photo switch, the linear module and the plate run on one clock, so the foot
+/// cannot touch the moved plate before it is at the landing point. A touchdown before
+/// `t_plate_ready` was a sub-step artefact (the landing sub-steps of the interval that ends at
+/// the plate-ready sample started before the plate was there).
+#[test]
+fn touchdown_never_precedes_plate_ready() {
+    let mut checked = 0;
+    for t in [0.6, 1.0] {
+        let p = m3f(t);
+        let mut curves: Vec<Box<dyn FootCurve>> = vec![
+            Box::new(paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap()),
+            Box::new(baseline(&p, BaselineKind::Polynomial)),
+            Box::new(baseline(&p, BaselineKind::Cycloid)),
+            Box::new(baseline(&p, BaselineKind::MitCheetah)),
+            Box::new(baseline(&p, BaselineKind::LowImpactCycloid)),
+        ];
+        let set = ftfof_profile::sample_climbable(&p, 60, 3, 400_000).unwrap();
+        for tr in &set.trajectories {
+            curves.push(Box::new(p.trajectory(&tr.decision).unwrap()));
+        }
+        for (i, c) in curves.iter().enumerate() {
+            for seed in 0..3 {
+                let s = sim(c.as_ref(), &p, "painted", seed);
+                let (Some(td), Some(tr)) = (s.events.t_touchdown, s.events.t_plate_ready) else {
+                    continue;
+                };
+                assert!(
+                    td >= tr,
+                    "T = {t} s, curve {i}, seed {seed}: touchdown {td} s before plate ready {tr} s"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 300, "{checked} landings checked");
 }
