@@ -25,7 +25,11 @@ fn stats(curve: &dyn FootCurve, p: &PlatformParams, seed: u64) -> (f64, f64, f64
         j,
         s.diagnostics.release_tension_n.unwrap_or(f64::NAN),
         format!(
-            "{:?} peel_start {:?} detach {:?} sw {:?} td {:?}",
+            "R_film {:.2} mm {:?} peel_start {:?} detach {:?} sw {:?} td {:?}",
+            s.diagnostics
+                .min_film_bend_radius_m
+                .unwrap_or(f64::INFINITY)
+                * 1e3,
             s.flags.names(),
             s.events.t_peel_start,
             s.events.t_detach,

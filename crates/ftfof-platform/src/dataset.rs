@@ -32,6 +32,10 @@ pub struct ScalarFeatures {
     pub t_switch_s: f64,
     /// Plate-ready time, s.
     pub t_plate_ready_s: f64,
+    /// The film's smallest bend radius during the peel, m (the simulator's
+    /// `min_film_bend_radius_m`; None for real recordings and for a film that never carried
+    /// tension). Compare with the foot's f_c.
+    pub min_film_bend_radius_m: Option<f64>,
 }
 
 /// One imported trial.
@@ -154,13 +158,13 @@ impl Dataset {
     /// The scalar features and flags as CSV, one row per trial.
     pub fn features_csv(&self) -> String {
         let mut s = String::from(
-            "trial,type,max_fd_N,mean_fd_N,max_fp_N,fd_jitter_fs7,max_abs_accel_mps2,t_switch_s,t_plate_ready_s,flags\n",
+            "trial,type,max_fd_N,mean_fd_N,max_fp_N,fd_jitter_fs7,max_abs_accel_mps2,t_switch_s,t_plate_ready_s,min_film_bend_radius_m,flags\n",
         );
         for t in &self.trials {
             let f = &t.features;
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{}",
                 t.id,
                 serde_json::to_value(t.trajectory_type)
                     .ok()
@@ -175,6 +179,9 @@ impl Dataset {
                     .unwrap_or_default(),
                 f.t_switch_s,
                 f.t_plate_ready_s,
+                f.min_film_bend_radius_m
+                    .map(|v| v.to_string())
+                    .unwrap_or_default(),
                 t.flags.names().join(";")
             );
         }

@@ -1033,6 +1033,10 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
             max_abs_accel_detachment_mps2: max_abs_accel_detachment,
             t_switch_s: t_switch,
             t_plate_ready_s: t_ready,
+            min_film_bend_radius_m: meta
+                .simulator
+                .as_ref()
+                .and_then(|s| s.diagnostics.min_film_bend_radius_m),
         },
         flags,
     })

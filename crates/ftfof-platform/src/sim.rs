@@ -41,8 +41,9 @@ pub struct TrialFlags {
     /// The commanded foot was already below δ_off + 0.1 mm when the plate arrived at the
     /// landing point (the real platform would mis-measure the pre-pressure).
     pub foot_low_when_plate_arrived: bool,
-    /// A fold-back peel (θ > 90°) left a turn radius R_geo = z_h/(1 − cos θ) below the film's
-    /// minimum bend radius f_c (permanent deformation of the PET film).
+    /// The film's smallest bend radius during the peel ([`film_bend_radius`], the tensioned
+    /// elastica between the peel front and the hinge) fell below its minimum bend radius f_c
+    /// (permanent deformation of the PET film).
     pub pet_overbend: bool,
     /// The commanded velocity exceeded V_pl in x or z.
     pub velocity_limit_exceeded: bool,
@@ -113,8 +114,12 @@ pub struct Diagnostics {
     pub adhesion_quality: Option<f64>,
     /// Distance slid under load at landing, m.
     pub slide_distance_m: f64,
-    /// Smallest fold-back turn radius R_geo seen during a fold-back peel, m.
+    /// Smallest fold-back turn radius R_geo = z_h/(1 − cos θ) seen during a fold-back peel, m
+    /// (the geometric room for the turn at the hinge height; a diagnostic, not the flag).
     pub min_fold_back_radius_m: Option<f64>,
+    /// Smallest bend radius of the PET film during the peel, m ([`film_bend_radius`] of every
+    /// peel step; None when the film never carried tension, i.e. stayed unbent).
+    pub min_film_bend_radius_m: Option<f64>,
     /// Smallest elastica tip radius R_tip = sqrt(D/(2G_c)) during the peel, m (diagnostic
     /// only: it is below f_c for most surfaces, physics-model.md §3.10 "flag bug to avoid").
     pub min_tip_radius_m: Option<f64>,
@@ -306,6 +311,12 @@ struct Arm {
     fz: f64,
     /// Tangential force on the plate, N.
     fx: f64,
+    /// Arm tension T, N.
+    tension: f64,
+    /// Chord length from the peel front to the hinge, m.
+    chord: f64,
+    /// Curvature of the stiff-film (cantilever) term at the front, 1/m.
+    kappa_beam: f64,
 }
 
 /// Constants of the peel solve.
@@ -358,6 +369,9 @@ impl Peel<'_> {
             cos_t,
             fz: t * sin_e + fb,
             fx: -self.pad_dir * t * cos_t,
+            tension: t,
+            chord: dist,
+            kappa_beam: kappa_tip,
         }
     }
 
@@ -422,6 +436,33 @@ impl Peel<'_> {
         }
         0.5 * (lo + hi)
     }
+}
+
+/// The smallest bend radius of the free film between the peel front and the hinge, m.
+///
+/// **Modelling choice** (issue 23): the film is an elastica of bending stiffness `d` (per
+/// width, N·m/m) tangent to the plate at the peel front, pinned at the hinge, carrying the arm
+/// tension `t_per_width` (N/m) along the chord (length `chord`, peel angle θ with cos θ =
+/// `cos_t`). Its curvature is largest at the front:
+///
+/// * a tensioned elastica whose hinge is far from the front (≫ λ = sqrt(D/t)) turns through θ in
+///   a boundary layer of length λ, with κ₀ = 2 sin(θ/2)/λ = sqrt(2t(1 − cos θ)/D) (the first
+///   integral D κ²/2 = t(1 − cos(φ − θ)) at φ = 0);
+/// * the moment at the front can be no more than the tension times the distance to the pinned
+///   hinge, so κ₀ ≤ t·chord/D = chord/λ² (the bound that takes over when the hinge is close);
+///
+/// R = 1/min(2 sin(θ/2)/λ, chord/λ²). No tension (a slack or unloaded film) gives R = ∞: the
+/// film sags, it does not fold.
+pub fn film_bend_radius(t_per_width: f64, d: f64, cos_t: f64, chord: f64) -> f64 {
+    if !(t_per_width > 0.0) || !(d > 0.0) {
+        return f64::INFINITY;
+    }
+    let inv_lambda2 = t_per_width / d;
+    // 2 sin(θ/2) = sqrt(2(1 − cos θ)).
+    let k_layer = (2.0 * (1.0 - cos_t.clamp(-1.0, 1.0)) * inv_lambda2).sqrt();
+    let k_moment = chord.max(0.0) * inv_lambda2;
+    let k = k_layer.min(k_moment);
+    if k > 0.0 { 1.0 / k } else { f64::INFINITY }
 }
 
 /// Largest number of samples of one trial (10 minutes at 1 kHz).
@@ -743,14 +784,29 @@ pub fn simulate(
                 }
                 let now = peel.arm(a, xh, zh);
                 angle[i] = now.cos_t.clamp(-1.0, 1.0).acos();
-                // Over-bend: fold-back geometry only (R_tip is a diagnostic).
+                // The fold-back geometry R_geo (a diagnostic since issue 23: it goes to zero
+                // whenever the hinge is near the plate at a fold-back chord angle, which the
+                // film's mechanics does not follow). The over-bend flag is the film's
+                // elastica radius below.
                 if now.cos_t < 0.0 {
                     let r_geo = zh / (1.0 - now.cos_t);
                     diag.min_fold_back_radius_m =
                         Some(diag.min_fold_back_radius_m.map_or(r_geo, |m| m.min(r_geo)));
-                    if r_geo < foot.min_bend_radius_m {
-                        flags.pet_overbend = true;
-                    }
+                }
+                let r_film = film_bend_radius(
+                    now.tension / foot.pad_width_m,
+                    foot.bending_stiffness_nm,
+                    now.cos_t,
+                    now.chord,
+                );
+                if r_film.is_finite() {
+                    diag.min_film_bend_radius_m = Some(
+                        diag.min_film_bend_radius_m
+                            .map_or(r_film, |m| m.min(r_film)),
+                    );
+                }
+                if r_film < foot.min_bend_radius_m {
+                    flags.pet_overbend = true;
                 }
                 let gc = peel.resistance(a, 0.0, now.cos_t);
                 let r_tip = (foot.bending_stiffness_nm / (2.0 * gc)).sqrt();
@@ -1021,6 +1077,10 @@ pub fn simulate(
         ("diagnostic adhesion_quality", diag.adhesion_quality),
         ("diagnostic min_tip_radius_m", diag.min_tip_radius_m),
         (
+            "diagnostic min_film_bend_radius_m",
+            diag.min_film_bend_radius_m,
+        ),
+        (
             "diagnostic min_fold_back_radius_m",
             diag.min_fold_back_radius_m,
         ),
@@ -1117,6 +1177,102 @@ mod tests {
         }
         assert!(msg.contains("at sample 0 (t = 0 s)"), "{msg}");
         assert!(msg.contains("seed 7"), "{msg}");
+    }
+
+    const D_PET: f64 = 5.2e-3; // N·m/m, 0.25 mm PET
+
+    /// λ = sqrt(D/t) for t = 100 N/m: 7.2111 mm (hand calculation).
+    const LAMBDA_100: f64 = 7.211_102_550_927_978e-3;
+
+    #[test]
+    fn film_radius_of_a_90_degree_pull_far_from_the_plate_is_lambda_over_root_two() {
+        // Hinge 50 mm straight above the front: R = λ/(2 sin 45°) = λ/√2 = 5.0990 mm.
+        let r = film_bend_radius(100.0, D_PET, 0.0, 0.05);
+        assert!((r - LAMBDA_100 / 2f64.sqrt()).abs() < 1e-9, "{r}");
+        assert!((r - 5.0990e-3).abs() < 1e-7, "{r}");
+        // The steady 90° Kendall peel (t = G): the elastica tip result D κ²/2 = G.
+        let g = 100.0;
+        assert!((r - (D_PET / (2.0 * g)).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn film_radius_of_a_near_flat_drag_is_large() {
+        // θ = 2°: R = λ/(2 sin 1°) = 206.6 mm, far above f_c.
+        let r = film_bend_radius(100.0, D_PET, 2f64.to_radians().cos(), 0.05);
+        assert!((r - LAMBDA_100 / (2.0 * 1f64.to_radians().sin())).abs() < 1e-9);
+        assert!((r - 0.2066).abs() < 1e-3, "{r}");
+    }
+
+    #[test]
+    fn film_radius_of_a_fold_back_with_a_high_hinge_is_the_elastica_not_the_geometry() {
+        // θ = 150°, hinge 40 mm along the chord (20 mm above the plate): the geometry leaves
+        // room for a 10.7 mm turn (z_h/(1 − cos θ)), the tension bends the film to
+        // λ/(2 sin 75°) = 3.733 mm.
+        let th = 150f64.to_radians();
+        let r = film_bend_radius(100.0, D_PET, th.cos(), 0.04);
+        assert!((r - 3.7330e-3).abs() < 1e-6, "{r}");
+        let r_geo = 0.04 * th.sin() / (1.0 - th.cos());
+        assert!((r_geo - 0.010718).abs() < 1e-5 && r < r_geo);
+        // Full fold-back: R = λ/2.
+        let r = film_bend_radius(100.0, D_PET, -1.0, 0.04);
+        assert!((r - LAMBDA_100 / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn film_radius_near_the_hinge_is_bounded_by_the_moment_the_tension_can_exert() {
+        // Hinge 1 mm from the front: the moment at the front is at most t·1 mm, so
+        // κ ≤ t·chord/D = 19.23 1/m, R ≥ 52.0 mm (the boundary layer would be 5.1 mm).
+        let r = film_bend_radius(100.0, D_PET, 0.0, 0.001);
+        assert!((r - D_PET / (100.0 * 0.001)).abs() < 1e-12);
+        assert!((r - 0.052).abs() < 1e-9);
+        // A hinge on the front: no moment, no bend.
+        assert_eq!(film_bend_radius(100.0, D_PET, -1.0, 0.0), f64::INFINITY);
+    }
+
+    #[test]
+    fn film_radius_grows_without_bound_as_the_tension_vanishes() {
+        assert_eq!(film_bend_radius(0.0, D_PET, -1.0, 0.01), f64::INFINITY);
+        let mut last = 0.0;
+        for t in [1e3, 1e2, 1.0, 1e-3, 1e-9] {
+            let r = film_bend_radius(t, D_PET, -1.0, 0.01);
+            assert!(r > last, "t = {t}: {r}");
+            last = r;
+        }
+        assert!(last > 1e3, "{last} m at 1 nN/m");
+    }
+
+    /// An independent check of κ₀ = 2 sin(θ/2)/λ: integrate the tensioned elastica
+    /// D φ'' = t sin(φ − θ) (φ the film's angle from the plate, arc length from the front, the
+    /// tension t along θ) from the front with φ(0) = 0, φ'(0) = κ₀; the film must straighten
+    /// towards θ without overshooting (a smaller κ₀ falls back to the plate, a larger one
+    /// overshoots past θ).
+    #[test]
+    fn film_radius_is_the_separatrix_of_the_tensioned_elastica() {
+        let (t, th) = (100.0, 120f64.to_radians());
+        let k0 = 1.0 / film_bend_radius(t, D_PET, th.cos(), 1.0);
+        let run = |k: f64| {
+            let (mut phi, mut dphi) = (0.0f64, k);
+            let h = 1e-6;
+            let f = |p: f64| t / D_PET * (p - th).sin();
+            let mut max_phi: f64 = 0.0;
+            for _ in 0..40_000 {
+                // RK4 on (φ, φ').
+                let (k1p, k1v) = (dphi, f(phi));
+                let (k2p, k2v) = (dphi + 0.5 * h * k1v, f(phi + 0.5 * h * k1p));
+                let (k3p, k3v) = (dphi + 0.5 * h * k2v, f(phi + 0.5 * h * k2p));
+                let (k4p, k4v) = (dphi + h * k3v, f(phi + h * k3p));
+                phi += h / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p);
+                dphi += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+                max_phi = max_phi.max(phi);
+            }
+            (phi, max_phi)
+        };
+        // 40 mm of film (≈ 5.5 λ): the separatrix approaches θ.
+        let (phi, max_phi) = run(k0);
+        assert!((phi - th).abs() < 0.02, "φ(40 mm) = {phi}, θ = {th}");
+        assert!(max_phi <= th + 1e-6);
+        assert!(run(0.97 * k0).0 < 0.5 * th, "a smaller κ₀ falls back");
+        assert!(run(1.03 * k0).1 > th + 0.05, "a larger κ₀ overshoots");
     }
 
     #[test]

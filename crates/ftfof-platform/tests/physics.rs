@@ -354,22 +354,35 @@ fn flags_are_computed_from_the_trajectory() {
         "painted",
         0,
     );
-    assert!(
-        !s.flags.velocity_limit_exceeded && !s.flags.pet_overbend,
-        "{:?}",
-        s.flags.names()
+    assert!(!s.flags.velocity_limit_exceeded, "{:?}", s.flags.names());
+    // The over-bend flag is the film's elastica radius (issue 23): on painted the peel tension
+    // bends the 0.25 mm PET below f_c = 6 mm at the peel front, as R ≈ sqrt(D/(2 G_K)) says for
+    // the G_K ≈ 150–200 N/m this surface needs at these peel speeds; on rough (G0 = 25 N/m) the
+    // same trajectory keeps it above f_c.
+    let r = s.diagnostics.min_film_bend_radius_m.unwrap();
+    assert!(s.flags.pet_overbend && (0.003..0.006).contains(&r), "{r} m");
+    let rough = sim(
+        &paper_optimum(&p1, PAPER_OPTIMUM_M3F_MM).unwrap(),
+        &p1,
+        "rough",
+        0,
     );
-    // A fold-back peel that stays low over-bends the film: forward first, then up.
+    let r_rough = rough.diagnostics.min_film_bend_radius_m.unwrap();
+    assert!(!rough.flags.pet_overbend && r_rough > 0.006, "{r_rough} m");
+    // A fold-back peel that stays low, forward first and then up: the geometric room
+    // z_h/(1 − cos θ) (a diagnostic) collapses to a fraction of a millimetre, the film's
+    // elastica radius does not.
     let low = p1
         .trajectory(&DecisionVector::from_mm([
             30.0, 40.0, 50.0, 110.0, 125.0, 125.0, 0.5, 1.0, 10.0, 50.0, 30.0, 10.0,
         ]))
         .unwrap();
     let s = sim(&low, &p1, "painted", 0);
+    let r_geo = s.diagnostics.min_fold_back_radius_m.unwrap();
+    let r_film = s.diagnostics.min_film_bend_radius_m.unwrap();
     assert!(
-        s.flags.pet_overbend,
-        "min R_geo {:?}",
-        s.diagnostics.min_fold_back_radius_m
+        r_geo < 1e-3 && r_film > 1e-3,
+        "R_geo {r_geo} m, film {r_film} m"
     );
 }
 
