@@ -74,6 +74,10 @@ pub struct CompareRow {
     pub violated: Vec<String>,
     /// Platform flags of the run.
     pub flags: Vec<String>,
+    /// The film's smallest bend radius during the peel on the platform, m (the tensioned
+    /// elastica of `ftfof_platform::sim::film_bend_radius`; compare with
+    /// [`CompareTable::film_min_bend_radius_m`]).
+    pub min_film_bend_radius_m: Option<f64>,
     /// Lift height used (analytic baselines), m.
     pub lift_height_m: Option<f64>,
 }
@@ -100,6 +104,8 @@ pub struct CompareTable {
     pub surface: String,
     /// Duration of every trajectory, s.
     pub duration_s: f64,
+    /// The film's minimum bend radius f_c of the profile's foot, m.
+    pub film_min_bend_radius_m: f64,
     /// Rows, optimal first.
     pub rows: Vec<CompareRow>,
     /// The paper's figures for MST-M3F (measured on real hardware), when the profile is MST-M3F.
@@ -268,6 +274,7 @@ pub fn run_compare(
                 meets_profile_constraints: ok,
                 violated,
                 flags: t.flags.names().iter().map(|s| s.to_string()).collect(),
+                min_film_bend_radius_m: t.features.min_film_bend_radius_m,
                 lift_height_m: lift,
             },
             None => {
@@ -293,6 +300,7 @@ pub fn run_compare(
                     meets_profile_constraints: ok,
                     violated,
                     flags: skipped.problems.iter().map(|p| p.to_string()).collect(),
+                    min_film_bend_radius_m: None,
                     lift_height_m: lift,
                 }
             }
@@ -329,12 +337,14 @@ pub fn run_compare(
         profile: p.name.clone(),
         surface: params.surface.id.clone(),
         duration_s: duration,
+        film_min_bend_radius_m: p.foot.min_bend_radius_m,
         rows,
         paper,
         note: "ours: the virtual platform (physics-model.md), sensed force and IMU-mode acceleration of one run each \
 (max jitter over the whole trial includes the landing impact; the detachment column stops 50 ms after the photo switch); \
 the paper's: MST-M3F on real hardware (force on the platform, jitter from the robot's body IMU while climbing). \
-Reductions are against the polynomial baseline."
+Reductions are against the polynomial baseline. The film's smallest bend radius is the platform's \
+elastica radius at the peel front (crates/ftfof-platform/README.md, issue 23) against the foot's f_c."
             .into(),
     };
     write_json(&a.out.join("table.json"), &table)?;
@@ -350,6 +360,8 @@ Reductions are against the polynomial baseline."
         "meets_constraints",
         "violated",
         "flags",
+        "min_film_bend_radius_m",
+        "f_c_m",
     ]
     .map(String::from)
     .to_vec();
@@ -370,6 +382,8 @@ Reductions are against the polynomial baseline."
                 r.meets_profile_constraints.to_string(),
                 r.violated.join(" "),
                 r.flags.join(" "),
+                opt(r.min_film_bend_radius_m),
+                num(table.film_min_bend_radius_m),
             ]
         })
         .collect();
@@ -385,7 +399,8 @@ pub fn markdown(t: &CompareTable) -> String {
         "Comparison on the virtual platform ({}, surface {}, T = {} s)\n\n",
         t.profile, t.surface, t.duration_s
     );
-    s.push_str("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | jitter in detachment (m/s²) | F_d vs polynomial | jitter vs polynomial | detachment jitter vs polynomial | profile constraints |\n|---|---|---|---|---|---|---|---|---|\n");
+    let fc_mm = t.film_min_bend_radius_m * 1e3;
+    s.push_str(&format!("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | jitter in detachment (m/s²) | F_d vs polynomial | jitter vs polynomial | detachment jitter vs polynomial | film bend radius (mm) vs f_c = {fc_mm} mm | profile constraints |\n|---|---|---|---|---|---|---|---|---|---|\n"));
     for r in &t.rows {
         let pct = |v: Option<f64>| {
             // Signed change against the polynomial: −55 % means 55 % lower.
@@ -408,8 +423,13 @@ pub fn markdown(t: &CompareTable) -> String {
         } else {
             format!("did not detach completely; {cons}")
         };
+        let film = match r.min_film_bend_radius_m {
+            Some(v) if v < t.film_min_bend_radius_m => format!("{:.2} < f_c (over-bent)", v * 1e3),
+            Some(v) => format!("{:.2} ≥ f_c", v * 1e3),
+            None => "-".into(),
+        };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.trajectory,
             f(r.max_detachment_force_n, 2),
             f(r.max_prepressure_n, 2),
@@ -418,6 +438,7 @@ pub fn markdown(t: &CompareTable) -> String {
             pct(r.detachment_reduction_pct),
             pct(r.jitter_reduction_pct),
             pct(r.detachment_jitter_reduction_pct),
+            film,
             cons
         ));
     }

@@ -315,8 +315,6 @@ struct Arm {
     tension: f64,
     /// Chord length from the peel front to the hinge, m.
     chord: f64,
-    /// Curvature of the stiff-film (cantilever) term at the front, 1/m.
-    kappa_beam: f64,
 }
 
 /// Constants of the peel solve.
@@ -371,7 +369,6 @@ impl Peel<'_> {
             fx: -self.pad_dir * t * cos_t,
             tension: t,
             chord: dist,
-            kappa_beam: kappa_tip,
         }
     }
 
@@ -454,7 +451,8 @@ impl Peel<'_> {
 /// R = 1/min(2 sin(θ/2)/λ, chord/λ²). No tension (a slack or unloaded film) gives R = ∞: the
 /// film sags, it does not fold.
 pub fn film_bend_radius(t_per_width: f64, d: f64, cos_t: f64, chord: f64) -> f64 {
-    if !(t_per_width > 0.0) || !(d > 0.0) {
+    let loaded = t_per_width > 0.0 && d > 0.0;
+    if !loaded {
         return f64::INFINITY;
     }
     let inv_lambda2 = t_per_width / d;

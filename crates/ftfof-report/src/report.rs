@@ -1325,6 +1325,16 @@ fn rhs(run: &Run<'_>) -> String {
     s
 }
 
+/// One comparison row's smallest film bend radius against f_c, in mm.
+fn film_radius_cell(r: Option<f64>, fc: Option<f64>) -> String {
+    match (r, fc) {
+        (Some(r), Some(fc)) if r < fc => format!("{:.2} < f_c (over-bent)", r * 1e3),
+        (Some(r), Some(_)) => format!("{:.2} ≥ f_c", r * 1e3),
+        (Some(r), None) => format!("{:.2}", r * 1e3),
+        (None, _) => "–".into(),
+    }
+}
+
 fn comparison(run: &Run<'_>) -> String {
     let mut s = String::new();
     let t = match &run.compare {
@@ -1362,6 +1372,12 @@ fn comparison(run: &Run<'_>) -> String {
             }
         })
         .unwrap_or_else(|| "–".into())
+    };
+    // The film's minimum bend radius f_c (tables written before issue 23 have none).
+    let fc = t["film_min_bend_radius_m"].as_f64();
+    let film_header = match fc {
+        Some(v) => format!("film bend radius (mm) vs f_c = {} mm", fmt_sig(v * 1e3, 3)),
+        None => "film bend radius (mm)".to_string(),
     };
     let mut table = Vec::new();
     let mut cats = Vec::new();
@@ -1408,6 +1424,7 @@ fn comparison(run: &Run<'_>) -> String {
             pct(get("detachment_reduction_pct")),
             pct(get("jitter_reduction_pct")),
             pct(get("detachment_jitter_reduction_pct")),
+            film_radius_cell(get("min_film_bend_radius_m"), fc),
             cons,
             flags.join(", "),
         ]);
@@ -1429,6 +1446,7 @@ fn comparison(run: &Run<'_>) -> String {
         "F_d vs polynomial",
         "jitter vs polynomial",
         "detachment jitter vs polynomial",
+        film_header.as_str(),
         "profile constraints",
         "platform flags",
     ];
