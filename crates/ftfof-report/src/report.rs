@@ -1926,6 +1926,18 @@ pub fn default_report_path(run_dir: &Path) -> PathBuf {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn a_film_radius_cell_compares_with_f_c_in_millimetres() {
+        assert_eq!(
+            film_radius_cell(Some(0.00223), Some(0.006)),
+            "2.23 < f_c (over-bent)"
+        );
+        assert_eq!(film_radius_cell(Some(0.0066), Some(0.006)), "6.60 ≥ f_c");
+        assert_eq!(film_radius_cell(Some(0.0066), None), "6.60");
+        assert_eq!(film_radius_cell(None, Some(0.006)), "–");
+    }
+
     use super::*;
 
     #[test]
