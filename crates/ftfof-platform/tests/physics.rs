@@ -541,3 +541,22 @@ fn touchdown_never_precedes_plate_ready() {
     }
     assert!(checked > 300, "{checked} landings checked");
 }
+
+/// The film's smallest bend radius goes from the simulation into `meta.json` and the derived
+/// features unchanged (issue 23).
+#[test]
+fn film_bend_radius_is_recorded_and_derived() {
+    let p = m3f(1.0);
+    let spec = TrialSpec::baseline("poly", baseline(&p, BaselineKind::Polynomial));
+    let params = PlatformParams::from_profile(&p, "painted").unwrap();
+    let s = simulate(spec.curve.as_ref(), &params, 3).unwrap();
+    let rec = record_trial(&spec, &params, &RobotInfo::from_profile(&p), 3).unwrap();
+    let meta = rec.meta.simulator.as_ref().unwrap();
+    let r = s.diagnostics.min_film_bend_radius_m.unwrap();
+    assert_eq!(meta.diagnostics.min_film_bend_radius_m, Some(r));
+    assert_eq!(meta.flags.pet_overbend, r < p.foot.min_bend_radius_m);
+    let d = derive(&rec, p.samples, 3.0).unwrap();
+    assert_eq!(d.features.min_film_bend_radius_m, Some(r));
+    let json = serde_json::to_string(&rec.meta).unwrap();
+    assert!(json.contains("\"min_film_bend_radius_m\""), "{json}");
+}
