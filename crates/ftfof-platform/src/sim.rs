@@ -29,9 +29,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Version of the simulator written into virtual recordings.
+/// Version of the simulator written into virtual recordings (model 2: the touchdown waits for
+/// the plate, issue 14 §5, and `pet_overbend` is the film's elastica radius, issue 23).
 pub const SIMULATOR_VERSION: &str =
-    concat!("ftfof-platform ", env!("CARGO_PKG_VERSION"), " model 1");
+    concat!("ftfof-platform ", env!("CARGO_PKG_VERSION"), " model 2");
 
 /// Flags of one trial (physics-model.md §3.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
