@@ -1,9 +1,9 @@
 //! Physical behaviour of the virtual platform (physics-model.md §3, reference figures §3.10).
 
-use ftfof_core::{
-    Baseline, BaselineKind, BezierTrajectory, DecisionVector, FootCurve, SegmentDurations,
+use ftfof_core::{Baseline, BaselineKind, DecisionVector, FootCurve, SegmentDurations};
+use ftfof_platform::reference::{
+    PAPER_OPTIMUM_M3F_MM, PAPER_OPTIMUM_Q_MM, VerticalLift, paper_optimum,
 };
-use ftfof_platform::reference::{PAPER_OPTIMUM_M3F_MM, PAPER_OPTIMUM_Q_MM, paper_optimum};
 use ftfof_platform::{
     FootParams, PlatformParams, RobotInfo, Simulation, TrialSpec, derive, record_trial, simulate,
 };
@@ -15,10 +15,10 @@ fn m3f(t: f64) -> Profile {
     p
 }
 
-/// The vertical-lift reference of physics-model.md §3.10 (`reference::VERTICAL_LIFT_M3F_MM`):
-/// a quintic straight up to 30 mm, a swing, a quintic straight down.
-fn vertical_lift(p: &Profile) -> BezierTrajectory {
-    paper_optimum(p, ftfof_platform::reference::VERTICAL_LIFT_M3F_MM).unwrap()
+/// The vertical-lift reference row of physics-model.md §3.10 as documented: a quintic straight
+/// up to 30 mm, a half-sine swing to a 50 mm apex, a quintic straight down.
+fn vertical_lift(p: &Profile) -> VerticalLift {
+    VerticalLift::reference(p)
 }
 
 fn baseline(p: &Profile, kind: BaselineKind) -> Baseline {
@@ -190,12 +190,7 @@ fn reference_figures_within_15_percent_and_ranked() {
         ),
         (
             "vertical lift",
-            TrialSpec::bezier(
-                "vert",
-                vertical_lift(&p),
-                None,
-                ftfof_platform::TrajectoryType::FtfofBezier5x3,
-            ),
+            TrialSpec::vertical_lift("vert", vertical_lift(&p)),
             [12.72, 5.06, 284.0, 12.78],
         ),
     ];
@@ -359,22 +354,35 @@ fn flags_are_computed_from_the_trajectory() {
         "painted",
         0,
     );
-    assert!(
-        !s.flags.velocity_limit_exceeded && !s.flags.pet_overbend,
-        "{:?}",
-        s.flags.names()
+    assert!(!s.flags.velocity_limit_exceeded, "{:?}", s.flags.names());
+    // The over-bend flag is the film's elastica radius (issue 23): on painted the peel tension
+    // bends the 0.25 mm PET below f_c = 6 mm at the peel front, as R ≈ sqrt(D/(2 G_K)) says for
+    // the G_K ≈ 150–200 N/m this surface needs at these peel speeds; on rough (G0 = 25 N/m) the
+    // same trajectory keeps it above f_c.
+    let r = s.diagnostics.min_film_bend_radius_m.unwrap();
+    assert!(s.flags.pet_overbend && (0.003..0.006).contains(&r), "{r} m");
+    let rough = sim(
+        &paper_optimum(&p1, PAPER_OPTIMUM_M3F_MM).unwrap(),
+        &p1,
+        "rough",
+        0,
     );
-    // A fold-back peel that stays low over-bends the film: forward first, then up.
+    let r_rough = rough.diagnostics.min_film_bend_radius_m.unwrap();
+    assert!(!rough.flags.pet_overbend && r_rough > 0.006, "{r_rough} m");
+    // A fold-back peel that stays low, forward first and then up: the geometric room
+    // z_h/(1 − cos θ) (a diagnostic) collapses to a fraction of a millimetre, the film's
+    // elastica radius does not.
     let low = p1
         .trajectory(&DecisionVector::from_mm([
             30.0, 40.0, 50.0, 110.0, 125.0, 125.0, 0.5, 1.0, 10.0, 50.0, 30.0, 10.0,
         ]))
         .unwrap();
     let s = sim(&low, &p1, "painted", 0);
+    let r_geo = s.diagnostics.min_fold_back_radius_m.unwrap();
+    let r_film = s.diagnostics.min_film_bend_radius_m.unwrap();
     assert!(
-        s.flags.pet_overbend,
-        "min R_geo {:?}",
-        s.diagnostics.min_fold_back_radius_m
+        r_geo < 1e-3 && r_film > 1e-3,
+        "R_geo {r_geo} m, film {r_film} m"
     );
 }
 
@@ -495,4 +503,60 @@ fn sensor_chain_noise_quantisation_and_tare() {
     // Delay and cross-talk stay in their ranges.
     assert!((0.005..=0.025).contains(&s.draws.delay_s));
     assert!((0.01..=0.02).contains(&s.draws.crosstalk));
+}
+
+/// Issue 14 §5: the photo switch, the linear module and the plate run on one clock, so the foot
+/// cannot touch the moved plate before it is at the landing point. A touchdown before
+/// `t_plate_ready` was a sub-step artefact (the landing sub-steps of the interval that ends at
+/// the plate-ready sample started before the plate was there).
+#[test]
+fn touchdown_never_precedes_plate_ready() {
+    let mut checked = 0;
+    for t in [0.6, 1.0] {
+        let p = m3f(t);
+        let mut curves: Vec<Box<dyn FootCurve>> = vec![
+            Box::new(paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap()),
+            Box::new(baseline(&p, BaselineKind::Polynomial)),
+            Box::new(baseline(&p, BaselineKind::Cycloid)),
+            Box::new(baseline(&p, BaselineKind::MitCheetah)),
+            Box::new(baseline(&p, BaselineKind::LowImpactCycloid)),
+        ];
+        let set = ftfof_profile::sample_climbable(&p, 60, 3, 400_000).unwrap();
+        for tr in &set.trajectories {
+            curves.push(Box::new(p.trajectory(&tr.decision).unwrap()));
+        }
+        for (i, c) in curves.iter().enumerate() {
+            for seed in 0..3 {
+                let s = sim(c.as_ref(), &p, "painted", seed);
+                let (Some(td), Some(tr)) = (s.events.t_touchdown, s.events.t_plate_ready) else {
+                    continue;
+                };
+                assert!(
+                    td >= tr,
+                    "T = {t} s, curve {i}, seed {seed}: touchdown {td} s before plate ready {tr} s"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 300, "{checked} landings checked");
+}
+
+/// The film's smallest bend radius goes from the simulation into `meta.json` and the derived
+/// features unchanged (issue 23).
+#[test]
+fn film_bend_radius_is_recorded_and_derived() {
+    let p = m3f(1.0);
+    let spec = TrialSpec::baseline("poly", baseline(&p, BaselineKind::Polynomial));
+    let params = PlatformParams::from_profile(&p, "painted").unwrap();
+    let s = simulate(spec.curve.as_ref(), &params, 3).unwrap();
+    let rec = record_trial(&spec, &params, &RobotInfo::from_profile(&p), 3).unwrap();
+    let meta = rec.meta.simulator.as_ref().unwrap();
+    let r = s.diagnostics.min_film_bend_radius_m.unwrap();
+    assert_eq!(meta.diagnostics.min_film_bend_radius_m, Some(r));
+    assert_eq!(meta.flags.pet_overbend, r < p.foot.min_bend_radius_m);
+    let d = derive(&rec, p.samples, 3.0).unwrap();
+    assert_eq!(d.features.min_film_bend_radius_m, Some(r));
+    let json = serde_json::to_string(&rec.meta).unwrap();
+    assert!(json.contains("\"min_film_bend_radius_m\""), "{json}");
 }

@@ -1536,6 +1536,16 @@ fn rhs(run: &Run<'_>) -> String {
     s
 }
 
+/// One comparison row's smallest film bend radius against f_c, in mm.
+fn film_radius_cell(r: Option<f64>, fc: Option<f64>) -> String {
+    match (r, fc) {
+        (Some(r), Some(fc)) if r < fc => format!("{:.2} < f_c (over-bent)", r * 1e3),
+        (Some(r), Some(_)) => format!("{:.2} ≥ f_c", r * 1e3),
+        (Some(r), None) => format!("{:.2}", r * 1e3),
+        (None, _) => "–".into(),
+    }
+}
+
 fn comparison(run: &Run<'_>) -> String {
     let mut s = String::new();
     let t = match &run.compare {
@@ -1573,6 +1583,12 @@ fn comparison(run: &Run<'_>) -> String {
             }
         })
         .unwrap_or_else(|| "–".into())
+    };
+    // The film's minimum bend radius f_c (tables written before issue 23 have none).
+    let fc = t["film_min_bend_radius_m"].as_f64();
+    let film_header = match fc {
+        Some(v) => format!("film bend radius (mm) vs f_c = {} mm", fmt_sig(v * 1e3, 3)),
+        None => "film bend radius (mm)".to_string(),
     };
     let mut table = Vec::new();
     let mut cats = Vec::new();
@@ -1619,6 +1635,7 @@ fn comparison(run: &Run<'_>) -> String {
             pct(get("fd_change_vs_polynomial_pct")),
             pct(get("jitter_change_vs_polynomial_pct")),
             pct(get("detachment_jitter_change_vs_polynomial_pct")),
+            film_radius_cell(get("min_film_bend_radius_m"), fc),
             cons,
             flags.join(", "),
         ]);
@@ -1640,6 +1657,7 @@ fn comparison(run: &Run<'_>) -> String {
         "F_d change vs polynomial (%)",
         "jitter change vs polynomial (%)",
         "detachment jitter change vs polynomial (%)",
+        film_header.as_str(),
         "profile constraints",
         "platform flags",
     ];
@@ -2236,6 +2254,18 @@ pub fn default_report_path(run_dir: &Path) -> PathBuf {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn a_film_radius_cell_compares_with_f_c_in_millimetres() {
+        assert_eq!(
+            film_radius_cell(Some(0.00223), Some(0.006)),
+            "2.23 < f_c (over-bent)"
+        );
+        assert_eq!(film_radius_cell(Some(0.0066), Some(0.006)), "6.60 ≥ f_c");
+        assert_eq!(film_radius_cell(Some(0.0066), None), "6.60");
+        assert_eq!(film_radius_cell(None, Some(0.006)), "–");
+    }
+
     use super::*;
 
     #[test]
