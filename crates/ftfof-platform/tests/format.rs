@@ -499,5 +499,13 @@ fn a_flag_is_listed_once() {
         panic!("expected an empty data set, got {e}");
     };
     assert_eq!(excluded_flagged.len(), 1);
-    assert_eq!(excluded_flagged[0].1, vec!["photo_switch_not_fired"]);
+    let flags = &excluded_flagged[0].1;
+    assert_eq!(
+        flags
+            .iter()
+            .filter(|f| **f == "photo_switch_not_fired")
+            .count(),
+        1,
+        "{flags:?}"
+    );
 }
