@@ -12,7 +12,9 @@
 //!   box (dense grid plus compass-search refinement; see [`workspace`] for the exact
 //!   definitions) in the [`TrajectoryFrame`];
 //! * [`to_joint_space`]: a sampled foot trajectory mapped to joint positions, rates and
-//!   accelerations, checked against the limits.
+//!   accelerations, checked against the limits;
+//! * [`limit_peaks`]: the worst joint position and rate along a sampled foot curve by IK
+//!   continuation, fast enough for a curve constraint of the optimiser.
 //!
 //! Units: SI and radians; positions in m, rates in rad/s or m/s.
 
@@ -23,6 +25,7 @@ pub mod error;
 pub mod illustrative;
 pub mod joint_space;
 pub mod model;
+pub mod tracking;
 #[cfg(feature = "urdf")]
 pub mod urdf;
 pub mod workspace;
@@ -39,4 +42,5 @@ pub use joint_space::{
 pub use model::{FootKinematics, IkOptions, IkSolution, Joint, JointKind, LegModel, solve_ik};
 #[cfg(feature = "urdf")]
 pub use urdf::UrdfChainSpec;
+pub use tracking::{LimitPeaks, TrackScratch, limit_peaks};
 pub use workspace::{Attained, FootLimitsReport, LimitOptions, TrajectoryFrame, foot_limits};

@@ -3,7 +3,12 @@
 
 use ftfof_core::objectives::bending;
 use ftfof_core::{BezierTrajectory, ControlPoints, CoreError, Samples};
+use ftfof_kin::{
+    Joint, KinError, LegModel, LimitPeaks, SerialChain, TrackScratch, TrajectoryFrame,
+    limit_peaks,
+};
 use serde::Serialize;
+use std::cell::RefCell;
 
 /// A phase of the foot trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -45,6 +50,103 @@ pub struct CurveConstraints {
     /// Detachment corridor (height, max x), m: until the curve first reaches `height`, x may not
     /// exceed `max x` (a vertical detachment when max x = 0).
     pub detachment_corridor: Option<[f64; 2]>,
+    /// Joint position and rate limits of the profile's leg along the sampled curve (on by
+    /// default when the profile has a `[leg]`; `[constraints] joint_limits = false` turns it
+    /// off).
+    pub joint_limits: Option<JointLimitCheck>,
+}
+
+/// Safety margin of `joint_limits.position`, as a fraction of each joint's range: covers the
+/// parabolic estimate of peaks between the grid's samples and the export's IK tolerance.
+pub const JOINT_POSITION_MARGIN: f64 = 1e-3;
+
+/// Safety margin of `joint_limits.rate`, as a fraction of each joint's rate limit: a curve is
+/// feasible when every |q̇| ≤ (1 − margin)·limit on the grid and at the parabolic peaks
+/// between its samples. On the models' 10 ms grid the parabolas recover the 1 kHz peak to
+/// ~1e-5 of the limit (tested), so 0.2 % leaves room for coarser custom grids.
+pub const JOINT_RATE_MARGIN: f64 = 2e-3;
+
+/// Both `joint_limits` values when the IK continuation loses the curve (out of the leg's
+/// reach, or through a singular configuration): worse than any plausible excess, so NSGA-II
+/// ranks such curves last, but finite, as pymoo's constraint violation sums must be.
+pub const JOINT_TRACK_FAILED_G: f64 = 10.0;
+
+/// The `joint_limits` curve constraint: the profile's leg, where it stands, and the IK seed.
+///
+/// Its two values are dimensionless, normalised by each joint's own limits so that revolute
+/// and prismatic joints compare:
+///
+/// * `joint_limits.position` = max over joints and samples of
+///   max(q − upper, lower − q) / (upper − lower) + [`JOINT_POSITION_MARGIN`];
+/// * `joint_limits.rate` = max over joints and samples of |q̇| / q̇_max − 1 +
+///   [`JOINT_RATE_MARGIN`].
+///
+/// q follows the curve by IK continuation from the stance configuration (the export's first
+/// seed) and q̇ = J⁺ v with the analytic foot velocity, the export's formula; peaks between
+/// the grid's samples come from parabolic interpolation (see [`ftfof_kin::tracking`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointLimitCheck {
+    chain: SerialChain,
+    frame: TrajectoryFrame,
+    seed: Vec<f64>,
+}
+
+thread_local! {
+    // One scratch per thread: the check runs inside `&self` evaluations, possibly in parallel.
+    static TRACK_SCRATCH: RefCell<TrackScratch> = RefCell::new(TrackScratch::default());
+}
+
+impl JointLimitCheck {
+    /// The check of a resolved leg (chain, frame, stance configuration as the first seed).
+    pub fn new(leg: &crate::ProfileLeg) -> Self {
+        JointLimitCheck {
+            chain: leg.chain.clone(),
+            frame: leg.frame,
+            seed: leg.stance_joints.clone(),
+        }
+    }
+
+    /// The joints checked, base to foot.
+    pub fn joints(&self) -> &[Joint] {
+        self.chain.joints()
+    }
+
+    /// The raw worst figures along the samples (without margins).
+    pub fn peaks(&self, samples: &Samples) -> Result<LimitPeaks, KinError> {
+        TRACK_SCRATCH.with(|s| {
+            let mut s = s.borrow_mut();
+            let it = samples
+                .t
+                .iter()
+                .zip(&samples.position)
+                .zip(&samples.velocity)
+                .map(|((t, p), v)| (*t, [p.x, p.y, p.z], [v.x, v.y, v.z]));
+            limit_peaks(&self.chain, &self.frame, &self.seed, it, &mut s)
+        })
+    }
+
+    /// The two g values ([position, rate], dimensionless, see the type's docs).
+    pub fn values(&self, samples: &Samples) -> [f64; 2] {
+        match self.peaks(samples) {
+            Ok(p) => [
+                p.position + JOINT_POSITION_MARGIN,
+                p.rate_ratio - 1.0 + JOINT_RATE_MARGIN,
+            ],
+            Err(_) => [JOINT_TRACK_FAILED_G; 2],
+        }
+    }
+}
+
+impl Serialize for JointLimitCheck {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = ser.serialize_struct("JointLimitCheck", 4)?;
+        st.serialize_field("joints", self.chain.joints())?;
+        st.serialize_field("stance_joints", &self.seed)?;
+        st.serialize_field("position_margin", &JOINT_POSITION_MARGIN)?;
+        st.serialize_field("rate_margin", &JOINT_RATE_MARGIN)?;
+        st.end()
+    }
 }
 
 /// Constraint values of one trajectory: g ≤ 0 feasible, h = 0 feasible.
@@ -93,6 +195,10 @@ impl CurveConstraints {
                     v.push(format!("swing_control_point_box.{name}"));
                 }
             }
+        }
+        if self.joint_limits.is_some() {
+            v.push("joint_limits.position".into());
+            v.push("joint_limits.rate".into());
         }
         v
     }
@@ -234,6 +340,9 @@ impl CurveConstraints {
                 box_g(b, lo_x, hi_x, lo_z, hi_z, &mut out.g);
             }
             _ => {}
+        }
+        if let Some(check) = &self.joint_limits {
+            out.g.extend(check.values(samples));
         }
         if let Some(phases) = &self.no_bending_phases {
             out.h.push(phase_bending(samples, phases)?);

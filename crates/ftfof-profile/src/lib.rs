@@ -32,7 +32,10 @@ pub use builtin::{BUILTIN_PROFILES, builtin, builtin_text};
 pub use climbable::{
     ClimbableSet, ClimbableTrajectory, Evaluator, random_feasible_bezier, sample_climbable,
 };
-pub use constraints::{ConstraintValues, CurveConstraints, Phase};
+pub use constraints::{
+    ConstraintValues, CurveConstraints, JOINT_POSITION_MARGIN, JOINT_RATE_MARGIN,
+    JOINT_TRACK_FAILED_G, JointLimitCheck, Phase,
+};
 pub use error::{DecodeError, DecodeErrorKind, ProfileError, SampleError};
 pub use leg::{LegSource, ProfileLeg};
 pub use policy::{ConstraintPolicy, VariableKind, VariableSpec};

@@ -1,7 +1,7 @@
 //! A resolved robot profile: the TOML file checked, its expressions compiled, its numbers
 //! validated and its constraint set probed for feasibility.
 
-use crate::constraints::{ConstraintValues, CurveConstraints, Phase};
+use crate::constraints::{ConstraintValues, CurveConstraints, JointLimitCheck, Phase};
 use crate::error::{DecodeError, DecodeErrorKind, ProfileError};
 use crate::expr::{Expr, ExprError};
 use crate::leg::{ProfileLeg, resolve_leg};
@@ -508,7 +508,7 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
     let k = sym.names.len();
 
     let policy = compile_variables(&file, text, &sym)?;
-    let constraints = resolve_constraints(&file, text, &sym)?;
+    let constraints = resolve_constraints(&file, text, &sym, leg.as_ref())?;
 
     // Objectives.
     let mut objectives = Vec::new();
@@ -845,6 +845,7 @@ fn resolve_constraints(
     file: &ProfileFile,
     text: &str,
     sym: &Symbols,
+    leg: Option<&ProfileLeg>,
 ) -> Result<CurveConstraints, ProfileError> {
     let c = &file.constraints;
     let position_box = match &c.position_box {
@@ -950,7 +951,22 @@ fn resolve_constraints(
             Some([h, x])
         }
     };
+    // On by default with a leg: a pick the leg cannot execute would only fail at the export,
+    // after the whole study.
+    let joint_limits = match (c.joint_limits.as_ref(), leg) {
+        (Some(flag), None) if *flag.get_ref() => {
+            return Err(ProfileError::at(
+                "constraints.joint_limits = true needs a [leg] table (the joint limits come from the leg model)",
+                span_of(flag),
+            )
+            .with_help("add a [leg] table (see `ftfof profile show mst-m3f`) or remove the key"));
+        }
+        (Some(flag), Some(_)) if !*flag.get_ref() => None,
+        (_, Some(l)) => Some(JointLimitCheck::new(l)),
+        (_, None) => None,
+    };
     Ok(CurveConstraints {
+        joint_limits,
         detachment_corridor,
         position_box,
         velocity_limit,

@@ -255,6 +255,10 @@ pub struct ConstraintsSection {
     /// `detachment_corridor`: until the curve first reaches `height`, x stays ≤ `max_x`.
     #[serde(default)]
     pub detachment_corridor: Option<DetachmentCorridor>,
+    /// `joint_limits`: the leg's joint position and rate limits along the sampled curve
+    /// (default: on when the profile has a `[leg]`; `true` without a leg is an error).
+    #[serde(default)]
+    pub joint_limits: Option<Spanned<bool>>,
 }
 
 /// `detachment_corridor = { height = "h_d", max_x = "l_d" }`: a vertical (or nearly vertical)

@@ -1,0 +1,360 @@
+//! Joint-limit peaks along a sampled foot curve: the cheap counterpart of [`to_joint_space`]
+//! that the optimiser's `joint_limits` curve constraint evaluates for every candidate.
+//!
+//! [`to_joint_space`] (the export) solves a damped-least-squares IK from scratch at every
+//! sample; that costs tens of microseconds per sample and would dominate an NSGA-II run. Here
+//! the IK is a **continuation**: the first sample starts from the caller's seed (the stance
+//! configuration, as in the export), every later one from a second-order predictor
+//! q + Δt·q̇ + ½Δt²·q̈ (q̈ from the last two rates), corrected by full Newton steps on the foot
+//! position until the residual is below [`TRACK_TOLERANCE_M`]. Rates are q̇ = J⁺ v with the
+//! Jacobian at the converged q — the same formula as the export's, so the two agree at the
+//! same instants to the IK tolerance. The joint box is *not* enforced during the continuation
+//! (the export's bounded IK only falls back to an unbounded one when the box cannot be met):
+//! a curve that would push a joint past its limit shows as a position excess instead.
+//!
+//! The peaks between samples are recovered by parabolic interpolation: for every three
+//! consecutive samples of q_i and q̇_i (and of −q_i, −q̇_i) the vertex of the parabola through
+//! them, when it is a maximum inside the window, is a candidate peak. A sampled maximum misses
+//! the true one by up to ½|f''|(Δt/2)²; the parabola's vertex by O(Δt³|f'''|), which on the
+//! models' 10 ms grid is far below the margins of the profile's constraint.
+//!
+//! [`to_joint_space`]: crate::to_joint_space
+
+use crate::error::{KinError, fmt_vec};
+use crate::model::LegModel;
+use crate::workspace::TrajectoryFrame;
+use nalgebra::{Matrix3, Vector3};
+
+/// Newton stops when |FK(q) − target| is below this, m (1 nm: joint errors of ~1e-8 rad on a
+/// 0.1 m leg, far below any limit margin).
+pub const TRACK_TOLERANCE_M: f64 = 1e-9;
+
+/// Newton iterations per sample before the curve counts as lost (the predictor is within
+/// ~1e-4 rad on a 10 ms grid, so two iterations are the usual count).
+pub const TRACK_MAX_ITERATIONS: usize = 12;
+
+/// The worst joint-limit figures along a curve, normalised so that 0 is exactly at the limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitPeaks {
+    /// Largest excess of a joint beyond its position limits, as a fraction of that joint's
+    /// range (upper − lower): max over joints and time of max(q − upper, lower − q) / range.
+    /// Negative when every joint stays inside (the clearance of the tightest one).
+    pub position: f64,
+    /// Index of the joint that attains `position`.
+    pub position_joint: usize,
+    /// Largest |q̇| / rate limit over joints and time (≤ 1 within the limits).
+    pub rate_ratio: f64,
+    /// Index of the joint that attains `rate_ratio`.
+    pub rate_joint: usize,
+    /// Newton iterations over the whole curve (for profiling).
+    pub iterations: usize,
+}
+
+/// Reusable buffers of [`limit_peaks`] (one per thread).
+#[derive(Debug, Default, Clone)]
+pub struct TrackScratch {
+    q: Vec<f64>,
+    cols: Vec<Vector3<f64>>,
+    /// Rates at the previous two samples.
+    qd: [Vec<f64>; 2],
+    /// Positions and rates at the previous two samples, per joint: [q(k−2), q(k−1)].
+    window_q: Vec<[f64; 2]>,
+    window_qd: Vec<[f64; 2]>,
+    dq: Vec<f64>,
+}
+
+/// Largest value of the parabola through (−1, y0), (0, y1), (1, y2) on [−1, 1], or the largest
+/// sample when the parabola has no maximum inside.
+#[inline]
+fn window_peak(y0: f64, y1: f64, y2: f64) -> f64 {
+    let a = 0.5 * (y0 + y2) - y1;
+    let b = 0.5 * (y2 - y0);
+    let sampled = y0.max(y1).max(y2);
+    if a < 0.0 && b.abs() <= -2.0 * a {
+        // Vertex at x* = −b / (2a), value y1 − b² / (4a); never below the samples.
+        (y1 - b * b / (4.0 * a)).max(sampled)
+    } else {
+        sampled
+    }
+}
+
+/// J⁺ e for a 3 × n Jacobian given as columns: Jᵀ (J Jᵀ)⁻¹ e (n ≥ 3, the export's formula) or
+/// (JᵀJ)⁻¹ Jᵀ e (n < 3, least squares). `None` when the matrix to invert is singular.
+fn pinv_apply(cols: &[Vector3<f64>], e: &Vector3<f64>, out: &mut [f64]) -> Option<()> {
+    let n = cols.len();
+    if n >= 3 {
+        let mut jjt = Matrix3::zeros();
+        for c in cols {
+            jjt += c * c.transpose();
+        }
+        let y = jjt.try_inverse()? * e;
+        for (o, c) in out.iter_mut().zip(cols) {
+            *o = c.dot(&y);
+        }
+    } else {
+        let jtj = nalgebra::DMatrix::from_fn(n, n, |i, j| cols[i].dot(&cols[j]));
+        let rhs = nalgebra::DVector::from_fn(n, |i, _| cols[i].dot(e));
+        let x = jtj.lu().solve(&rhs)?;
+        out.copy_from_slice(x.as_slice());
+    }
+    out.iter().all(|v| v.is_finite()).then_some(())
+}
+
+/// Walks the joint configuration along `samples` — (t, foot position, foot velocity) in the
+/// trajectory frame, uniform in time — starting from `first_seed` (the stance configuration),
+/// and returns the worst joint-limit figures (see the module docs).
+///
+/// Fails when the continuation loses the curve: Newton does not converge (the foot leaves the
+/// leg's reach) or the Jacobian is singular.
+pub fn limit_peaks<L, I>(
+    leg: &L,
+    frame: &TrajectoryFrame,
+    first_seed: &[f64],
+    samples: I,
+    scratch: &mut TrackScratch,
+) -> Result<LimitPeaks, KinError>
+where
+    L: LegModel + ?Sized,
+    I: IntoIterator<Item = (f64, [f64; 3], [f64; 3])>,
+{
+    leg.check_joints(first_seed)?;
+    let joints = leg.joints();
+    let n = joints.len();
+    let s = scratch;
+    s.q.clear();
+    s.q.extend_from_slice(first_seed);
+    for r in &mut s.qd {
+        r.clear();
+        r.resize(n, 0.0);
+    }
+    s.window_q.clear();
+    s.window_q.resize(n, [0.0; 2]);
+    s.window_qd.clear();
+    s.window_qd.resize(n, [0.0; 2]);
+    s.dq.clear();
+    s.dq.resize(n, 0.0);
+    let mut peaks = LimitPeaks {
+        position: f64::NEG_INFINITY,
+        position_joint: 0,
+        rate_ratio: 0.0,
+        rate_joint: 0,
+        iterations: 0,
+    };
+    let (mut t_prev, mut dt_prev) = (f64::NAN, f64::NAN);
+    for (k, (t, p, v)) in samples.into_iter().enumerate() {
+        // Predictor: second order once two rates are known.
+        if k >= 1 {
+            let dt = t - t_prev;
+            for i in 0..n {
+                let (r1, r0) = (s.qd[1][i], s.qd[0][i]);
+                let acc = if k >= 2 { (r1 - r0) / dt_prev } else { 0.0 };
+                s.q[i] += dt * r1 + 0.5 * dt * dt * acc;
+            }
+            dt_prev = dt;
+        }
+        t_prev = t;
+        let target = frame.to_base(Vector3::from(p));
+        let mut converged = false;
+        let mut residual = f64::INFINITY;
+        for it in 0..=TRACK_MAX_ITERATIONS {
+            let foot = leg.position_and_columns(&s.q, &mut s.cols)?;
+            let e = target - foot;
+            residual = e.norm();
+            if residual <= TRACK_TOLERANCE_M {
+                converged = true;
+                break;
+            }
+            if it == TRACK_MAX_ITERATIONS {
+                break;
+            }
+            peaks.iterations += 1;
+            pinv_apply(&s.cols, &e, &mut s.dq).ok_or_else(|| KinError::Singular {
+                joints: fmt_vec(&s.q),
+                sigma_min: 0.0,
+            })?;
+            for (q, d) in s.q.iter_mut().zip(&s.dq) {
+                *q += d;
+            }
+        }
+        if !converged || !residual.is_finite() {
+            return Err(KinError::Unreachable {
+                x: target.x,
+                y: target.y,
+                z: target.z,
+                residual_m: residual,
+                best: fmt_vec(&s.q),
+                seeds: 1,
+            });
+        }
+        // q̇ = J⁺ v at the converged q (the columns of the last evaluation).
+        s.qd.swap(0, 1);
+        pinv_apply(&s.cols, &Vector3::from(v), &mut s.qd[1]).ok_or_else(|| {
+            KinError::Singular {
+                joints: fmt_vec(&s.q),
+                sigma_min: 0.0,
+            }
+        })?;
+        for (i, j) in joints.iter().enumerate() {
+            let (q, r) = (s.q[i], s.qd[1][i]);
+            let range = j.upper - j.lower;
+            let [q0, q1] = s.window_q[i];
+            let [r0, r1] = s.window_qd[i];
+            let (q_hi, q_lo, r_hi, r_lo) = if k >= 2 {
+                (
+                    window_peak(q0, q1, q),
+                    -window_peak(-q0, -q1, -q),
+                    window_peak(r0, r1, r),
+                    -window_peak(-r0, -r1, -r),
+                )
+            } else {
+                (q, q, r, r)
+            };
+            let excess = (q_hi - j.upper).max(j.lower - q_lo) / range;
+            if excess > peaks.position {
+                peaks.position = excess;
+                peaks.position_joint = i;
+            }
+            let ratio = r_hi.abs().max(r_lo.abs()) / j.max_rate;
+            if ratio > peaks.rate_ratio {
+                peaks.rate_ratio = ratio;
+                peaks.rate_joint = i;
+            }
+            s.window_q[i] = [q1, q];
+            s.window_qd[i] = [r1, r];
+        }
+    }
+    if !peaks.position.is_finite() {
+        return Err(KinError::InvalidChain(
+            "joint-limit tracking needs at least one sample".into(),
+        ));
+    }
+    Ok(peaks)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::illustrative::{STANCE_FOOT_M, dh_rows};
+    use crate::{CartesianSample, IkOptions, SerialChain, to_joint_space};
+
+    fn leg() -> (SerialChain, TrajectoryFrame, Vec<f64>) {
+        let chain = SerialChain::from_dh(&dh_rows()).unwrap();
+        let frame = TrajectoryFrame {
+            stance_foot_m: STANCE_FOOT_M,
+            start_m: [0.0; 3],
+        };
+        let stance = chain
+            .inverse(
+                Vector3::from(STANCE_FOOT_M),
+                &[vec![2.29, 0.70, -1.77]],
+                &IkOptions::default(),
+            )
+            .unwrap()
+            .joints;
+        (chain, frame, stance)
+    }
+
+    /// A smooth lift-and-forward arc of duration `dur`, analytic position and velocity.
+    fn arc(dur: f64, n: usize) -> Vec<(f64, [f64; 3], [f64; 3])> {
+        let w = std::f64::consts::PI / dur;
+        (0..n)
+            .map(|k| {
+                let t = dur * k as f64 / (n - 1) as f64;
+                let (s, c) = (w * t).sin_cos();
+                let x = 0.06 * (1.0 - c);
+                let z = 0.04 * s;
+                (t, [x, 0.0, z], [0.06 * w * s, 0.0, 0.04 * w * c])
+            })
+            .collect()
+    }
+
+    fn exported(dur: f64, n: usize) -> crate::JointTrajectory {
+        let (chain, frame, stance) = leg();
+        let cart: Vec<CartesianSample> = arc(dur, n)
+            .into_iter()
+            .map(|(t, p, v)| CartesianSample {
+                t,
+                position: p,
+                velocity: v,
+                acceleration: [0.0; 3],
+            })
+            .collect();
+        to_joint_space(&chain, &frame, &cart, Some(&stance), &IkOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn the_peaks_match_the_export_at_the_same_instants() {
+        let (chain, frame, stance) = leg();
+        let mut s = TrackScratch::default();
+        for dur in [1.0, 0.3] {
+            let peaks = limit_peaks(&chain, &frame, &stance, arc(dur, 400), &mut s).unwrap();
+            let jt = exported(dur, 400);
+            let (mut worst_rate, mut worst_pos) = (0.0f64, f64::NEG_INFINITY);
+            for smp in &jt.samples {
+                for (i, j) in chain.joints().iter().enumerate() {
+                    worst_rate = worst_rate.max(smp.velocities[i].abs() / j.max_rate);
+                    let q = smp.positions[i];
+                    worst_pos = worst_pos.max((q - j.upper).max(j.lower - q) / (j.upper - j.lower));
+                }
+            }
+            // The tracker's parabolic peaks are never below the sampled ones and, on a fine
+            // grid, within 1e-5 of them.
+            assert!(peaks.rate_ratio >= worst_rate - 1e-9, "{peaks:?} vs {worst_rate}");
+            assert!(peaks.rate_ratio - worst_rate < 1e-5, "{peaks:?} vs {worst_rate}");
+            assert!((peaks.position - worst_pos).abs() < 1e-5, "{peaks:?} vs {worst_pos}");
+            // Two Newton steps per sample at most on average.
+            assert!(peaks.iterations <= 2 * 400, "{peaks:?}");
+        }
+    }
+
+    #[test]
+    fn a_coarse_grid_recovers_the_peak_between_its_samples() {
+        let (chain, frame, stance) = leg();
+        let mut s = TrackScratch::default();
+        let fine = limit_peaks(&chain, &frame, &stance, arc(0.5, 2001), &mut s).unwrap();
+        let coarse = limit_peaks(&chain, &frame, &stance, arc(0.5, 51), &mut s).unwrap();
+        let jt = exported(0.5, 51);
+        let sampled = jt
+            .samples
+            .iter()
+            .flat_map(|smp| {
+                chain
+                    .joints()
+                    .iter()
+                    .zip(&smp.velocities)
+                    .map(|(j, r)| r.abs() / j.max_rate)
+            })
+            .fold(0.0f64, f64::max);
+        // The coarse samples miss part of the peak; the parabolas recover it (from above:
+        // a parabola through samples near a smooth maximum overshoots by O(Δt³)).
+        let miss = fine.rate_ratio - sampled;
+        assert!(miss > 0.0, "the test arc peaks between the 10 ms samples");
+        assert!(
+            coarse.rate_ratio >= fine.rate_ratio - 0.1 * miss
+                && coarse.rate_ratio - fine.rate_ratio < 1e-4,
+            "fine {fine:?}, coarse {coarse:?}, sampled {sampled}"
+        );
+    }
+
+    #[test]
+    fn a_curve_out_of_reach_is_an_error() {
+        let (chain, frame, stance) = leg();
+        let far = vec![
+            (0.0, [0.0, 0.0, 0.0], [0.0; 3]),
+            (0.01, [0.0, 0.0, 0.5], [0.0; 3]),
+        ];
+        let e = limit_peaks(&chain, &frame, &stance, far, &mut TrackScratch::default());
+        assert!(matches!(e, Err(KinError::Unreachable { .. })), "{e:?}");
+    }
+
+    #[test]
+    fn the_window_peak_is_the_parabola_vertex() {
+        // y = 1 − x² sampled at −1, 0, 1 with an offset vertex: y = 1 − (x − 0.25)².
+        let f = |x: f64| 1.0 - (x - 0.25) * (x - 0.25);
+        assert!((window_peak(f(-1.0), f(0.0), f(1.0)) - 1.0).abs() < 1e-12);
+        // Monotone samples: the largest sample.
+        assert_eq!(window_peak(0.0, 1.0, 2.0), 2.0);
+        // A minimum: the largest sample.
+        assert_eq!(window_peak(1.0, 0.0, 1.0), 1.0);
+    }
+}
