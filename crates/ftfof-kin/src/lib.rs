@@ -40,7 +40,7 @@ pub use joint_space::{
     to_joint_space,
 };
 pub use model::{FootKinematics, IkOptions, IkSolution, Joint, JointKind, LegModel, solve_ik};
+pub use tracking::{LimitPeaks, TrackScratch, limit_peaks};
 #[cfg(feature = "urdf")]
 pub use urdf::UrdfChainSpec;
-pub use tracking::{LimitPeaks, TrackScratch, limit_peaks};
 pub use workspace::{Attained, FootLimitsReport, LimitOptions, TrajectoryFrame, foot_limits};

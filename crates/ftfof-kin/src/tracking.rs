@@ -4,11 +4,10 @@
 //! [`to_joint_space`] (the export) solves a damped-least-squares IK from scratch at every
 //! sample; that costs tens of microseconds per sample and would dominate an NSGA-II run. Here
 //! the IK is a **continuation**: the first sample starts from the caller's seed (the stance
-//! configuration, as in the export), every later one from a second-order predictor
-//! q + Δt·q̇ + ½Δt²·q̈ (q̈ from the last two rates), corrected by full Newton steps on the foot
-//! position until the residual is below [`TRACK_TOLERANCE_M`]. Rates are q̇ = J⁺ v with the
-//! Jacobian at the converged q — the same formula as the export's, so the two agree at the
-//! same instants to the IK tolerance. The joint box is *not* enforced during the continuation
+//! configuration, as in the export), every later one from an Adams–Bashforth predictor on the
+//! last rates, corrected by full Newton steps on the foot position (see [`TRACK_ONE_STEP_M`]:
+//! usually a single forward-kinematics evaluation per sample). Rates are q̇ = J⁺ v — the same
+//! formula as the export's, so the two agree at the same instants to ~1e-4 of the rate. The joint box is *not* enforced during the continuation
 //! (the export's bounded IK only falls back to an unbounded one when the box cannot be met):
 //! a curve that would push a joint past its limit shows as a position excess instead.
 //!
@@ -33,6 +32,12 @@ pub const TRACK_TOLERANCE_M: f64 = 1e-9;
 /// ~1e-4 rad on a 10 ms grid, so two iterations are the usual count).
 pub const TRACK_MAX_ITERATIONS: usize = 12;
 
+/// Below this foot residual, m, one more Newton step finishes a sample without evaluating
+/// the kinematics again: Newton converges quadratically, so the step leaves ~1e-8 rad, and the
+/// rates use the Jacobian before the step (≲ 1e-4 relative from the one after it). This keeps
+/// the usual cost at one forward-kinematics evaluation per sample.
+pub const TRACK_ONE_STEP_M: f64 = 1e-5;
+
 /// The worst joint-limit figures along a curve, normalised so that 0 is exactly at the limit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LimitPeaks {
@@ -55,8 +60,8 @@ pub struct LimitPeaks {
 pub struct TrackScratch {
     q: Vec<f64>,
     cols: Vec<Vector3<f64>>,
-    /// Rates at the previous two samples.
-    qd: [Vec<f64>; 2],
+    /// Rates at the previous three samples (the last, after a sample, is its own).
+    qd: [Vec<f64>; 3],
     /// Positions and rates at the previous two samples, per joint: [q(k−2), q(k−1)].
     window_q: Vec<[f64; 2]>,
     window_qd: Vec<[f64; 2]>,
@@ -140,43 +145,59 @@ where
         rate_joint: 0,
         iterations: 0,
     };
-    let (mut t_prev, mut dt_prev) = (f64::NAN, f64::NAN);
+    let mut t_prev = f64::NAN;
     for (k, (t, p, v)) in samples.into_iter().enumerate() {
-        // Predictor: second order once two rates are known.
+        // Predictor: Adams–Bashforth on the rates of the last samples (order 1, 2, then 3;
+        // the grid is uniform). Its error, ~⅜Δt⁴|q⁗| ≈ 3e-5 rad on a 10 ms grid, leaves a
+        // foot residual of a few µm, which one Newton step removes.
         if k >= 1 {
             let dt = t - t_prev;
             for i in 0..n {
-                let (r1, r0) = (s.qd[1][i], s.qd[0][i]);
-                let acc = if k >= 2 { (r1 - r0) / dt_prev } else { 0.0 };
-                s.q[i] += dt * r1 + 0.5 * dt * dt * acc;
+                let (f1, f2, f3) = (s.qd[2][i], s.qd[1][i], s.qd[0][i]);
+                s.q[i] += dt
+                    * match k {
+                        1 => f1,
+                        2 => 1.5 * f1 - 0.5 * f2,
+                        _ => (23.0 * f1 - 16.0 * f2 + 5.0 * f3) / 12.0,
+                    };
             }
-            dt_prev = dt;
         }
         t_prev = t;
         let target = frame.to_base(Vector3::from(p));
-        let mut converged = false;
+        let mut done = false;
         let mut residual = f64::INFINITY;
+        s.qd.rotate_left(1);
         for it in 0..=TRACK_MAX_ITERATIONS {
             let foot = leg.position_and_columns(&s.q, &mut s.cols)?;
             let e = target - foot;
             residual = e.norm();
-            if residual <= TRACK_TOLERANCE_M {
-                converged = true;
+            if !residual.is_finite() || (it == TRACK_MAX_ITERATIONS && residual > TRACK_TOLERANCE_M)
+            {
                 break;
             }
-            if it == TRACK_MAX_ITERATIONS {
+            let singular = || KinError::Singular {
+                joints: fmt_vec(&s.q),
+                sigma_min: 0.0,
+            };
+            if residual <= TRACK_ONE_STEP_M {
+                // Close enough for the last step: q̇ = J⁺ v with this Jacobian (the export's
+                // formula; J moves by O(|Δq|) ≲ 1e-4 relative over the step), then the step.
+                pinv_apply(&s.cols, &Vector3::from(v), &mut s.qd[2]).ok_or_else(singular)?;
+                done = true;
+            }
+            if residual <= TRACK_TOLERANCE_M {
                 break;
             }
             peaks.iterations += 1;
-            pinv_apply(&s.cols, &e, &mut s.dq).ok_or_else(|| KinError::Singular {
-                joints: fmt_vec(&s.q),
-                sigma_min: 0.0,
-            })?;
+            pinv_apply(&s.cols, &e, &mut s.dq).ok_or_else(singular)?;
             for (q, d) in s.q.iter_mut().zip(&s.dq) {
                 *q += d;
             }
+            if done {
+                break;
+            }
         }
-        if !converged || !residual.is_finite() {
+        if !done {
             return Err(KinError::Unreachable {
                 x: target.x,
                 y: target.y,
@@ -186,16 +207,8 @@ where
                 seeds: 1,
             });
         }
-        // q̇ = J⁺ v at the converged q (the columns of the last evaluation).
-        s.qd.swap(0, 1);
-        pinv_apply(&s.cols, &Vector3::from(v), &mut s.qd[1]).ok_or_else(|| {
-            KinError::Singular {
-                joints: fmt_vec(&s.q),
-                sigma_min: 0.0,
-            }
-        })?;
         for (i, j) in joints.iter().enumerate() {
-            let (q, r) = (s.q[i], s.qd[1][i]);
+            let (q, r) = (s.q[i], s.qd[2][i]);
             let range = j.upper - j.lower;
             let [q0, q1] = s.window_q[i];
             let [r0, r1] = s.window_qd[i];
@@ -299,9 +312,18 @@ mod tests {
             }
             // The tracker's parabolic peaks are never below the sampled ones and, on a fine
             // grid, within 1e-5 of them.
-            assert!(peaks.rate_ratio >= worst_rate - 1e-9, "{peaks:?} vs {worst_rate}");
-            assert!(peaks.rate_ratio - worst_rate < 1e-5, "{peaks:?} vs {worst_rate}");
-            assert!((peaks.position - worst_pos).abs() < 1e-5, "{peaks:?} vs {worst_pos}");
+            assert!(
+                peaks.rate_ratio >= worst_rate - 1e-9,
+                "{peaks:?} vs {worst_rate}"
+            );
+            assert!(
+                peaks.rate_ratio - worst_rate < 1e-5,
+                "{peaks:?} vs {worst_rate}"
+            );
+            assert!(
+                (peaks.position - worst_pos).abs() < 1e-5,
+                "{peaks:?} vs {worst_pos}"
+            );
             // Two Newton steps per sample at most on average.
             assert!(peaks.iterations <= 2 * 400, "{peaks:?}");
         }

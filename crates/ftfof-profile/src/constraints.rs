@@ -4,8 +4,7 @@
 use ftfof_core::objectives::bending;
 use ftfof_core::{BezierTrajectory, ControlPoints, CoreError, Samples};
 use ftfof_kin::{
-    Joint, KinError, LegModel, LimitPeaks, SerialChain, TrackScratch, TrajectoryFrame,
-    limit_peaks,
+    Joint, KinError, LegModel, LimitPeaks, SerialChain, TrackScratch, TrajectoryFrame, limit_peaks,
 };
 use serde::Serialize;
 use std::cell::RefCell;

@@ -92,7 +92,11 @@ fn joint_limits_without_a_leg_or_not_a_bool_is_a_located_error() {
     );
     assert_eq!(e.span.map(|r| &text[r]), Some("true"));
     // Off without a leg is allowed (and changes nothing).
-    let text = q.replacen("[constraints]\n", "[constraints]\njoint_limits = false\n", 1);
+    let text = q.replacen(
+        "[constraints]\n",
+        "[constraints]\njoint_limits = false\n",
+        1,
+    );
     assert!(load(&text).unwrap().constraints.joint_limits.is_none());
     // A wrong type names the key at its place.
     let text = m3f_with("no_bending = true", "no_bending = true\njoint_limits = 1");
@@ -109,7 +113,10 @@ fn joint_limits_without_a_leg_or_not_a_bool_is_a_located_error() {
 /// joint ones, and returns the joint values and the trajectory of each.
 fn near_climbable(p: &Profile, want: usize, seed: u64) -> Vec<([f64; 2], impl FootCurve)> {
     let names = p.constraints.inequality_names();
-    let jp = names.iter().position(|n| n == "joint_limits.position").unwrap();
+    let jp = names
+        .iter()
+        .position(|n| n == "joint_limits.position")
+        .unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
     let mut s = Samples::default();
@@ -118,12 +125,11 @@ fn near_climbable(p: &Profile, want: usize, seed: u64) -> Vec<([f64; 2], impl Fo
         let (_, tr) = p.decode_trajectory(&u).unwrap();
         tr.sample_into(p.samples, &mut s).unwrap();
         let cv = p.constraints.evaluate(&tr, &s).unwrap();
-        let others_ok = cv
-            .g
-            .iter()
-            .enumerate()
-            .all(|(i, g)| i == jp || i == jp + 1 || *g <= 0.0)
-            && cv.h.iter().all(|h| *h == 0.0);
+        let others_ok =
+            cv.g.iter()
+                .enumerate()
+                .all(|(i, g)| i == jp || i == jp + 1 || *g <= 0.0)
+                && cv.h.iter().all(|h| *h == 0.0);
         if others_ok {
             out.push(([cv.g[jp], cv.g[jp + 1]], tr));
         }
@@ -157,16 +163,24 @@ fn check_agreement(p: &Profile, seed: u64) -> (usize, usize) {
 fn a_curve_feasible_under_joint_limits_exports_and_the_constraint_fires_when_it_does_not() {
     let m3f = builtin("mst-m3f").unwrap();
     let (feasible, fired) = check_agreement(&m3f, 3);
-    assert!(feasible > 10 && fired > 0, "feasible {feasible}, fired {fired}");
+    assert!(
+        feasible > 10 && fired > 0,
+        "feasible {feasible}, fired {fired}"
+    );
     // The custom-leg case of issue 14: a 40 mm pad, and a slower knee.
-    let custom = load(&m3f_with("pad_length_m = 0.050", "pad_length_m = 0.040").replacen(
-        "label = ",
-        "overrides.knee_pitch = { vmax = 5.5 }\nlabel = ",
-        1,
-    ))
+    let custom = load(
+        &m3f_with("pad_length_m = 0.050", "pad_length_m = 0.040").replacen(
+            "label = ",
+            "overrides.knee_pitch = { vmax = 5.5 }\nlabel = ",
+            1,
+        ),
+    )
     .unwrap();
     let (feasible, fired) = check_agreement(&custom, 4);
-    assert!(feasible > 5 && fired > 0, "feasible {feasible}, fired {fired}");
+    assert!(
+        feasible > 5 && fired > 0,
+        "feasible {feasible}, fired {fired}"
+    );
 }
 
 #[test]
@@ -182,7 +196,11 @@ fn the_sampler_rejects_by_joint_limits() {
             .map(|(_, c)| *c)
             .unwrap()
     };
-    assert!(count("joint_limits.rate") > 0, "{:?}", set.rejections_by_rule);
+    assert!(
+        count("joint_limits.rate") > 0,
+        "{:?}",
+        set.rejections_by_rule
+    );
     let mut s = Samples::default();
     for t in &set.trajectories {
         let tr = p.trajectory(&t.decision).unwrap();
