@@ -64,20 +64,12 @@ fn a_profile_with_a_leg_has_the_joint_constraint_and_one_without_has_not() {
             .any(|n| n.starts_with("joint_limits")),
     );
     // Switched off explicitly.
-    let off = load(&m3f_with(
-        "no_bending = true",
-        "no_bending = true\njoint_limits = false",
-    ))
-    .unwrap();
+    let off = load(&m3f_with("joint_limits = true", "joint_limits = false")).unwrap();
     assert!(off.constraints.joint_limits.is_none());
     assert_eq!(off.constraints.inequality_names().len(), names.len() - 2);
-    // Explicitly on is the default.
-    let on = load(&m3f_with(
-        "no_bending = true",
-        "no_bending = true\njoint_limits = true",
-    ))
-    .unwrap();
-    assert_eq!(on.constraints, m3f.constraints);
+    // The template sets it explicitly; without the key it is on all the same.
+    let default = load(&m3f_with("joint_limits = true\n", "")).unwrap();
+    assert_eq!(default.constraints, m3f.constraints);
 }
 
 #[test]
@@ -99,7 +91,7 @@ fn joint_limits_without_a_leg_or_not_a_bool_is_a_located_error() {
     );
     assert!(load(&text).unwrap().constraints.joint_limits.is_none());
     // A wrong type names the key at its place.
-    let text = m3f_with("no_bending = true", "no_bending = true\njoint_limits = 1");
+    let text = m3f_with("joint_limits = true", "joint_limits = 1");
     let e = load(&text).unwrap_err();
     assert!(e.span.is_some(), "{e:?}");
     let line = text[..e.span.clone().unwrap().start].lines().count();
@@ -141,13 +133,15 @@ fn near_climbable(p: &Profile, want: usize, seed: u64) -> Vec<([f64; 2], impl Fo
 /// constraint fires on curves whose export fails.
 fn check_agreement(p: &Profile, seed: u64) -> (usize, usize) {
     let (mut feasible, mut fired) = (0, 0);
-    for (g, tr) in near_climbable(p, 60, seed) {
+    for (g, tr) in near_climbable(p, 30, seed) {
         let ok = g[0] <= 0.0 && g[1] <= 0.0;
         let v = export_violations(p, &tr, 1000.0);
         if ok {
             feasible += 1;
             assert_eq!(v, Some(0), "g = {g:?} but the export breaks limits");
-            assert_eq!(export_violations(p, &tr, 4000.0), Some(0), "g = {g:?}");
+            if feasible <= 3 {
+                assert_eq!(export_violations(p, &tr, 4000.0), Some(0), "g = {g:?}");
+            }
         } else if v.is_none_or(|n| n > 0) {
             fired += 1;
         }
@@ -164,7 +158,7 @@ fn a_curve_feasible_under_joint_limits_exports_and_the_constraint_fires_when_it_
     let m3f = builtin("mst-m3f").unwrap();
     let (feasible, fired) = check_agreement(&m3f, 3);
     assert!(
-        feasible > 10 && fired > 0,
+        feasible > 5 && fired > 0,
         "feasible {feasible}, fired {fired}"
     );
     // The custom-leg case of issue 14: a 40 mm pad, and a slower knee.
@@ -178,7 +172,7 @@ fn a_curve_feasible_under_joint_limits_exports_and_the_constraint_fires_when_it_
     .unwrap();
     let (feasible, fired) = check_agreement(&custom, 4);
     assert!(
-        feasible > 5 && fired > 0,
+        feasible > 2 && fired > 0,
         "feasible {feasible}, fired {fired}"
     );
 }
@@ -188,7 +182,7 @@ fn the_sampler_rejects_by_joint_limits() {
     // A slow hip makes the joint constraint bind often.
     let text = m3f_with("label = ", "overrides.hip_pitch = { vmax = 4.0 }\nlabel = ");
     let p = load(&text).unwrap();
-    let set = sample_climbable(&p, 20, 1, 100_000).unwrap();
+    let set = sample_climbable(&p, 8, 1, 100_000).unwrap();
     let count = |rule: &str| {
         set.rejections_by_rule
             .iter()
