@@ -143,6 +143,16 @@ fn quick_run_for_mst_m3f_then_a_rerun_skips_every_stage() {
         "{so}"
     );
     check_run_folder(&d.path().join("r"), "MST-M3F", true);
+    // Issue 14 §3: the leg's joint limits are constraints of the study, so the pick exports
+    // without a joint-limit violation (before, this stage failed on joint-rate violations).
+    let pareto = std::fs::read_to_string(d.path().join("r/optimize/pareto.csv")).unwrap();
+    let header = pareto.lines().next().unwrap();
+    assert!(
+        header.contains("g:joint_limits.position") && header.contains("g:joint_limits.rate"),
+        "{header}"
+    );
+    let meta = json(&d.path().join("r/export/trajectory.meta.json"));
+    assert_eq!(meta["limit_violations"].as_array().unwrap().len(), 0);
     let table = json(&d.path().join("r/compare/table.json"));
     assert!(
         table["rows"]
