@@ -251,6 +251,10 @@ impl CurveConstraints {
     ///
     /// Without control points the swing control-point box does not apply and its values are
     /// −∞; without phase end times in the samples, `no_bending` covers the whole curve.
+    /// `joint_limits` tracks the leg along these samples (they must start at the profile's P0,
+    /// the stance foot, and be uniform in time, as [`FootCurve::sample_into`] makes them).
+    ///
+    /// [`FootCurve::sample_into`]: ftfof_core::FootCurve::sample_into
     pub fn evaluate_samples_into(
         &self,
         samples: &Samples,
