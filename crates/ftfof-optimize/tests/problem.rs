@@ -54,7 +54,7 @@ fn objectives_and_constraints_match_independent_computation() {
     let problem = FtfofProblem::new(&p, &ToyForces).unwrap();
     assert_eq!(problem.n_var(), 12);
     assert_eq!(problem.n_obj(), 5);
-    assert_eq!(problem.n_ieq_constr(), 6);
+    assert_eq!(problem.n_ieq_constr(), 8); // 6 curve constraints + joint_limits.position and .rate
     assert_eq!(problem.n_eq_constr(), 1);
     let rows = golden_rows(7);
     let x = Matrix::from_rows(&rows).unwrap();
@@ -326,7 +326,7 @@ fn data_distance_constraint_is_the_nearest_training_curve_minus_the_bound() {
         .unwrap()
         .with_training_curves(&curves)
         .unwrap();
-    assert_eq!(problem.n_ieq_constr(), 7);
+    assert_eq!(problem.n_ieq_constr(), 9);
     assert_eq!(problem.inequality_names().last().unwrap(), "data_distance");
     // Row 0 is training trajectory 2 itself; rows 1..4 are elsewhere in the cube.
     let mut rows = vec![problem.row_of_unit(&set.trajectories[2].unit)];
@@ -358,7 +358,7 @@ fn data_distance_constraint_is_the_nearest_training_curve_minus_the_bound() {
                 (ss / 100.0).sqrt()
             })
             .fold(f64::INFINITY, f64::min);
-        let g = ev.g.get(r, 6);
+        let g = ev.g.get(r, 8);
         assert!(
             (g - (brute - 0.002)).abs() < 1e-12,
             "row {r}: {g} vs {}",
@@ -380,13 +380,13 @@ fn data_distance_constraint_is_the_nearest_training_curve_minus_the_bound() {
         .with_training_curves(&curves)
         .unwrap();
     assert_eq!(problem_o.n_obj(), 6);
-    assert_eq!(problem_o.n_ieq_constr(), 6);
+    assert_eq!(problem_o.n_ieq_constr(), 8);
     assert_eq!(problem_o.objective_codes().last().unwrap(), "data_distance");
     let mut ev_o = Evaluation::for_problem(&problem_o, 4);
     problem_o.evaluate(&x, &mut ev_o).unwrap();
     for r in 0..4 {
         // (g = d − 0.002 rounds: compare to its last bits.)
-        assert!((ev_o.f.get(r, 5) - (ev.g.get(r, 6) + 0.002)).abs() < 1e-15);
+        assert!((ev_o.f.get(r, 5) - (ev.g.get(r, 8) + 0.002)).abs() < 1e-15);
         assert_eq!(&ev_o.f.row(r)[..5], &ev.f.row(r)[..5]);
     }
     // Without the bound the distance is reported but not constrained.
@@ -395,7 +395,7 @@ fn data_distance_constraint_is_the_nearest_training_curve_minus_the_bound() {
         .unwrap()
         .with_training_curves(&curves)
         .unwrap();
-    assert_eq!(problem.n_ieq_constr(), 6);
+    assert_eq!(problem.n_ieq_constr(), 8);
 }
 
 #[test]
@@ -424,14 +424,14 @@ fn failure_guard_is_a_nearest_neighbour_test_against_failed_trajectories() {
         .unwrap()
         .with_failure_curves(&failed)
         .unwrap();
-    assert_eq!(only_failed.n_ieq_constr(), 6);
+    assert_eq!(only_failed.n_ieq_constr(), 8);
     let problem = FtfofProblem::new(&p, &ToyForces)
         .unwrap()
         .with_training_curves(&valid)
         .unwrap()
         .with_failure_curves(&failed)
         .unwrap();
-    assert_eq!(problem.n_ieq_constr(), 7);
+    assert_eq!(problem.n_ieq_constr(), 9);
     assert_eq!(
         problem.inequality_names().last().unwrap(),
         "failure_nearest"
@@ -461,8 +461,8 @@ fn failure_guard_is_a_nearest_neighbour_test_against_failed_trajectories() {
         } else {
             d_other - d_own
         };
-        assert!((ev.g.get(r, 6) - expect).abs() < 1e-12, "row {r}");
+        assert!((ev.g.get(r, 8) - expect).abs() < 1e-12, "row {r}");
     }
     // A trajectory that gave a valid measurement is feasible, a failed one is not.
-    assert!(ev.g.get(0, 6) < 0.0 && ev.g.get(1, 6) > 0.0);
+    assert!(ev.g.get(0, 8) < 0.0 && ev.g.get(1, 8) > 0.0);
 }
