@@ -33,7 +33,8 @@ pub use climbable::{
     ClimbableSet, ClimbableTrajectory, Evaluator, random_feasible_bezier, sample_climbable,
 };
 pub use constraints::{
-    ConstraintValues, CurveConstraints, EQUALITY_TOLERANCE, Phase, equality_met,
+    ConstraintValues, CurveConstraints, EQUALITY_TOLERANCE, JOINT_POSITION_MARGIN,
+    JOINT_RATE_MARGIN, JOINT_TRACK_FAILED_G, JointLimitCheck, Phase, equality_met,
 };
 pub use error::{DecodeError, DecodeErrorKind, ProfileError, SampleError};
 pub use leg::{LegSource, ProfileLeg};
