@@ -300,17 +300,21 @@ fn corrupt_recordings_are_refused_with_file_and_line() {
     // Hand-edited files no longer match the manifest; drop it so each file's own rule fires.
     std::fs::remove_file(p.join("base/manifest.json")).unwrap();
 
-    import_refused(
-        p,
-        "truncated",
-        "force.csv",
-        |t| {
-            let cut = t.len() / 2;
-            let cut = t[..cut].rfind(',').unwrap();
-            t[..cut].to_string()
-        },
-        &["force.csv:609: 1 fields, expected 6 (the file ends mid-line: truncated)"],
+    // Cut in the middle of a row: the error names that row's line and its field count, both
+    // computed here from the file (its length depends on the recording).
+    let cut_mid_row = |t: &str| {
+        let cut = t.len() / 2;
+        let cut = t[..cut].rfind(',').unwrap();
+        t[..cut].to_string()
+    };
+    let force = std::fs::read_to_string(p.join("base/sample-00000/force.csv")).unwrap();
+    let cut = cut_mid_row(&force);
+    let line = cut.lines().count();
+    let fields = cut.lines().last().unwrap().split(',').count();
+    let expected = format!(
+        "force.csv:{line}: {fields} fields, expected 6 (the file ends mid-line: truncated)"
     );
+    import_refused(p, "truncated", "force.csv", cut_mid_row, &[&expected]);
     import_refused(
         p,
         "nan",
