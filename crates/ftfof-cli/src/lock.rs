@@ -206,6 +206,15 @@ mod tests {
             .arg("30")
             .spawn()
             .unwrap();
+        // Until it has exec'd, the child is a fork of this test binary (whose name contains
+        // "ftfof"): wait for its command line to be `sleep`'s.
+        let cmdline = format!("/proc/{}/cmdline", other.id());
+        for _ in 0..500 {
+            if std::fs::read(&cmdline).is_ok_and(|c| c.starts_with(b"sleep")) {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
         let reused = LockInfo {
             pid: other.id(),
             ..dead.clone()
