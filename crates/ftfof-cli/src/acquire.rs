@@ -38,6 +38,10 @@ pub struct AcquireArgs {
     /// The climbable trajectory set (trajectories.csv written by `ftfof sample`).
     #[arg(long)]
     pub set: Option<PathBuf>,
+    /// A [platform] table (e.g. `ftfof calibrate`'s CAL/platform.toml) that replaces the
+    /// profile's own [platform] table.
+    #[arg(long)]
+    pub platform_file: Option<PathBuf>,
     /// Trajectory files (`*.trajectory.json`, as `optimize`, `refine --platform external` and
     /// `select` write them) to run, each a trial named by its file name.
     #[arg(long = "trajectory", num_args = 1..)]
@@ -275,7 +279,25 @@ fn baseline_specs(p: &Profile, duration: f64) -> Result<Vec<TrialSpec>> {
 
 /// `ftfof acquire`.
 pub fn acquire(a: AcquireArgs) -> Result<()> {
-    let p = load_profile(&a.profile)?;
+    let mut p = load_profile(&a.profile)?;
+    if let Some(f) = &a.platform_file {
+        let table = crate::calibrate::read_platform_file(f)?;
+        let has_custom = table
+            .get("surface")
+            .and_then(|s| s.as_table())
+            .is_some_and(|s| s.contains_key("custom"));
+        if has_custom && !a.surface.eq_ignore_ascii_case("custom") {
+            crate::say!(
+                "note: {} has a [platform.surface.custom] table, which only --surface custom uses (this run: --surface {})",
+                f.display(),
+                a.surface
+            );
+        }
+        p.platform = Some(table);
+        // Check the table now, so an error names the file.
+        PlatformParams::from_profile(&p, &a.surface)
+            .map_err(|e| miette!("{}: {e}", f.display()))?;
+    }
     let params = PlatformParams::from_profile(&p, &a.surface).map_err(|e| {
         miette!(
             help = "surfaces: glass, painted, rough, custom (values in the profile's \

@@ -2,6 +2,7 @@
 //! knows about flags, terminals and diagnostics; the work is done by the library crates.
 
 mod acquire;
+mod calibrate;
 mod commands;
 mod compare;
 mod diagnostics;
@@ -61,6 +62,8 @@ enum Command {
     Refine(refine::RefineArgs),
     /// Run a trajectory set (and baselines) through the virtual platform into a data set.
     Acquire(acquire::AcquireArgs),
+    /// Fit named [platform] parameters of the virtual platform to recordings (real or virtual).
+    Calibrate(calibrate::CalibrateArgs),
     /// Validate recordings (real or virtual) and derive the F_d / F_p series for the models.
     Import(acquire::ImportArgs),
     /// Build the run folder's self-contained report.html (figures, tables, configuration).
@@ -139,6 +142,7 @@ fn main() -> miette::Result<()> {
         Command::Refine(a) => refine::refine(a),
         Command::Acquire(a) => acquire::acquire(a),
         Command::Import(a) => acquire::import(a),
+        Command::Calibrate(a) => calibrate::calibrate(a),
         Command::Report(a) => report::report(a),
         Command::Profile(ProfileCommand::List) => commands::profile_list(),
         Command::Profile(ProfileCommand::Show { name }) => commands::profile_show(&name),

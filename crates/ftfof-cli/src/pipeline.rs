@@ -36,6 +36,10 @@ pub struct RunArgs {
     /// Run folder (default: runs/<profile>, or runs/<profile>-quick with --quick).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// A [platform] table file (e.g. `ftfof calibrate`'s CAL/platform.toml) that replaces the
+    /// profile's [platform] table in acquisition (overrides the study's `[acquire] platform_file`).
+    #[arg(long)]
+    pub platform_file: Option<PathBuf>,
     /// Redo every stage, even those whose inputs are unchanged.
     #[arg(long)]
     pub force: bool,
@@ -89,6 +93,9 @@ pub struct SampleStudy {
 pub struct AcquireStudy {
     /// Surface preset of the virtual platform (default: painted for MST-M3F, glass for MST-Q).
     pub surface: Option<String>,
+    /// A [platform] table file (e.g. `ftfof calibrate`'s CAL/platform.toml) that replaces the
+    /// profile's [platform] table in acquisition; a path relative to the study file.
+    pub platform_file: Option<String>,
 }
 
 /// `[train]` of a study file.
@@ -156,6 +163,14 @@ pub struct RunConfig {
     pub sample_n: usize,
     /// Surface preset.
     pub surface: String,
+    /// The [platform] table file of acquisition, if any (`--platform-file` or `[acquire]
+    /// platform_file`).
+    #[serde(default)]
+    pub platform_file: Option<String>,
+    /// SHA-256 of that file's content (part of the acquire stage's fingerprint, so a new
+    /// table redoes acquisition).
+    #[serde(default)]
+    pub platform_file_sha256: Option<String>,
     /// Hidden size.
     pub hidden: usize,
     /// Maximum epochs.
@@ -548,7 +563,29 @@ fn resolve(
         }),
         lift_m: study.compare.lift_m,
         rate_hz: study.export.rate_hz.unwrap_or(1000.0),
+        platform_file: None,
+        platform_file_sha256: None,
     };
+    let platform_file = match (&a.platform_file, &study.acquire.platform_file) {
+        (Some(f), _) => Some(f.clone()),
+        // A path in a study file is relative to the study file.
+        (None, Some(f)) => Some(study_dir.map(|d| d.join(f)).unwrap_or_else(|| PathBuf::from(f))),
+        (None, None) => None,
+    };
+    let mut cfg = cfg;
+    if let Some(f) = platform_file {
+        // Read and check it here, so a bad table fails before the first stage.
+        let table = crate::calibrate::read_platform_file(&f)?;
+        let mut q = profile.clone();
+        q.platform = Some(table);
+        ftfof_platform::params::PlatformParams::from_profile(&q, &cfg.surface)
+            .map_err(|e| miette::miette!("{}: {e}", f.display()))?;
+        let bytes = std::fs::read(&f)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("cannot read {}", f.display()))?;
+        cfg.platform_file_sha256 = Some(sha256_hex(&bytes));
+        cfg.platform_file = Some(f.display().to_string());
+    }
     Ok((cfg, profile))
 }
 
@@ -842,7 +879,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let fp_acquire = fingerprint(&[
         "acquire",
         &fp_sample,
-        &cfg_json(serde_json::json!({"surface": cfg.surface, "seed": seed})),
+        &cfg_json(serde_json::json!({"surface": cfg.surface, "seed": seed, "platform_file_sha256": cfg.platform_file_sha256})),
     ]);
     let (d, pp) = (dir.clone(), p.clone());
     runner.stage("acquire", &fp_acquire, &["data"], |_| {
@@ -850,6 +887,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             platform: crate::acquire::PlatformKind::Virtual,
             surface: cfg.surface.clone(),
             set: Some(d.join("sample/trajectories.csv")),
+            platform_file: cfg.platform_file.as_ref().map(PathBuf::from),
             trajectories: Vec::new(),
             out: d.join("data"),
             profile: pp,

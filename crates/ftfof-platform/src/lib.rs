@@ -23,6 +23,7 @@
 #![deny(missing_docs)]
 
 pub mod acquire;
+pub mod calibrate;
 pub mod dataset;
 pub mod error;
 pub mod import;

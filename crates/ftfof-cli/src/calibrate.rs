@@ -1,0 +1,674 @@
+//! `ftfof calibrate`: fit named `[platform]` parameters of the virtual platform to recordings
+//! (real or virtual). The work is `ftfof_platform::calibrate`; this is flags, reading the data
+//! sets, progress, Ctrl-C and the output folder.
+
+use crate::commands::load_profile;
+use crate::output::{num, write_atomic, write_csv, write_json};
+use clap::Args;
+use ftfof_platform::calibrate::{
+    CalTrial, Calibration, FreeKey, Options, SummaryTarget, Tolerance, Weights, base_params,
+    calibrate as fit, fitted_table,
+};
+use ftfof_platform::{FlagPolicy, ImportOptions, import_dataset, read_recording};
+use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `ftfof calibrate`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Built-in profile name or path to a TOML profile (its [platform] table is the start).
+    #[arg(long, default_value = "mst-m3f")]
+    pub profile: String,
+    /// Data set folder (trial folders + manifest.json), real or virtual; repeatable.
+    #[arg(long = "data", required_unless_present = "targets")]
+    pub data: Vec<PathBuf>,
+    /// Summary targets (CSV) for figures published without series: columns `trajectory`
+    /// (a `*.trajectory.json` file, relative to the CSV), `surface`, and any of `max_fd_n`,
+    /// `max_fp_n`, `max_jitter_mps2`, `detach_height_m`, each with its tolerance column
+    /// (`max_fd_tol_n`, `max_fp_tol_n`, `max_jitter_tol_mps2`, `detach_height_tol_m`).
+    #[arg(long)]
+    pub targets: Option<PathBuf>,
+    /// Free keys, comma separated, each `key` or `key=lo..hi` (SI units), e.g.
+    /// `surface.g0_npm=20..120,foot.a0_m,body.natural_frequency_hz`.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub free: Vec<String>,
+    /// Output folder: platform.toml, fit.json, residuals.csv, calibration.html.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Surface the recordings were made on (default: the first trial's plate.surface_id);
+    /// every trial must match.
+    #[arg(long)]
+    pub surface: Option<String>,
+    /// Seed of the random starts and of the holdout split.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Optimiser starts (the first at the preset, the others uniform in the bounds).
+    #[arg(long, default_value_t = 3)]
+    pub starts: usize,
+    /// Loss evaluations per start.
+    #[arg(long, default_value_t = 300)]
+    pub max_evals: usize,
+    /// Fraction of the trials held out of the fit and used to check it (0 = none).
+    #[arg(long, default_value_t = 0.0)]
+    pub holdout: f64,
+    /// Weight of the F_d window in the loss.
+    #[arg(long, default_value_t = 1.0)]
+    pub weight_fd: f64,
+    /// Weight of the F_p window.
+    #[arg(long, default_value_t = 1.0)]
+    pub weight_fp: f64,
+    /// Weight of the IMU series (where recorded).
+    #[arg(long, default_value_t = 0.5)]
+    pub weight_imu: f64,
+    /// Weight of all summary targets together.
+    #[arg(long, default_value_t = 1.0)]
+    pub weight_targets: f64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Write into an output folder that already holds files.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Reads every trial of a data set that the importer accepts (validated, not excluded by the
+/// flag policy), in folder order.
+fn read_trials(
+    dir: &Path,
+    profile: &ftfof_profile::Profile,
+    surface: &mut Option<String>,
+) -> Result<Vec<CalTrial>> {
+    let report = import_dataset(
+        dir,
+        &ImportOptions {
+            skip_bad: false,
+            n_steps: profile.samples,
+            jitter_sigma: profile.jitter_threshold_sigma,
+            flag_policy: FlagPolicy::ExcludeInvalid,
+        },
+    )
+    .map_err(|e| miette!("{}: {e}", dir.display()))?;
+    let keep: std::collections::BTreeSet<String> =
+        report.dataset.trials.iter().map(|t| t.id.clone()).collect();
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(dir)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("meta.json").is_file())
+        .collect();
+    if dir.join("meta.json").is_file() {
+        dirs = vec![dir.to_path_buf()];
+    }
+    dirs.sort();
+    let mut out = Vec::new();
+    for d in dirs {
+        let rec = read_recording(&d).map_err(|problems| {
+            let first = problems
+                .first()
+                .map(|p| p.to_string())
+                .unwrap_or_default();
+            miette!("{first}")
+        })?;
+        if !keep.contains(&rec.meta.recording_id) {
+            continue;
+        }
+        let s = surface
+            .get_or_insert_with(|| rec.meta.plate.surface_id.clone())
+            .clone();
+        out.push(
+            CalTrial::from_recording(&rec, d.clone(), &profile.name, &s)
+                .map_err(|e| miette!("{e}"))?,
+        );
+    }
+    if !report.excluded_flagged.is_empty() {
+        crate::say!(
+            "{}: {} trial(s) left out by the flag policy (no complete detachment, …)",
+            dir.display(),
+            report.excluded_flagged.len()
+        );
+    }
+    Ok(out)
+}
+
+/// The figure columns of a targets file: (value column, tolerance column).
+const TARGET_COLUMNS: [(&str, &str); 4] = [
+    ("max_fd_n", "max_fd_tol_n"),
+    ("max_fp_n", "max_fp_tol_n"),
+    ("max_jitter_mps2", "max_jitter_tol_mps2"),
+    ("detach_height_m", "detach_height_tol_m"),
+];
+
+/// Reads a `--targets` CSV; every problem names the file and row (line).
+fn read_targets(path: &Path, surface: &str) -> Result<Vec<SummaryTarget>> {
+    let bytes = ftfof_core::limits::read_capped(
+        path,
+        ftfof_core::limits::MAX_TEXT_BYTES,
+        "a targets CSV file",
+    )
+    .into_diagnostic()
+    .wrap_err_with(|| format!("cannot read the targets file {}", path.display()))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_reader(bytes.as_slice());
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| miette!("{}:1: {e}", path.display()))?
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
+    let known: Vec<&str> = ["trajectory", "surface"]
+        .into_iter()
+        .chain(TARGET_COLUMNS.iter().flat_map(|(a, b)| [*a, *b]))
+        .collect();
+    for h in &header {
+        if !known.contains(&h.as_str()) {
+            return Err(miette!(
+                "{}:1: unknown column `{h}`; columns: {}",
+                path.display(),
+                known.join(", ")
+            ));
+        }
+    }
+    for need in ["trajectory", "surface"] {
+        if !header.iter().any(|h| h == need) {
+            return Err(miette!("{}:1: missing column `{need}`", path.display()));
+        }
+    }
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let base_dir = path.parent().unwrap_or(Path::new("."));
+    let mut out = Vec::new();
+    for (i, row) in rdr.records().enumerate() {
+        let line = i + 2;
+        let at = format!("{}:{line}", path.display());
+        let row = row.map_err(|e| miette!("{at}: {e}"))?;
+        let cell = |name: &str| col(name).and_then(|c| row.get(c)).unwrap_or("").trim();
+        let traj = cell("trajectory");
+        if traj.is_empty() {
+            return Err(miette!("{at}: empty `trajectory`"));
+        }
+        let row_surface = cell("surface");
+        if !row_surface.eq_ignore_ascii_case(surface) {
+            return Err(miette!(
+                "{at}: surface `{row_surface}`, but the calibration is for `{surface}` (one calibration per surface)"
+            ));
+        }
+        let tpath = base_dir.join(traj);
+        if !tpath.is_file() {
+            return Err(miette!(
+                "{at}: trajectory file `{traj}` not found ({})",
+                tpath.display()
+            ));
+        }
+        let tr = crate::compare::read_trajectory(&tpath).wrap_err_with(|| format!("{at}"))?;
+        let mut figs: [Option<Tolerance>; 4] = [None; 4];
+        for (k, (vname, tname)) in TARGET_COLUMNS.iter().enumerate() {
+            let (v, t) = (cell(vname), cell(tname));
+            if v.is_empty() && t.is_empty() {
+                continue;
+            }
+            let parse = |name: &str, s: &str| -> Result<f64> {
+                let x: f64 = s
+                    .parse()
+                    .map_err(|_| miette!("{at}: column `{name}`: `{s}` is not a number"))?;
+                if !x.is_finite() {
+                    return Err(miette!("{at}: column `{name}` is {x}"));
+                }
+                Ok(x)
+            };
+            if v.is_empty() || t.is_empty() {
+                return Err(miette!(
+                    "{at}: `{vname}` and `{tname}` go together (a target needs its tolerance)"
+                ));
+            }
+            let (value, tol) = (parse(vname, v)?, parse(tname, t)?);
+            if tol <= 0.0 {
+                return Err(miette!("{at}: `{tname}` = {tol} must be > 0"));
+            }
+            figs[k] = Some(Tolerance { value, tol });
+        }
+        if figs.iter().all(|f| f.is_none()) {
+            return Err(miette!("{at}: no target figure in this row"));
+        }
+        out.push(SummaryTarget {
+            source: at,
+            trajectory: traj.to_string(),
+            curve: Box::new(tr),
+            max_fd_n: figs[0],
+            max_fp_n: figs[1],
+            max_jitter_mps2: figs[2],
+            detach_height_m: figs[3],
+        });
+    }
+    if out.is_empty() {
+        return Err(miette!("{}: no target rows", path.display()));
+    }
+    Ok(out)
+}
+
+#[derive(Serialize)]
+struct FitFile<'a> {
+    tool: &'static str,
+    profile: &'a str,
+    surface: &'a str,
+    data: &'a [PathBuf],
+    seed: u64,
+    holdout_fraction: f64,
+    elapsed_s: f64,
+    noise_handling: &'static str,
+    identifiability_rule: String,
+    #[serde(flatten)]
+    fit: &'a Calibration,
+}
+
+/// `ftfof calibrate`.
+pub fn calibrate(a: CalibrateArgs) -> Result<()> {
+    let started = Instant::now();
+    if !(0.0..1.0).contains(&a.holdout) {
+        return Err(miette!(
+            "--holdout {} must be in [0, 1): the fraction of trials kept out of the fit",
+            a.holdout
+        ));
+    }
+    let free: Vec<FreeKey> = a
+        .free
+        .iter()
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| FreeKey::parse(s).map_err(|e| miette!(help = "see `ftfof calibrate --help` and the Calibration section of crates/ftfof-platform/README.md", "--free: {e}")))
+        .collect::<Result<_>>()?;
+    if a.out.is_dir()
+        && !a.force
+        && std::fs::read_dir(&a.out)
+            .into_diagnostic()?
+            .next()
+            .is_some()
+    {
+        return Err(miette!(
+            help = "pass --force to overwrite it",
+            "output folder {} already holds files",
+            a.out.display()
+        ));
+    }
+    let profile = load_profile(&a.profile)?;
+    let mut surface = a.surface.clone();
+    let mut trials = Vec::new();
+    for d in &a.data {
+        trials.extend(read_trials(d, &profile, &mut surface)?);
+    }
+    let surface = surface.unwrap_or_else(|| "painted".into());
+    let targets = match &a.targets {
+        Some(f) => read_targets(f, &surface)?,
+        None => Vec::new(),
+    };
+    if trials.len() < 2 && targets.is_empty() {
+        return Err(miette!(
+            "{} usable trial(s) in {}: a calibration needs at least 2",
+            trials.len(),
+            a.data
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    let base = base_params(&profile, &surface).map_err(|e| miette!("{e}"))?;
+    ftfof_platform::calibrate::check_free(&base, &free).map_err(|e| miette!("--free: {e}"))?;
+    let threads = a.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let opts = Options {
+        free,
+        weights: Weights {
+            fd: a.weight_fd,
+            fp: a.weight_fp,
+            imu: a.weight_imu,
+            targets: a.weight_targets,
+        },
+        seed: a.seed,
+        starts: a.starts.max(1),
+        max_evals_per_start: a.max_evals.max(10),
+        holdout: a.holdout,
+        threads,
+    };
+    crate::say!(
+        "calibrating {} key(s) on {} trial(s) and {} target row(s) ({}, surface {}), {} start(s) x {} evaluations at most",
+        opts.free.len(),
+        trials.len(),
+        targets.len(),
+        profile.name,
+        surface,
+        opts.starts,
+        opts.max_evals_per_start
+    );
+    let pb = crate::progress::bar(
+        (opts.max_evals_per_start * (opts.starts + 1)) as u64,
+        "calibrate",
+        a.quiet || crate::output::is_quiet(),
+    );
+    let cal = fit(&base, &trials, &targets, &opts, &mut |p| {
+        pb.set_position(p.evals as u64);
+        pb.set_prefix(format!("loss {:.5} start {}", p.best_loss, p.start));
+        !crate::interrupt::requested()
+    })
+    .map_err(|e| miette!("{e}"))?;
+    pb.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+
+    std::fs::create_dir_all(&a.out)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot create {}", a.out.display()))?;
+    let table = fitted_table(profile.platform.as_ref(), &base, &cal.keys);
+    write_platform_toml(&a.out.join("platform.toml"), &table, &cal, &surface, &profile)?;
+    write_json(
+        &a.out.join("fit.json"),
+        &FitFile {
+            tool: concat!("ftfof ", env!("CARGO_PKG_VERSION")),
+            profile: &profile.name,
+            surface: &surface,
+            data: &a.data,
+            seed: a.seed,
+            holdout_fraction: a.holdout,
+            elapsed_s: elapsed,
+            noise_handling: "noise-free platform (no sensor noise, bias, drift or heterogeneity field; delay estimated per trial) against the recorded series",
+            identifiability_rule: format!(
+                "not identifiable: |correlation| > {} with another key, or loading > 0.3 on an eigen-direction of J'J with eigenvalue < {} of the largest",
+                ftfof_platform::calibrate::CORRELATION_LIMIT,
+                ftfof_platform::calibrate::FLAT_EIGEN_RATIO
+            ),
+            fit: &cal,
+        },
+    )?;
+    write_residuals(&a.out.join("residuals.csv"), &cal)?;
+    write_atomic(
+        &a.out.join("calibration.html"),
+        html(&cal, &profile.name, &surface).as_bytes(),
+    )?;
+
+    crate::say!("key                              start        fitted       std.error    identifiable");
+    for k in &cal.keys {
+        crate::say!(
+            "{:<32} {:<12.6} {:<12.6} {:<12} {}",
+            k.key,
+            k.start,
+            k.fitted,
+            k.std_error.map(|s| format!("{s:.3e}")).unwrap_or_else(|| "-".into()),
+            match &k.why_not {
+                None if k.at_bound => "yes (at a bound)".to_string(),
+                None => "yes".to_string(),
+                Some(w) => format!("NO: {w}"),
+            }
+        );
+    }
+    crate::say!(
+        "loss {:.5} -> {:.5} on {} fit trial(s); max F_d error {:.1} % mean, {:.1} % worst",
+        cal.start_loss,
+        cal.fit_loss,
+        cal.fit_errors.trials,
+        100.0 * cal.fit_errors.max_fd_rel,
+        100.0 * cal.fit_errors.max_fd_rel_worst
+    );
+    if let (Some(l), Some(e)) = (cal.holdout_loss, &cal.holdout_errors) {
+        crate::say!(
+            "held out: loss {:.5} on {} trial(s); max F_d error {:.1} % mean, {:.1} % worst",
+            l,
+            e.trials,
+            100.0 * e.max_fd_rel,
+            100.0 * e.max_fd_rel_worst
+        );
+    }
+    if let Some(w) = &cal.holdout_warning {
+        crate::say!("WARNING: {w}");
+    }
+    for t in &cal.targets {
+        crate::say!(
+            "target {} {} {}: {} ± {} -> simulated {}{}",
+            t.source,
+            t.trajectory,
+            t.figure,
+            t.target,
+            t.tol,
+            t.simulated
+                .map(|v| format!("{v:.4}"))
+                .unwrap_or_else(|| "none (no detachment)".into()),
+            if t.within { "" } else { "  OUTSIDE the tolerance" }
+        );
+    }
+    if cal.keys.iter().any(|k| !k.identifiable) {
+        crate::say!(
+            "WARNING: some keys are not identifiable from these data; their fitted values are one of many equally good ones"
+        );
+    }
+    crate::say!(
+        "{} evaluations in {:.1} s; wrote {}",
+        cal.evals,
+        elapsed,
+        a.out.display()
+    );
+    if cal.interrupted {
+        return Err(miette!(
+            "interrupted: {} holds the best point found so far (fit.json says \"interrupted\": true); rerun to fit to the end",
+            a.out.display()
+        ));
+    }
+    Ok(())
+}
+
+fn write_platform_toml(
+    path: &Path,
+    table: &toml::Table,
+    cal: &Calibration,
+    surface: &str,
+    profile: &ftfof_profile::Profile,
+) -> Result<()> {
+    let mut root = toml::Table::new();
+    root.insert("platform".into(), toml::Value::Table(table.clone()));
+    let body = toml::to_string(&root).into_diagnostic()?;
+    let surface_note = if cal.keys.iter().any(|k| k.key.starts_with("surface.")) {
+        format!(
+            "# Surface keys were fitted: the calibrated `{surface}` plate is [platform.surface.custom];\n# use it with --surface custom.\n"
+        )
+    } else {
+        format!("# Fitted on surface `{surface}`.\n")
+    };
+    let text = format!(
+        "# The [platform] table fitted by `ftfof calibrate` for {} (see fit.json).\n# Paste it into the profile, or pass it as `ftfof acquire --platform-file`.\n{surface_note}{body}",
+        profile.name
+    );
+    write_atomic(path, text.as_bytes())
+}
+
+fn write_residuals(path: &Path, cal: &Calibration) -> Result<()> {
+    let header: Vec<String> = [
+        "trial", "path", "split", "series", "n", "rms", "max_abs", "delay_s", "rec_max_fd_n",
+        "sim_max_fd_n", "rec_max_fp_n", "sim_max_fp_n", "rec_max_jitter_mps2",
+        "sim_max_jitter_mps2", "rec_t_detach_s", "sim_t_detach_s",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let opt = |v: Option<f64>| v.map(num).unwrap_or_default();
+    let mut rows = Vec::new();
+    for t in &cal.trials {
+        for r in &t.residuals {
+            rows.push(vec![
+                t.id.clone(),
+                t.path.display().to_string(),
+                t.split.to_string(),
+                r.series.to_string(),
+                r.n.to_string(),
+                num(r.rms),
+                num(r.max_abs),
+                num(t.delay_s),
+                num(t.recorded.max_fd_n),
+                num(t.simulated.max_fd_n),
+                num(t.recorded.max_fp_n),
+                num(t.simulated.max_fp_n),
+                opt(t.recorded.max_jitter_mps2),
+                opt(t.simulated.max_jitter_mps2),
+                opt(t.recorded.t_detach_s),
+                opt(t.simulated.t_detach_s),
+            ]);
+        }
+    }
+    write_csv(path, &header, &rows)
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// An inline SVG of recorded vs simulated F_z.
+fn svg(series: &ftfof_platform::calibrate::TrialSeries) -> String {
+    let (w, h) = (560.0, 200.0);
+    let t_max = series.t_s.last().copied().unwrap_or(1.0).max(1e-9);
+    let all = series.recorded_fz_n.iter().chain(&series.simulated_fz_n);
+    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+        (a.min(v), b.max(v))
+    });
+    let span = (hi - lo).max(1e-9);
+    let line = |v: &[f64], colour: &str| {
+        let pts: Vec<String> = series
+            .t_s
+            .iter()
+            .zip(v)
+            .map(|(t, y)| {
+                format!(
+                    "{:.1},{:.1}",
+                    40.0 + (w - 50.0) * t / t_max,
+                    h - 20.0 - (h - 30.0) * (y - lo) / span
+                )
+            })
+            .collect();
+        format!(
+            "<polyline fill=\"none\" stroke=\"{colour}\" stroke-width=\"1\" points=\"{}\"/>",
+            pts.join(" ")
+        )
+    };
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\"><text x=\"4\" y=\"12\" font-size=\"10\">{} — F_z (N) {:.2}..{:.2} over 0..{:.2} s; black recorded, red simulated</text>{}{}</svg>",
+        esc(&series.id),
+        lo,
+        hi,
+        t_max,
+        line(&series.recorded_fz_n, "black"),
+        line(&series.simulated_fz_n, "red")
+    )
+}
+
+fn html(cal: &Calibration, profile: &str, surface: &str) -> String {
+    let mut s = String::new();
+    s.push_str("<!doctype html><html><head><meta charset=\"utf-8\"><title>ftfof calibration</title><style>body{font-family:sans-serif;max-width:1000px;margin:auto}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-size:13px}</style></head><body>");
+    s.push_str(&format!(
+        "<h1>Calibration: {} on {}</h1><p>{}</p><p>Loss {:.5} at the start, {:.5} fitted ({} evaluations){}</p>",
+        esc(profile),
+        esc(surface),
+        esc(&cal.optimiser),
+        cal.start_loss,
+        cal.fit_loss,
+        cal.evals,
+        cal.holdout_loss
+            .map(|l| format!("; held out {l:.5}"))
+            .unwrap_or_default()
+    ));
+    if let Some(w) = &cal.holdout_warning {
+        s.push_str(&format!("<p><b>Warning:</b> {}</p>", esc(w)));
+    }
+    s.push_str("<h2>Parameters</h2><table><tr><th>key</th><th>start</th><th>fitted</th><th>bounds</th><th>std. error</th><th>identifiable</th></tr>");
+    for k in &cal.keys {
+        s.push_str(&format!(
+            "<tr><td>{}</td><td>{}</td><td>{:.6}</td><td>{}..{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&k.key),
+            k.start,
+            k.fitted,
+            k.lower,
+            k.upper,
+            k.std_error.map(|v| format!("{v:.3e}")).unwrap_or_else(|| "-".into()),
+            esc(k.why_not.as_deref().map(|w| format!("NO: {w}")).as_deref().unwrap_or("yes"))
+        ));
+    }
+    s.push_str("</table><h2>Correlations</h2><table><tr><th></th>");
+    for k in &cal.keys {
+        s.push_str(&format!("<th>{}</th>", esc(&k.key)));
+    }
+    s.push_str("</tr>");
+    for (k, row) in cal.keys.iter().zip(&cal.correlation) {
+        s.push_str(&format!("<tr><th>{}</th>", esc(&k.key)));
+        for v in row {
+            s.push_str(&format!("<td>{v:.3}</td>"));
+        }
+        s.push_str("</tr>");
+    }
+    s.push_str("</table><h2>Recorded vs simulated</h2>");
+    for ser in &cal.series {
+        s.push_str(&svg(ser));
+        s.push_str("<br>");
+    }
+    s.push_str("<h2>Residuals</h2><table><tr><th>trial</th><th>split</th><th>delay (ms)</th><th>series</th><th>RMS</th><th>max |r|</th><th>max F_d rec / sim (N)</th><th>max jitter rec / sim (m/s²)</th></tr>");
+    for t in &cal.trials {
+        for r in &t.residuals {
+            s.push_str(&format!(
+                "<tr><td>{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.3} / {:.3}</td><td>{} / {}</td></tr>",
+                esc(&t.id),
+                t.split,
+                1e3 * t.delay_s,
+                r.series,
+                r.rms,
+                r.max_abs,
+                t.recorded.max_fd_n,
+                t.simulated.max_fd_n,
+                t.recorded.max_jitter_mps2.map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into()),
+                t.simulated.max_jitter_mps2.map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into()),
+            ));
+        }
+    }
+    s.push_str("</table>");
+    if !cal.targets.is_empty() {
+        s.push_str("<h2>Summary targets</h2><table><tr><th>row</th><th>trajectory</th><th>figure</th><th>target ± tol</th><th>simulated</th><th>within</th></tr>");
+        for t in &cal.targets {
+            s.push_str(&format!(
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{} ± {}</td><td>{}</td><td>{}</td></tr>",
+                esc(&t.source),
+                esc(&t.trajectory),
+                t.figure,
+                t.target,
+                t.tol,
+                t.simulated.map(|v| format!("{v:.4}")).unwrap_or_else(|| "no detachment".into()),
+                if t.within { "yes" } else { "NO" }
+            ));
+        }
+        s.push_str("</table>");
+    }
+    s.push_str("</body></html>\n");
+    s
+}
+
+/// Reads a `--platform-file` (or a study's `[acquire] platform_file`): a TOML file with a
+/// `[platform]` table (as `ftfof calibrate` writes it) or the table's keys at the top level.
+pub fn read_platform_file(path: &Path) -> Result<toml::Table> {
+    let text = ftfof_core::limits::read_capped_to_string(
+        path,
+        ftfof_core::limits::MAX_TEXT_BYTES,
+        "a platform TOML file",
+    )
+    .into_diagnostic()
+    .wrap_err_with(|| format!("cannot read the platform file {}", path.display()))?;
+    let mut t: toml::Table = toml::from_str(&text)
+        .map_err(|e| miette!("{}: not a valid TOML file: {e}", path.display()))?;
+    Ok(match t.remove("platform") {
+        Some(toml::Value::Table(p)) if t.is_empty() => p,
+        Some(_) => {
+            return Err(miette!(
+                "{}: `platform` must be the only top-level table (a [platform] table as `ftfof calibrate` writes it)",
+                path.display()
+            ));
+        }
+        None => t,
+    })
+}

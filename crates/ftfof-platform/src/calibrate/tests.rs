@@ -1,0 +1,296 @@
+//! Tests of the calibration: key parsing and bounds, the optimiser and linear algebra on known
+//! problems, delay estimation, recovery of known parameters from noisy virtual recordings, and
+//! a pair of keys the data cannot separate.
+
+use super::*;
+use crate::acquire::{TrialSpec, record_trial};
+use crate::recording::{RobotInfo, TrajectoryType};
+use crate::sim::trial_seed;
+
+fn profile() -> Profile {
+    ftfof_profile::builtin("mst-m3f").unwrap()
+}
+
+/// `n` noisy recordings (sensor noise, bias, drift, delay and heterogeneity on) of climbable
+/// trajectories, made with `truth`.
+pub(super) fn recordings(truth: &PlatformParams, n: usize, seed: u64) -> Vec<CalTrial> {
+    let p = profile();
+    let set = ftfof_profile::sample_climbable(&p, n, seed, 100_000).unwrap();
+    set.trajectories
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let spec = TrialSpec::bezier(
+                format!("t{i:03}"),
+                p.trajectory(&t.decision).unwrap(),
+                Some(t.decision),
+                TrajectoryType::RandomBezier,
+            );
+            let rec = record_trial(&spec, truth, &RobotInfo::from_profile(&p), trial_seed(seed, i as u64))
+                .unwrap();
+            CalTrial::from_recording(&rec, PathBuf::from(format!("t{i:03}")), "MST-M3F", "painted")
+                .unwrap()
+        })
+        .collect()
+}
+
+fn free(specs: &[&str]) -> Vec<FreeKey> {
+    specs.iter().map(|s| FreeKey::parse(s).unwrap()).collect()
+}
+
+fn opts(free: Vec<FreeKey>) -> Options {
+    Options {
+        free,
+        weights: Weights::default(),
+        seed: 1,
+        starts: 2,
+        max_evals_per_start: 250,
+        holdout: 0.0,
+        threads: 2,
+    }
+}
+
+#[test]
+fn keys_parse_with_aliases_bounds_and_clear_errors() {
+    let k = FreeKey::parse("surface.adhesion_energy=20..120").unwrap();
+    assert_eq!(k.key, "surface.g0_npm");
+    assert_eq!((k.lower, k.upper), (20.0, 120.0));
+    assert!(k.log_scale);
+    assert!((k.value(k.unit(55.0)) - 55.0).abs() < 1e-9);
+    let k = FreeKey::parse("platform.foot.rate_exponent").unwrap();
+    // 0.1..0.8 spans a factor of 8, so it moves on a log scale; 0..1 cannot.
+    assert!(k.log_scale, "{k:?}");
+    let lin = FreeKey::parse("foot.beta_theta").unwrap();
+    assert!(!lin.log_scale);
+    let e = FreeKey::parse("foot.wheel_count").unwrap_err().to_string();
+    assert!(e.contains("`foot.wheel_count` is not a [platform] key"), "{e}");
+    let e = FreeKey::parse("sensor.noise_n").unwrap_err().to_string();
+    assert!(e.contains("noise property"), "{e}");
+    let e = FreeKey::parse("surface.g0_npm=120..20").unwrap_err().to_string();
+    assert!(e.contains("lower < upper"), "{e}");
+    let e = FreeKey::parse("surface.g0_npm=a..20").unwrap_err().to_string();
+    assert!(e.contains("`a` is not a number"), "{e}");
+    let base = PlatformParams::from_profile(&profile(), "painted").unwrap();
+    let e = check_free(&base, &free(&["surface.g0_npm=60..120"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("exclude its start (preset) value 55"), "{e}");
+    let e = check_free(&base, &free(&["foot.k_foot_npm"])).unwrap_err().to_string();
+    assert!(e.contains("no such part"), "{e}");
+    let e = check_free(&base, &free(&["foot.a0_m", "foot.a0_m"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("twice"), "{e}");
+}
+
+#[test]
+fn nelder_mead_finds_the_minimum_of_a_box_constrained_quadratic() {
+    let target = [0.3, 0.8, 0.55];
+    let mut f = |u: &[f64]| -> f64 {
+        u.iter()
+            .zip(&target)
+            .enumerate()
+            .map(|(i, (a, b))| (i + 1) as f64 * (a - b) * (a - b))
+            .sum()
+    };
+    let (x, v, evals) = nelder_mead(&mut f, &[0.9, 0.1, 0.1], 0.15, 2000, &mut || false);
+    assert!(v < 1e-9, "loss {v} after {evals} evaluations at {x:?}");
+    for (a, b) in x.iter().zip(&target) {
+        assert!((a - b).abs() < 1e-4, "{x:?}");
+    }
+    // A minimum outside the box ends on the bound.
+    let mut g = |u: &[f64]| (u[0] - 1.5).powi(2) + (u[1] - 0.5).powi(2);
+    let (x, _, _) = nelder_mead(&mut g, &[0.2, 0.2], 0.15, 2000, &mut || false);
+    assert!((x[0] - 1.0).abs() < 1e-4 && (x[1] - 0.5).abs() < 1e-3, "{x:?}");
+}
+
+#[test]
+fn jacobi_eigen_decomposes_a_known_matrix() {
+    let a = vec![vec![2.0, 1.0, 0.0], vec![1.0, 2.0, 0.0], vec![0.0, 0.0, 5.0]];
+    let (vals, vecs) = jacobi_eigen(&a);
+    for (v, want) in vals.iter().zip([1.0, 3.0, 5.0]) {
+        assert!((v - want).abs() < 1e-12, "{vals:?}");
+    }
+    // A·v = λ·v for each pair.
+    for (l, v) in vals.iter().zip(&vecs) {
+        for i in 0..3 {
+            let av: f64 = (0..3).map(|j| a[i][j] * v[j]).sum();
+            assert!((av - l * v[i]).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn the_estimated_delay_matches_the_injected_one() {
+    let p = profile();
+    let mut truth = PlatformParams::from_profile(&p, "painted").unwrap();
+    truth.sensor.delay_range_s = [0.005, 0.025];
+    let trials = recordings(&truth, 4, 21);
+    let model = noise_free(&truth);
+    let set = ftfof_profile::sample_climbable(&p, 4, 21, 100_000).unwrap();
+    for (i, t) in trials.iter().enumerate() {
+        let sim = run_trial(&trial_params(&model, t), t).unwrap();
+        let d = estimate_delay(t, &sim);
+        let tr = p.trajectory(&set.trajectories[i].decision).unwrap();
+        let truth_sim = simulate(&tr, &truth, trial_seed(21, i as u64)).unwrap();
+        assert!(
+            (d - truth_sim.draws.delay_s).abs() < 1.5e-3,
+            "trial {i}: estimated {d} s, injected {} s",
+            truth_sim.draws.delay_s
+        );
+    }
+}
+
+/// Parameters different from the presets, used to make the recordings of the recovery tests.
+pub(super) fn truth() -> PlatformParams {
+    let mut t = PlatformParams::from_profile(&profile(), "painted").unwrap();
+    t.surface.g0_npm = 68.0;
+    t.foot.a0_m = 0.0026;
+    t.foot.rate_exponent = 0.5;
+    t.body.natural_frequency_hz = 110.0;
+    t
+}
+
+#[test]
+fn recovers_four_keys_from_noisy_recordings() {
+    let truth = truth();
+    let trials = recordings(&truth, 8, 5);
+    let base = PlatformParams::from_profile(&profile(), "painted").unwrap();
+    let keys = [
+        "surface.g0_npm",
+        "foot.a0_m",
+        "foot.rate_exponent",
+        "body.natural_frequency_hz",
+    ];
+    let cal = calibrate(&base, &trials, &[], &opts(free(&keys)), &mut |_| true).unwrap();
+    let want = [68.0, 0.0026, 0.5, 110.0];
+    for (k, w) in cal.keys.iter().zip(want) {
+        assert!(
+            rel(k.fitted, w) < 0.08,
+            "{}: fitted {} against the truth {w} (start {})",
+            k.key,
+            k.fitted,
+            k.start
+        );
+        assert!(k.identifiable, "{k:?}");
+        assert!(k.std_error.unwrap() > 0.0);
+    }
+    assert!(cal.fit_loss < cal.start_loss / 4.0, "{} vs {}", cal.fit_loss, cal.start_loss);
+    assert!(cal.fit_errors.max_fd_rel < 0.05, "{:?}", cal.fit_errors);
+}
+
+#[test]
+fn two_keys_the_data_cannot_separate_are_named() {
+    // With every trial at the same pre-pressure, G0 and φ_min enter only as the product
+    // G0·φ(a): many pairs fit equally well.
+    let trials = recordings(&truth(), 4, 9);
+    let base = PlatformParams::from_profile(&profile(), "painted").unwrap();
+    let mut o = opts(free(&["surface.g0_npm", "foot.phi_min"]));
+    o.starts = 1;
+    o.max_evals_per_start = 120;
+    let cal = calibrate(&base, &trials, &[], &o, &mut |_| true).unwrap();
+    for k in &cal.keys {
+        assert!(!k.identifiable, "{k:?}");
+        assert!(k.std_error.is_none());
+        let why = k.why_not.as_deref().unwrap();
+        assert!(why.contains("correlation") || why.contains("flat"), "{why}");
+    }
+}
+
+#[test]
+fn fitted_table_reads_back_through_the_profile() {
+    let base = PlatformParams::from_profile(&profile(), "painted").unwrap();
+    let fit = |key: &str, v: f64| KeyFit {
+        key: key.into(),
+        start: 0.0,
+        fitted: v,
+        lower: 0.0,
+        upper: 1.0,
+        at_bound: false,
+        std_error: None,
+        identifiable: true,
+        why_not: None,
+    };
+    let keys = [
+        fit("surface.g0_npm", 61.5),
+        fit("foot.a0_m", 0.0031),
+        fit("body.natural_frequency_hz", 97.0),
+    ];
+    let table = fitted_table(None, &base, &keys);
+    let mut p = profile();
+    p.platform = Some(table);
+    let q = PlatformParams::from_profile(&p, "custom").unwrap();
+    assert_eq!(q.surface.g0_npm, 61.5);
+    assert_eq!(q.surface.preload_saturation_n, base.surface.preload_saturation_n);
+    assert_eq!(q.surface.heterogeneity, base.surface.heterogeneity);
+    assert_eq!(q.foot.a0_m, 0.0031);
+    assert_eq!(q.body.natural_frequency_hz, 97.0);
+}
+
+#[test]
+fn a_recording_of_another_surface_or_profile_is_refused_with_its_folder() {
+    let p = profile();
+    let params = PlatformParams::from_profile(&p, "glass").unwrap();
+    let spec = TrialSpec::bezier(
+        "g",
+        crate::reference::paper_optimum(&p, crate::reference::PAPER_OPTIMUM_M3F_MM).unwrap(),
+        None,
+        TrajectoryType::FtfofBezier5x3,
+    );
+    let rec = record_trial(&spec, &params, &RobotInfo::from_profile(&p), 1).unwrap();
+    let e = CalTrial::from_recording(&rec, "data/g".into(), "MST-M3F", "painted")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.starts_with("data/g: meta.json: recorded on surface `glass`"), "{e}");
+    let e = CalTrial::from_recording(&rec, "data/g".into(), "MST-Q", "glass")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("recorded with profile `MST-M3F`, but the calibration is for `MST-Q`"), "{e}");
+}
+
+#[test]
+fn split_is_deterministic_and_disjoint() {
+    let (a, b) = split(30, 0.2, 3);
+    assert_eq!((a.len(), b.len()), (24, 6));
+    assert_eq!(split(30, 0.2, 3), (a.clone(), b.clone()));
+    assert!(b.iter().all(|i| !a.contains(i)));
+    assert_eq!(split(5, 0.0, 1).1.len(), 0);
+}
+
+#[test]
+fn summary_targets_alone_recover_the_adhesion_energy() {
+    // Figures as a paper's table would give them: the truth's noise-free max F_d and max F_p of
+    // three trajectories, with tolerances.
+    let p = profile();
+    let mut truth = PlatformParams::from_profile(&p, "painted").unwrap();
+    truth.surface.g0_npm = 70.0;
+    let set = ftfof_profile::sample_climbable(&p, 3, 13, 100_000).unwrap();
+    let targets: Vec<SummaryTarget> = set
+        .trajectories
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let tr = p.trajectory(&t.decision).unwrap();
+            let sim = run_curve(&noise_free(&truth), &tr).unwrap();
+            let fd = target_figure(&sim, "max_fd_n").unwrap();
+            SummaryTarget {
+                source: format!("targets.csv:{}", i + 2),
+                trajectory: format!("t{i}"),
+                curve: Box::new(tr),
+                max_fd_n: Some(Tolerance { value: fd, tol: 0.1 }),
+                max_fp_n: None,
+                max_jitter_mps2: None,
+                detach_height_m: None,
+            }
+        })
+        .collect();
+    let base = PlatformParams::from_profile(&p, "painted").unwrap();
+    let mut o = opts(free(&["surface.g0_npm"]));
+    o.starts = 1;
+    let cal = calibrate(&base, &[], &targets, &o, &mut |_| true).unwrap();
+    assert!(rel(cal.keys[0].fitted, 70.0) < 0.02, "{:?}", cal.keys[0]);
+    assert_eq!(cal.targets.len(), 3);
+    assert!(cal.targets.iter().all(|t| t.within), "{:?}", cal.targets);
+}

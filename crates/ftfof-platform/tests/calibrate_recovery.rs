@@ -1,0 +1,96 @@
+//! The full recovery check of the calibration (issue 15), run in release for the README's
+//! figures: `cargo test --release -p ftfof-platform --test calibrate_recovery -- --ignored
+//! --nocapture`.
+//!
+//! 50 recordings of climbable MST-M3F trajectories on painted, made with five parameters away
+//! from the presets and every sensor imperfection on (noise, bias, drift, delay 5–25 ms,
+//! cross-talk, quantisation, the surface heterogeneity field); 30 are fitted from the presets,
+//! the other 20 are predicted (the built-in holdout).
+
+use ftfof_platform::calibrate::{CalTrial, FreeKey, Options, Weights, calibrate};
+use ftfof_platform::{PlatformParams, RobotInfo, TrajectoryType, TrialSpec, record_trial, trial_seed};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[test]
+#[ignore = "about 20 s in release; run with --release -- --ignored"]
+fn thirty_trials_five_keys_recover_and_predict_twenty_more() {
+    let p = ftfof_profile::builtin("mst-m3f").unwrap();
+    let mut truth = PlatformParams::from_profile(&p, "painted").unwrap();
+    truth.surface.g0_npm = 68.0;
+    truth.foot.a0_m = 0.0026;
+    truth.foot.rate_exponent = 0.5;
+    truth.body.natural_frequency_hz = 110.0;
+    truth.body.damping_ratio = 0.08;
+    let set = ftfof_profile::sample_climbable(&p, 50, 77, 400_000).unwrap();
+    let trials: Vec<CalTrial> = set
+        .trajectories
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let spec = TrialSpec::bezier(
+                format!("t{i:03}"),
+                p.trajectory(&t.decision).unwrap(),
+                Some(t.decision),
+                TrajectoryType::RandomBezier,
+            );
+            let rec = record_trial(&spec, &truth, &RobotInfo::from_profile(&p), trial_seed(77, i as u64))
+                .unwrap();
+            CalTrial::from_recording(&rec, PathBuf::from(&spec.id), "MST-M3F", "painted").unwrap()
+        })
+        .collect();
+    let keys = [
+        "surface.g0_npm",
+        "foot.a0_m",
+        "foot.rate_exponent",
+        "body.natural_frequency_hz",
+        "body.damping_ratio",
+    ];
+    let want = [68.0, 0.0026, 0.5, 110.0, 0.08];
+    let base = PlatformParams::from_profile(&p, "painted").unwrap();
+    let opts = Options {
+        free: keys.iter().map(|k| FreeKey::parse(k).unwrap()).collect(),
+        weights: Weights::default(),
+        seed: 1,
+        starts: 3,
+        max_evals_per_start: 300,
+        holdout: 0.4,
+        threads: 2,
+    };
+    let t0 = Instant::now();
+    let cal = calibrate(&base, &trials, &[], &opts, &mut |_| true).unwrap();
+    let secs = t0.elapsed().as_secs_f64();
+    eprintln!("fit: {} evaluations in {secs:.1} s", cal.evals);
+    for (k, w) in cal.keys.iter().zip(want) {
+        eprintln!(
+            "{:<28} start {:<10} fitted {:<12.6} truth {:<8} error {:+.2} % se {:?} identifiable {}",
+            k.key,
+            k.start,
+            k.fitted,
+            w,
+            100.0 * (k.fitted - w) / w,
+            k.std_error,
+            k.identifiable
+        );
+    }
+    eprintln!("fit errors {:?}", cal.fit_errors);
+    eprintln!("held-out errors {:?}", cal.holdout_errors);
+    assert_eq!(cal.fit_errors.trials, 30);
+    let tol = [0.05, 0.05, 0.10, 0.05, 0.25];
+    for ((k, w), t) in cal.keys.iter().zip(want).zip(tol) {
+        assert!(
+            ((k.fitted - w) / w).abs() < t,
+            "{}: fitted {} against {w} (tolerance {} %)",
+            k.key,
+            k.fitted,
+            100.0 * t
+        );
+        assert!(k.identifiable, "{k:?}");
+    }
+    let h = cal.holdout_errors.unwrap();
+    assert_eq!(h.trials, 20);
+    assert!(h.max_fd_rel_worst < 0.05, "held-out max F_d worst {h:?}");
+    assert!(h.jitter_rel_worst.unwrap() < 0.15, "held-out jitter worst {h:?}");
+    assert!(cal.holdout_warning.is_none(), "{:?}", cal.holdout_warning);
+    assert!(secs < 60.0, "{secs} s");
+}
