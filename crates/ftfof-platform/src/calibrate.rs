@@ -822,7 +822,7 @@ fn trial_params(base: &PlatformParams, t: &CalTrial) -> PlatformParams {
 }
 
 /// The noise-free model platform: sensor noise, bias, drift and delay off, cross-talk fixed at
-/// the middle of its range, quantisation negligible, no heterogeneity field.
+/// the middle of its range, quantisation 1 µN, no heterogeneity field.
 pub fn noise_free(p: &PlatformParams) -> PlatformParams {
     let mut q = p.clone();
     let s = &mut q.sensor;
@@ -832,9 +832,11 @@ pub fn noise_free(p: &PlatformParams) -> PlatformParams {
     s.delay_range_s = [0.0, 0.0];
     let c = 0.5 * (s.crosstalk_range[0] + s.crosstalk_range[1]);
     s.crosstalk_range = [c, c];
-    s.quantisation_n = 1e-12;
+    // 1 µN and 1 µm/s²: negligible against the 5 mN step and the noise, and an exact decimal
+    // step for the platform's quantiser (a step far below 1e-9 would round every reading to 0).
+    s.quantisation_n = 1e-6;
     s.imu_noise_mps2 = 0.0;
-    s.imu_quantisation_mps2 = 1e-12;
+    s.imu_quantisation_mps2 = 1e-6;
     q.surface.heterogeneity = 0.0;
     q
 }
@@ -1739,6 +1741,34 @@ pub fn calibrate(
             .map(|(f, &u)| f.value(u))
             .collect(),
         weights: opts.weights,
+    })
+}
+
+/// `base` with the fitted values of `cal` set.
+pub fn fitted_params(
+    base: &PlatformParams,
+    cal: &Calibration,
+) -> Result<PlatformParams, CalibrationError> {
+    let mut p = base.clone();
+    for k in &cal.keys {
+        set_value(&mut p, &k.key, k.fitted)?;
+    }
+    p.validate()?;
+    Ok(p)
+}
+
+/// The platform's noise-free summary figures for a trial's trajectory on `params` (its recorded
+/// pre-pressure and dwell; windows from the simulation's own events; no delay): what a
+/// calibrated platform predicts, to compare with a recording or with another parameter set.
+/// None if the platform cannot simulate it.
+pub fn predict(params: &PlatformParams, t: &CalTrial) -> Option<Summary> {
+    let sim = run_trial(&noise_free(&trial_params(params, t)), t)?;
+    Some(Summary {
+        max_fd_n: target_figure(&sim, "max_fd_n")
+            .unwrap_or_else(|| sim.fz.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
+        max_fp_n: target_figure(&sim, "max_fp_n").unwrap_or(f64::NAN),
+        max_jitter_mps2: target_figure(&sim, "max_jitter_mps2"),
+        t_detach_s: sim.t_switch,
     })
 }
 

@@ -7,7 +7,9 @@
 //! cross-talk, quantisation, the surface heterogeneity field); 30 are fitted from the presets,
 //! the other 20 are predicted (the built-in holdout).
 
-use ftfof_platform::calibrate::{CalTrial, FreeKey, Options, Weights, calibrate};
+use ftfof_platform::calibrate::{
+    CalTrial, FreeKey, Options, Weights, calibrate, fitted_params, predict,
+};
 use ftfof_platform::{PlatformParams, RobotInfo, TrajectoryType, TrialSpec, record_trial, trial_seed};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -89,8 +91,36 @@ fn thirty_trials_five_keys_recover_and_predict_twenty_more() {
     }
     let h = cal.holdout_errors.unwrap();
     assert_eq!(h.trials, 20);
-    assert!(h.max_fd_rel_worst < 0.05, "held-out max F_d worst {h:?}");
-    assert!(h.jitter_rel_worst.unwrap() < 0.15, "held-out jitter worst {h:?}");
+    // The 20 held-out trajectories: the fitted platform against the true one (both
+    // noise-free: the model error), and the true noise-free platform against the recordings
+    // (the floor no deterministic model can go below: noise and the per-trial heterogeneity
+    // field).
+    let fitted = fitted_params(&base, &cal).unwrap();
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    let (mut fd_worst, mut jit_worst, mut floor_fd, mut floor_jit) = (0f64, 0f64, 0f64, 0f64);
+    for t in cal.trials.iter().filter(|t| t.split == "holdout") {
+        let tr = trials.iter().find(|c| c.id == t.id).unwrap();
+        let (a, b) = (predict(&fitted, tr).unwrap(), predict(&truth, tr).unwrap());
+        fd_worst = fd_worst.max(rel(a.max_fd_n, b.max_fd_n));
+        jit_worst = jit_worst.max(rel(a.max_jitter_mps2.unwrap(), b.max_jitter_mps2.unwrap()));
+        floor_fd = floor_fd.max(rel(b.max_fd_n, tr.recorded.max_fd_n));
+        floor_jit = floor_jit.max(rel(
+            b.max_jitter_mps2.unwrap(),
+            tr.recorded.max_jitter_mps2.unwrap(),
+        ));
+    }
+    eprintln!(
+        "held out, fitted vs true platform: max F_d worst {:.2} %, jitter worst {:.2} %",
+        100.0 * fd_worst,
+        100.0 * jit_worst
+    );
+    eprintln!(
+        "held out, true noise-free platform vs the recordings (floor): max F_d worst {:.2} %, jitter worst {:.2} %",
+        100.0 * floor_fd,
+        100.0 * floor_jit
+    );
+    assert!(fd_worst < 0.05, "held-out max F_d worst {fd_worst}");
+    assert!(jit_worst < 0.15, "held-out jitter worst {jit_worst}");
     assert!(cal.holdout_warning.is_none(), "{:?}", cal.holdout_warning);
     assert!(secs < 60.0, "{secs} s");
 }

@@ -176,7 +176,16 @@ fn recovers_four_keys_from_noisy_recordings() {
         assert!(k.std_error.unwrap() > 0.0);
     }
     assert!(cal.fit_loss < cal.start_loss / 4.0, "{} vs {}", cal.fit_loss, cal.start_loss);
-    assert!(cal.fit_errors.max_fd_rel < 0.05, "{:?}", cal.fit_errors);
+    // Against the recordings the per-trial heterogeneity field and noise leave an error no
+    // deterministic model removes; against the true platform (noise-free) the fitted one
+    // predicts new trajectories closely.
+    let fitted = fitted_params(&base, &cal).unwrap();
+    for t in &recordings(&truth, 4, 99) {
+        let (a, b) = (predict(&fitted, t).unwrap(), predict(&truth, t).unwrap());
+        assert!(rel(a.max_fd_n, b.max_fd_n) < 0.05, "{}: {a:?} vs {b:?}", t.id);
+        let (ja, jb) = (a.max_jitter_mps2.unwrap(), b.max_jitter_mps2.unwrap());
+        assert!(rel(ja, jb) < 0.15, "{}: {a:?} vs {b:?}", t.id);
+    }
 }
 
 #[test]
