@@ -93,7 +93,8 @@ fn calibrate_end_to_end_and_bad_inputs() {
         &["calibrate", "--data", "data", "--free", "surface.g0_npm=60..120", "--out", "x"],
         p,
     );
-    assert!(e.contains("exclude its start (preset) value 55"), "{e}");
+    // (miette wraps long messages, so the phrases are checked apart)
+    assert!(e.contains("exclude its start (preset)") && e.contains("value 55"), "{e}");
     let e = fails(
         &["calibrate", "--data", "data", "--data", "data-glass", "--free", "foot.a0_m", "--out", "x"],
         p,
