@@ -108,10 +108,7 @@ fn read_trials(
     let mut out = Vec::new();
     for d in dirs {
         let rec = read_recording(&d).map_err(|problems| {
-            let first = problems
-                .first()
-                .map(|p| p.to_string())
-                .unwrap_or_default();
+            let first = problems.first().map(|p| p.to_string()).unwrap_or_default();
             miette!("{first}")
         })?;
         if !keep.contains(&rec.meta.recording_id) {
@@ -365,7 +362,13 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot create {}", a.out.display()))?;
     let table = fitted_table(profile.platform.as_ref(), &base, &cal.keys);
-    write_platform_toml(&a.out.join("platform.toml"), &table, &cal, &surface, &profile)?;
+    write_platform_toml(
+        &a.out.join("platform.toml"),
+        &table,
+        &cal,
+        &surface,
+        &profile,
+    )?;
     write_json(
         &a.out.join("fit.json"),
         &FitFile {
@@ -391,14 +394,18 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         html(&cal, &profile.name, &surface).as_bytes(),
     )?;
 
-    crate::say!("key                              start        fitted       std.error    identifiable");
+    crate::say!(
+        "key                              start        fitted       std.error    identifiable"
+    );
     for k in &cal.keys {
         crate::say!(
             "{:<32} {:<12.6} {:<12.6} {:<12} {}",
             k.key,
             k.start,
             k.fitted,
-            k.std_error.map(|s| format!("{s:.3e}")).unwrap_or_else(|| "-".into()),
+            k.std_error
+                .map(|s| format!("{s:.3e}"))
+                .unwrap_or_else(|| "-".into()),
             match &k.why_not {
                 None if k.at_bound => "yes (at a bound)".to_string(),
                 None => "yes".to_string(),
@@ -437,7 +444,11 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
             t.simulated
                 .map(|v| format!("{v:.4}"))
                 .unwrap_or_else(|| "none (no detachment)".into()),
-            if t.within { "" } else { "  OUTSIDE the tolerance" }
+            if t.within {
+                ""
+            } else {
+                "  OUTSIDE the tolerance"
+            }
         );
     }
     if cal.keys.iter().any(|k| !k.identifiable) {
@@ -486,9 +497,22 @@ fn write_platform_toml(
 
 fn write_residuals(path: &Path, cal: &Calibration) -> Result<()> {
     let header: Vec<String> = [
-        "trial", "path", "split", "series", "n", "rms", "max_abs", "delay_s", "rec_max_fd_n",
-        "sim_max_fd_n", "rec_max_fp_n", "sim_max_fp_n", "rec_max_jitter_mps2",
-        "sim_max_jitter_mps2", "rec_t_detach_s", "sim_t_detach_s",
+        "trial",
+        "path",
+        "split",
+        "series",
+        "n",
+        "rms",
+        "max_abs",
+        "delay_s",
+        "rec_max_fd_n",
+        "sim_max_fd_n",
+        "rec_max_fp_n",
+        "sim_max_fp_n",
+        "rec_max_jitter_mps2",
+        "sim_max_jitter_mps2",
+        "rec_t_detach_s",
+        "sim_t_detach_s",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -521,7 +545,9 @@ fn write_residuals(path: &Path, cal: &Calibration) -> Result<()> {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// An inline SVG of recorded vs simulated F_z.
@@ -589,8 +615,15 @@ fn html(cal: &Calibration, profile: &str, surface: &str) -> String {
             k.fitted,
             k.lower,
             k.upper,
-            k.std_error.map(|v| format!("{v:.3e}")).unwrap_or_else(|| "-".into()),
-            esc(k.why_not.as_deref().map(|w| format!("NO: {w}")).as_deref().unwrap_or("yes"))
+            k.std_error
+                .map(|v| format!("{v:.3e}"))
+                .unwrap_or_else(|| "-".into()),
+            esc(k
+                .why_not
+                .as_deref()
+                .map(|w| format!("NO: {w}"))
+                .as_deref()
+                .unwrap_or("yes"))
         ));
     }
     s.push_str("</table><h2>Correlations</h2><table><tr><th></th>");
@@ -639,7 +672,9 @@ fn html(cal: &Calibration, profile: &str, surface: &str) -> String {
                 t.figure,
                 t.target,
                 t.tol,
-                t.simulated.map(|v| format!("{v:.4}")).unwrap_or_else(|| "no detachment".into()),
+                t.simulated
+                    .map(|v| format!("{v:.4}"))
+                    .unwrap_or_else(|| "no detachment".into()),
                 if t.within { "yes" } else { "NO" }
             ));
         }

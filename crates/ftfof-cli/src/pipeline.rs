@@ -569,7 +569,11 @@ fn resolve(
     let platform_file = match (&a.platform_file, &study.acquire.platform_file) {
         (Some(f), _) => Some(f.clone()),
         // A path in a study file is relative to the study file.
-        (None, Some(f)) => Some(study_dir.map(|d| d.join(f)).unwrap_or_else(|| PathBuf::from(f))),
+        (None, Some(f)) => Some(
+            study_dir
+                .map(|d| d.join(f))
+                .unwrap_or_else(|| PathBuf::from(f)),
+        ),
         (None, None) => None,
     };
     let mut cfg = cfg;
@@ -879,7 +883,9 @@ pub fn run(a: RunArgs) -> Result<()> {
     let fp_acquire = fingerprint(&[
         "acquire",
         &fp_sample,
-        &cfg_json(serde_json::json!({"surface": cfg.surface, "seed": seed, "platform_file_sha256": cfg.platform_file_sha256})),
+        &cfg_json(
+            serde_json::json!({"surface": cfg.surface, "seed": seed, "platform_file_sha256": cfg.platform_file_sha256}),
+        ),
     ]);
     let (d, pp) = (dir.clone(), p.clone());
     runner.stage("acquire", &fp_acquire, &["data"], |_| {

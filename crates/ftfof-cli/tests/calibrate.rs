@@ -17,23 +17,32 @@ fn ok(args: &[&str], cwd: &Path) -> String {
 fn fails(args: &[&str], cwd: &Path) -> String {
     let o = ftfof(args, cwd);
     let (so, se) = text(&o);
-    assert!(!o.status.success(), "ftfof {args:?} should fail:\n{so}\n{se}");
+    assert!(
+        !o.status.success(),
+        "ftfof {args:?} should fail:\n{so}\n{se}"
+    );
     format!("{so}\n{se}")
 }
 
 /// 8 recordings on painted made with a0 = 2.6 mm (the preset is 2 mm), and 2 on glass.
 fn setup(p: &Path) {
     ok(&["sample", "--n", "8", "--seed", "4", "--out", "set"], p);
-    std::fs::write(
-        p.join("truth.toml"),
-        "[platform.foot]\na0_m = 0.0026\n",
-    )
-    .unwrap();
+    std::fs::write(p.join("truth.toml"), "[platform.foot]\na0_m = 0.0026\n").unwrap();
     for (surface, out) in [("painted", "data"), ("glass", "data-glass")] {
         ok(
             &[
-                "acquire", "--surface", surface, "--set", "set/trajectories.csv",
-                "--platform-file", "truth.toml", "--out", out, "--seed", "3", "--quiet",
+                "acquire",
+                "--surface",
+                surface,
+                "--set",
+                "set/trajectories.csv",
+                "--platform-file",
+                "truth.toml",
+                "--out",
+                out,
+                "--seed",
+                "3",
+                "--quiet",
             ],
             p,
         );
@@ -48,15 +57,32 @@ fn calibrate_end_to_end_and_bad_inputs() {
 
     let so = ok(
         &[
-            "calibrate", "--data", "data", "--free", "foot.a0_m,surface.g0_npm=30..90",
-            "--out", "cal", "--starts", "1", "--max-evals", "60", "--holdout", "0.25",
-            "--seed", "2",
+            "calibrate",
+            "--data",
+            "data",
+            "--free",
+            "foot.a0_m,surface.g0_npm=30..90",
+            "--out",
+            "cal",
+            "--starts",
+            "1",
+            "--max-evals",
+            "60",
+            "--holdout",
+            "0.25",
+            "--seed",
+            "2",
         ],
         p,
     );
     assert!(so.contains("foot.a0_m"), "{so}");
     assert!(so.contains("held out:"), "{so}");
-    for f in ["platform.toml", "fit.json", "residuals.csv", "calibration.html"] {
+    for f in [
+        "platform.toml",
+        "fit.json",
+        "residuals.csv",
+        "calibration.html",
+    ] {
         assert!(p.join("cal").join(f).is_file(), "missing cal/{f}");
     }
     let fit: serde_json::Value =
@@ -64,20 +90,37 @@ fn calibrate_end_to_end_and_bad_inputs() {
     let keys = fit["keys"].as_array().unwrap();
     let a0 = keys.iter().find(|k| k["key"] == "foot.a0_m").unwrap();
     let v = a0["fitted"].as_f64().unwrap();
-    assert!((v - 0.0026).abs() < 0.0002, "a0 fitted {v}, truth 0.0026: {a0}");
+    assert!(
+        (v - 0.0026).abs() < 0.0002,
+        "a0 fitted {v}, truth 0.0026: {a0}"
+    );
     assert_eq!(a0["start"].as_f64().unwrap(), 0.002);
     assert!(fit["holdout_loss"].as_f64().is_some());
     let res = std::fs::read_to_string(p.join("cal/residuals.csv")).unwrap();
     assert!(res.starts_with("trial,path,split,series"), "{res}");
-    assert!(res.contains(",holdout,fd,") && res.contains(",fit,fp,"), "{res}");
+    assert!(
+        res.contains(",holdout,fd,") && res.contains(",fit,fp,"),
+        "{res}"
+    );
     let table = std::fs::read_to_string(p.join("cal/platform.toml")).unwrap();
-    assert!(table.contains("[platform.surface.custom]") && table.contains("a0_m"), "{table}");
+    assert!(
+        table.contains("[platform.surface.custom]") && table.contains("a0_m"),
+        "{table}"
+    );
 
     // The fitted table is accepted by acquire (surface keys: --surface custom).
     let so = ok(
         &[
-            "acquire", "--surface", "custom", "--set", "set/trajectories.csv",
-            "--platform-file", "cal/platform.toml", "--out", "refit", "--quiet",
+            "acquire",
+            "--surface",
+            "custom",
+            "--set",
+            "set/trajectories.csv",
+            "--platform-file",
+            "cal/platform.toml",
+            "--out",
+            "refit",
+            "--quiet",
         ],
         p,
     );
@@ -85,23 +128,79 @@ fn calibrate_end_to_end_and_bad_inputs() {
     assert!(p.join("refit/manifest.json").is_file());
 
     // Bad inputs.
-    let e = fails(&["calibrate", "--data", "data", "--free", "foot.wheels", "--out", "x"], p);
+    let e = fails(
+        &[
+            "calibrate",
+            "--data",
+            "data",
+            "--free",
+            "foot.wheels",
+            "--out",
+            "x",
+        ],
+        p,
+    );
     assert!(e.contains("`foot.wheels` is not a [platform] key"), "{e}");
-    let e = fails(&["calibrate", "--data", "data", "--free", "sensor.noise_n", "--out", "x"], p);
+    let e = fails(
+        &[
+            "calibrate",
+            "--data",
+            "data",
+            "--free",
+            "sensor.noise_n",
+            "--out",
+            "x",
+        ],
+        p,
+    );
     assert!(e.contains("cannot be fitted") && e.contains("noise"), "{e}");
     let e = fails(
-        &["calibrate", "--data", "data", "--free", "surface.g0_npm=60..120", "--out", "x"],
+        &[
+            "calibrate",
+            "--data",
+            "data",
+            "--free",
+            "surface.g0_npm=60..120",
+            "--out",
+            "x",
+        ],
         p,
     );
     // (miette wraps long messages, so the phrases are checked apart)
-    assert!(e.contains("exclude its start (preset)") && e.contains("value 55"), "{e}");
+    assert!(
+        e.contains("exclude its start (preset)") && e.contains("value 55"),
+        "{e}"
+    );
     let e = fails(
-        &["calibrate", "--data", "data", "--data", "data-glass", "--free", "foot.a0_m", "--out", "x"],
+        &[
+            "calibrate",
+            "--data",
+            "data",
+            "--data",
+            "data-glass",
+            "--free",
+            "foot.a0_m",
+            "--out",
+            "x",
+        ],
         p,
     );
-    assert!(e.contains("data-glass") && e.contains("recorded on surface `glass`"), "{e}");
+    assert!(
+        e.contains("data-glass") && e.contains("recorded on surface `glass`"),
+        "{e}"
+    );
     let e = fails(
-        &["calibrate", "--profile", "mst-q", "--data", "data", "--free", "foot.a0_m", "--out", "x"],
+        &[
+            "calibrate",
+            "--profile",
+            "mst-q",
+            "--data",
+            "data",
+            "--free",
+            "foot.a0_m",
+            "--out",
+            "x",
+        ],
         p,
     );
     assert!(e.contains("recorded with profile `MST-M3F`"), "{e}");
@@ -124,19 +223,41 @@ fn calibrate_end_to_end_and_bad_inputs() {
     .unwrap();
     let so = ok(
         &[
-            "calibrate", "--targets", "targets.csv", "--surface", "painted", "--free",
-            "surface.g0_npm", "--out", "calt", "--starts", "1", "--max-evals", "40",
+            "calibrate",
+            "--targets",
+            "targets.csv",
+            "--surface",
+            "painted",
+            "--free",
+            "surface.g0_npm",
+            "--out",
+            "calt",
+            "--starts",
+            "1",
+            "--max-evals",
+            "40",
         ],
         p,
     );
-    assert!(so.contains("target targets.csv:2 opt.trajectory.json max_fd_n"), "{so}");
+    assert!(
+        so.contains("target targets.csv:2 opt.trajectory.json max_fd_n"),
+        "{so}"
+    );
     std::fs::write(
         p.join("bad-targets.csv"),
         "trajectory,surface,max_fd_n,max_fd_tol_n\nopt.trajectory.json,painted,6.9,0.3\nmissing.trajectory.json,painted,7.0,0.3\n",
     )
     .unwrap();
     let e = fails(
-        &["calibrate", "--targets", "bad-targets.csv", "--free", "surface.g0_npm", "--out", "x"],
+        &[
+            "calibrate",
+            "--targets",
+            "bad-targets.csv",
+            "--free",
+            "surface.g0_npm",
+            "--out",
+            "x",
+        ],
         p,
     );
     assert!(
@@ -145,8 +266,19 @@ fn calibrate_end_to_end_and_bad_inputs() {
     );
     std::fs::write(p.join("bad.toml"), "[platform.foot]\nwheels = 3\n").unwrap();
     let e = fails(
-        &["acquire", "--set", "set/trajectories.csv", "--platform-file", "bad.toml", "--out", "y"],
+        &[
+            "acquire",
+            "--set",
+            "set/trajectories.csv",
+            "--platform-file",
+            "bad.toml",
+            "--out",
+            "y",
+        ],
         p,
     );
-    assert!(e.contains("bad.toml") && e.contains("platform.foot.wheels"), "{e}");
+    assert!(
+        e.contains("bad.toml") && e.contains("platform.foot.wheels"),
+        "{e}"
+    );
 }

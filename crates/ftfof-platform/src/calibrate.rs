@@ -26,9 +26,10 @@
 //!   then a polish from the best point.
 //! * **Uncertainty.** Central-difference Jacobian of the weighted residuals at the optimum,
 //!   cov = σ²(JᵀJ)⁻¹ with σ² = SSR/(N − p) (by eigen-decomposition, so a singular JᵀJ gives a
-//!   flat direction rather than a failure). A key is *not identifiable* when its |correlation|
-//!   with another key exceeds 0.95, or it loads on an eigen-direction whose eigenvalue is below
-//!   1e-6 of the largest (a flat direction).
+//!   flat direction rather than a failure). A key is *not identifiable* when it loads on an
+//!   eigen-direction whose eigenvalue is below 1e-6 of the largest (a flat direction), or its
+//!   |correlation| with another key exceeds 0.95 and its standard error is above 5 % of its
+//!   value (strongly correlated keys with a tight standard error are reported as correlated).
 
 use crate::error::PlatformError;
 use crate::import::{FD_WINDOW_AFTER_SWITCH_S, curve_of};
@@ -48,6 +49,9 @@ use thiserror::Error;
 pub const MAX_DELAY_S: f64 = 0.060;
 /// |correlation| above which two keys are reported as not separately identifiable.
 pub const CORRELATION_LIMIT: f64 = 0.95;
+/// A strongly correlated key counts as identified only if its standard error is below this
+/// fraction of its value.
+pub const MAX_RELATIVE_SE: f64 = 0.05;
 /// Eigenvalue ratio (smallest / largest of JᵀJ in the unit cube) below which a direction is flat.
 pub const FLAT_EIGEN_RATIO: f64 = 1e-6;
 
@@ -121,53 +125,201 @@ struct KeyInfo {
 /// Fittable keys and their default bounds (physics-model.md §3.9–3.10: the stated ranges where
 /// the document gives one, otherwise a factor of about 3 around the default).
 const KEYS: &[KeyInfo] = &[
-    KeyInfo { key: "surface.g0_npm", lower: 20.0, upper: 120.0 },
-    KeyInfo { key: "surface.preload_saturation_n", lower: 0.5, upper: 6.0 },
-    KeyInfo { key: "surface.contact_stiffness_npm", lower: 4000.0, upper: 15000.0 },
-    KeyInfo { key: "surface.friction", lower: 0.3, upper: 1.2 },
-    KeyInfo { key: "foot.a0_m", lower: 0.0005, upper: 0.006 },
-    KeyInfo { key: "foot.process_zone_m", lower: 0.0005, upper: 0.005 },
-    KeyInfo { key: "foot.ea_n", lower: 5.0e3, upper: 8.0e4 },
-    KeyInfo { key: "foot.bending_stiffness_nm", lower: 1.0e-3, upper: 2.0e-2 },
-    KeyInfo { key: "foot.rate_v_star_mps", lower: 0.003, upper: 0.3 },
-    KeyInfo { key: "foot.rate_exponent", lower: 0.1, upper: 0.8 },
-    KeyInfo { key: "foot.beta_theta", lower: 0.0, upper: 1.0 },
-    KeyInfo { key: "foot.phi_min", lower: 0.05, upper: 0.9 },
-    KeyInfo { key: "foot.k_leg_npm", lower: 500.0, upper: 8000.0 },
-    KeyInfo { key: "foot.m_leg_kg", lower: 0.05, upper: 1.0 },
-    KeyInfo { key: "foot.servo_damping_ratio", lower: 0.05, upper: 1.0 },
-    KeyInfo { key: "foot.k_foot_npm", lower: 100.0, upper: 2000.0 },
-    KeyInfo { key: "foot.kappa", lower: 0.0, upper: 1.0 },
-    KeyInfo { key: "foot.pad_width_m", lower: 0.01, upper: 0.04 },
-    KeyInfo { key: "foot.release_sag_m", lower: 0.0, upper: 0.005 },
-    KeyInfo { key: "body.modal_mass_kg", lower: 0.005, upper: 0.2 },
-    KeyInfo { key: "body.natural_frequency_hz", lower: 30.0, upper: 300.0 },
-    KeyInfo { key: "body.damping_ratio", lower: 0.005, upper: 0.3 },
-    KeyInfo { key: "body.inertial_fraction", lower: 0.0, upper: 0.5 },
-    KeyInfo { key: "sensor.lowpass_hz", lower: 50.0, upper: 500.0 },
-    KeyInfo { key: "sensor.imu_lowpass_hz", lower: 50.0, upper: 500.0 },
-    KeyInfo { key: "module_latency_s", lower: 0.0, upper: 0.1 },
-    KeyInfo { key: "module_speed_mps", lower: 0.3, upper: 3.0 },
-    KeyInfo { key: "switch_height_m", lower: 0.0005, upper: 0.005 },
+    KeyInfo {
+        key: "surface.g0_npm",
+        lower: 20.0,
+        upper: 120.0,
+    },
+    KeyInfo {
+        key: "surface.preload_saturation_n",
+        lower: 0.5,
+        upper: 6.0,
+    },
+    KeyInfo {
+        key: "surface.contact_stiffness_npm",
+        lower: 4000.0,
+        upper: 15000.0,
+    },
+    KeyInfo {
+        key: "surface.friction",
+        lower: 0.3,
+        upper: 1.2,
+    },
+    KeyInfo {
+        key: "foot.a0_m",
+        lower: 0.0005,
+        upper: 0.006,
+    },
+    KeyInfo {
+        key: "foot.process_zone_m",
+        lower: 0.0005,
+        upper: 0.005,
+    },
+    KeyInfo {
+        key: "foot.ea_n",
+        lower: 5.0e3,
+        upper: 8.0e4,
+    },
+    KeyInfo {
+        key: "foot.bending_stiffness_nm",
+        lower: 1.0e-3,
+        upper: 2.0e-2,
+    },
+    KeyInfo {
+        key: "foot.rate_v_star_mps",
+        lower: 0.003,
+        upper: 0.3,
+    },
+    KeyInfo {
+        key: "foot.rate_exponent",
+        lower: 0.1,
+        upper: 0.8,
+    },
+    KeyInfo {
+        key: "foot.beta_theta",
+        lower: 0.0,
+        upper: 1.0,
+    },
+    KeyInfo {
+        key: "foot.phi_min",
+        lower: 0.05,
+        upper: 0.9,
+    },
+    KeyInfo {
+        key: "foot.k_leg_npm",
+        lower: 500.0,
+        upper: 8000.0,
+    },
+    KeyInfo {
+        key: "foot.m_leg_kg",
+        lower: 0.05,
+        upper: 1.0,
+    },
+    KeyInfo {
+        key: "foot.servo_damping_ratio",
+        lower: 0.05,
+        upper: 1.0,
+    },
+    KeyInfo {
+        key: "foot.k_foot_npm",
+        lower: 100.0,
+        upper: 2000.0,
+    },
+    KeyInfo {
+        key: "foot.kappa",
+        lower: 0.0,
+        upper: 1.0,
+    },
+    KeyInfo {
+        key: "foot.pad_width_m",
+        lower: 0.01,
+        upper: 0.04,
+    },
+    KeyInfo {
+        key: "foot.release_sag_m",
+        lower: 0.0,
+        upper: 0.005,
+    },
+    KeyInfo {
+        key: "body.modal_mass_kg",
+        lower: 0.005,
+        upper: 0.2,
+    },
+    KeyInfo {
+        key: "body.natural_frequency_hz",
+        lower: 30.0,
+        upper: 300.0,
+    },
+    KeyInfo {
+        key: "body.damping_ratio",
+        lower: 0.005,
+        upper: 0.3,
+    },
+    KeyInfo {
+        key: "body.inertial_fraction",
+        lower: 0.0,
+        upper: 0.5,
+    },
+    KeyInfo {
+        key: "sensor.lowpass_hz",
+        lower: 50.0,
+        upper: 500.0,
+    },
+    KeyInfo {
+        key: "sensor.imu_lowpass_hz",
+        lower: 50.0,
+        upper: 500.0,
+    },
+    KeyInfo {
+        key: "module_latency_s",
+        lower: 0.0,
+        upper: 0.1,
+    },
+    KeyInfo {
+        key: "module_speed_mps",
+        lower: 0.3,
+        upper: 3.0,
+    },
+    KeyInfo {
+        key: "switch_height_m",
+        lower: 0.0005,
+        upper: 0.005,
+    },
 ];
 
 /// `[platform]` keys that exist but are not fitted, and why.
 const NOT_FITTABLE: &[(&str, &str)] = &[
-    ("sensor.noise_n", "a noise property: the fit compares noise-free simulations with the recordings"),
-    ("sensor.quantisation_n", "a noise property: the fit compares noise-free simulations with the recordings"),
-    ("sensor.bias_sd_n", "a noise property: the fit compares noise-free simulations with the recordings"),
-    ("sensor.drift_max_nps", "a noise property: the fit compares noise-free simulations with the recordings"),
-    ("sensor.imu_noise_mps2", "a noise property: the fit compares noise-free simulations with the recordings"),
-    ("sensor.delay_min_s", "the delay is estimated per trial by aligning the series (reported in fit.json)"),
-    ("sensor.delay_max_s", "the delay is estimated per trial by aligning the series (reported in fit.json)"),
-    ("sensor.range_n", "metadata only; it does not change the simulated series"),
-    ("surface.heterogeneity", "its per-plate random field is unknown; the fit uses the mean field"),
+    (
+        "sensor.noise_n",
+        "a noise property: the fit compares noise-free simulations with the recordings",
+    ),
+    (
+        "sensor.quantisation_n",
+        "a noise property: the fit compares noise-free simulations with the recordings",
+    ),
+    (
+        "sensor.bias_sd_n",
+        "a noise property: the fit compares noise-free simulations with the recordings",
+    ),
+    (
+        "sensor.drift_max_nps",
+        "a noise property: the fit compares noise-free simulations with the recordings",
+    ),
+    (
+        "sensor.imu_noise_mps2",
+        "a noise property: the fit compares noise-free simulations with the recordings",
+    ),
+    (
+        "sensor.delay_min_s",
+        "the delay is estimated per trial by aligning the series (reported in fit.json)",
+    ),
+    (
+        "sensor.delay_max_s",
+        "the delay is estimated per trial by aligning the series (reported in fit.json)",
+    ),
+    (
+        "sensor.range_n",
+        "metadata only; it does not change the simulated series",
+    ),
+    (
+        "surface.heterogeneity",
+        "its per-plate random field is unknown; the fit uses the mean field",
+    ),
     ("surface.roughness_ra_um", "metadata only"),
     ("surface.material", "metadata only"),
-    ("foot.pad_dir", "a discrete choice (+1 or -1), not a continuous parameter"),
-    ("foot.film_thickness_m", "metadata only; the film enters through ea_n and bending_stiffness_nm"),
+    (
+        "foot.pad_dir",
+        "a discrete choice (+1 or -1), not a continuous parameter",
+    ),
+    (
+        "foot.film_thickness_m",
+        "metadata only; the film enters through ea_n and bending_stiffness_nm",
+    ),
     ("foot_preset", "a preset name; fit its numbers instead"),
-    ("dwell_s", "taken from each recording's meta.json (preload.dwell_s)"),
+    (
+        "dwell_s",
+        "taken from each recording's meta.json (preload.dwell_s)",
+    ),
 ];
 
 /// The canonical name of a key (aliases resolved, `surface.custom.x` → `surface.x`).
@@ -275,10 +427,12 @@ impl FreeKey {
         let (lower, upper) = match bounds {
             None => (info.lower, info.upper),
             Some(b) => {
-                let (lo, hi) = b.split_once("..").ok_or_else(|| CalibrationError::BadSpec {
-                    spec: spec.into(),
-                    why: "bounds are written `lo..hi`, e.g. surface.g0_npm=20..120".into(),
-                })?;
+                let (lo, hi) = b
+                    .split_once("..")
+                    .ok_or_else(|| CalibrationError::BadSpec {
+                        spec: spec.into(),
+                        why: "bounds are written `lo..hi`, e.g. surface.g0_npm=20..120".into(),
+                    })?;
                 let num = |s: &str| {
                     s.trim()
                         .parse::<f64>()
@@ -646,7 +800,7 @@ impl Default for Weights {
         Weights {
             fd: 1.0,
             fp: 1.0,
-            imu: 0.5,
+            imu: 0.1,
             targets: 1.0,
         }
     }
@@ -703,6 +857,9 @@ pub struct KeyFit {
     pub std_error: Option<f64>,
     /// Whether the data identify this key.
     pub identifiable: bool,
+    /// Strong correlations (|corr| > 0.95) of an identifiable key: determined jointly with
+    /// those keys, but tightly enough (standard error below 5 % of the value).
+    pub correlated: Vec<String>,
     /// Why not, when not.
     pub why_not: Option<String>,
 }
@@ -893,14 +1050,21 @@ fn delayed(x: &[f64], d: f64, i: usize) -> f64 {
 }
 
 /// Estimates the delay (s) of the recorded force against the simulated one: least squares over
-/// integer shifts on the F_d window, then a parabola through the best and its neighbours.
+/// integer shifts on the F_d window from 150 ms before the recorded peak, then a parabola
+/// through the best and its neighbours.
 fn estimate_delay(t: &CalTrial, sim: &Simmed) -> f64 {
     let n = t.fz_n.len().min(sim.fz.len());
     let end = ((t.t_switch_s + FD_WINDOW_AFTER_SWITCH_S) / t.dt_s).ceil() as usize;
     let end = end.min(n);
+    // Only the samples around the recorded peak decide the alignment (the flat parts before
+    // and after carry no timing information and would cost most of the time).
+    let peak = (0..end)
+        .max_by(|&a, &b| t.fz_n[a].total_cmp(&t.fz_n[b]))
+        .unwrap_or(0);
+    let start = peak.saturating_sub((0.150 / t.dt_s) as usize);
     let max_lag = (MAX_DELAY_S / t.dt_s).round() as usize;
     let sse = |lag: f64| -> f64 {
-        (0..end)
+        (start..end)
             .map(|i| {
                 let r = delayed(&sim.fz, lag, i) - t.fz_n[i];
                 r * r
@@ -908,10 +1072,11 @@ fn estimate_delay(t: &CalTrial, sim: &Simmed) -> f64 {
             .sum()
     };
     let costs: Vec<f64> = (0..=max_lag).map(|l| sse(l as f64)).collect();
-    let (best, _) = costs
-        .iter()
-        .enumerate()
-        .fold((0, f64::INFINITY), |acc, (i, &c)| if c < acc.1 { (i, c) } else { acc });
+    let (best, _) =
+        costs.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |acc, (i, &c)| if c < acc.1 { (i, c) } else { acc },
+        );
     let mut lag = best as f64;
     if best > 0 && best < max_lag {
         let (a, b, c) = (costs[best - 1], costs[best], costs[best + 1]);
@@ -953,7 +1118,13 @@ fn scales(trials: &[CalTrial], idx: &[usize]) -> [f64; 3] {
             }
         }
     }
-    acc.map(|(s, n)| if n == 0 { 1.0 } else { (s / n as f64).sqrt().max(1e-3) })
+    acc.map(|(s, n)| {
+        if n == 0 {
+            1.0
+        } else {
+            (s / n as f64).sqrt().max(1e-3)
+        }
+    })
 }
 
 /// The problem: trials, base parameters, free keys, delays, scales.
@@ -998,10 +1169,12 @@ impl Problem<'_> {
             let sim = run_curve(&p, t.curve.as_ref())?;
             for (name, tol) in t.figures() {
                 if let Some(tol) = tol {
-                    r.push(w * match target_figure(&sim, name) {
-                        Some(v) => (v - tol.value) / tol.tol,
-                        None => MISSING_FIGURE_RESIDUAL,
-                    });
+                    r.push(
+                        w * match target_figure(&sim, name) {
+                            Some(v) => (v - tol.value) / tol.tol,
+                            None => MISSING_FIGURE_RESIDUAL,
+                        },
+                    );
                 }
             }
         }
@@ -1013,7 +1186,7 @@ impl Problem<'_> {
         &self,
         u: &[f64],
         idx: &[usize],
-        delays: &[f64],
+        delays: Option<&[f64]>,
         sc: &[f64; 3],
     ) -> Option<Vec<f64>> {
         let sims = self.simulate_all(u, idx);
@@ -1029,7 +1202,10 @@ impl Problem<'_> {
             return out;
         }
         std::thread::scope(|s| {
-            for (c, chunk) in out.chunks_mut(idx.len().div_ceil(threads).max(1)).enumerate() {
+            for (c, chunk) in out
+                .chunks_mut(idx.len().div_ceil(threads).max(1))
+                .enumerate()
+            {
                 let start = c * idx.len().div_ceil(threads).max(1);
                 s.spawn(move || {
                     for (j, slot) in chunk.iter_mut().enumerate() {
@@ -1043,12 +1219,13 @@ impl Problem<'_> {
     }
 
     /// Weighted residual vector on `idx` (None if a simulation failed), with the per-trial
-    /// simulations.
+    /// simulations. `delays` None: each trial's delay is estimated against this simulation
+    /// (during the search, so that the alignment follows the parameters).
     fn residuals(
         &self,
         sims: &[Option<Simmed>],
         idx: &[usize],
-        delays: &[f64],
+        delays: Option<&[f64]>,
         sc: &[f64; 3],
     ) -> Option<Vec<f64>> {
         // Counts first, so that each series' weight is spread over its samples.
@@ -1075,7 +1252,10 @@ impl Problem<'_> {
             let t = &self.trials[k];
             let sim = sims[j].as_ref()?;
             let n = t.fz_n.len();
-            let d = delays[k] / t.dt_s;
+            let d = match delays {
+                Some(d) => d[k],
+                None => estimate_delay(t, sim),
+            } / t.dt_s;
             let (fd_end, fp_start) = windows(t, n);
             for i in 0..fd_end {
                 r.push(f[0] * (delayed(&sim.fz, d, i) - t.fz_n[i]));
@@ -1122,7 +1302,11 @@ fn nelder_mead(
     for i in 0..p {
         let mut x = x0.clone();
         // Step inwards when the start is near the upper bound, so no vertex collapses onto it.
-        x[i] = if x[i] + step <= 1.0 { x[i] + step } else { x[i] - step };
+        x[i] = if x[i] + step <= 1.0 {
+            x[i] + step
+        } else {
+            x[i] - step
+        };
         let fx = eval(&x, &mut evals);
         simplex.push((x, fx));
     }
@@ -1273,7 +1457,12 @@ fn summary_errors(fits: &[&TrialFit], loss: f64) -> SummaryErrors {
         .collect();
     let jit: Vec<f64> = fits
         .iter()
-        .filter_map(|t| Some(rel(t.simulated.max_jitter_mps2?, t.recorded.max_jitter_mps2?)))
+        .filter_map(|t| {
+            Some(rel(
+                t.simulated.max_jitter_mps2?,
+                t.recorded.max_jitter_mps2?,
+            ))
+        })
         .collect();
     let td: Vec<f64> = fits
         .iter()
@@ -1403,13 +1592,13 @@ pub fn calibrate(
     // Shared between the loss closure (which sets it) and the optimiser's stop test.
     let interrupted = std::cell::Cell::new(false);
     let mut current_start: usize;
-    let loss_of = |u: &[f64], delays: &[f64]| -> f64 {
+    let loss_of = |u: &[f64], delays: Option<&[f64]>| -> f64 {
         match problem.fit_residuals(u, &fit_idx, delays, &sc) {
             Some(r) => r.iter().map(|v| v * v).sum(),
             None => f64::INFINITY,
         }
     };
-    let start_loss = loss_of(&u0, &delays);
+    let start_loss = loss_of(&u0, None);
 
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let mut best: (Vec<f64>, f64) = (u0.clone(), start_loss);
@@ -1424,7 +1613,7 @@ pub fn calibrate(
             (0..p).map(|_| rng.random::<f64>()).collect()
         };
         let mut f = |u: &[f64]| {
-            let v = loss_of(u, &delays);
+            let v = loss_of(u, None);
             evals_total += 1;
             best_loss = best_loss.min(v);
             if !progress(Progress {
@@ -1437,28 +1626,35 @@ pub fn calibrate(
             }
             v
         };
-        let (x, v, _) = nelder_mead(
-            &mut f,
-            &x0,
-            0.15,
-            opts.max_evals_per_start,
-            &mut || interrupted.get(),
-        );
+        // Restart from the result with a fresh, smaller simplex while the budget lasts: a
+        // collapsed simplex is Nelder–Mead's usual failure, and a restart costs p + 1 points.
+        let (mut x, mut v, mut used) = (x0, f64::INFINITY, 0usize);
+        let mut step = 0.15;
+        while used + 2 * (p + 1) < opts.max_evals_per_start && !interrupted.get() {
+            let (xn, vn, e) = nelder_mead(
+                &mut f,
+                &x,
+                step,
+                opts.max_evals_per_start - used,
+                &mut || interrupted.get(),
+            );
+            used += e;
+            let gain = v - vn;
+            (x, v) = (xn, vn);
+            if gain.is_finite() && gain <= 1e-9 * vn.abs() {
+                break;
+            }
+            step = 0.05;
+        }
         if v < best.1 {
             best = (x, v);
         }
     }
-    // Re-align at the optimum, then polish from it with a small simplex.
+    // Polish from the best point with a small simplex.
     if !interrupted.get() {
-        let sims = problem.simulate_all(&best.0, &all);
-        for (k, s) in sims.iter().enumerate() {
-            if let Some(s) = s {
-                delays[k] = estimate_delay(&trials[k], s);
-            }
-        }
         current_start = opts.starts.max(1);
         let mut f = |u: &[f64]| {
-            let v = loss_of(u, &delays);
+            let v = loss_of(u, None);
             evals_total += 1;
             best_loss = best_loss.min(v);
             if !progress(Progress {
@@ -1472,21 +1668,24 @@ pub fn calibrate(
             v
         };
         let x0 = best.0.clone();
-        let (x, v, _) = nelder_mead(
-            &mut f,
-            &x0,
-            0.03,
-            opts.max_evals_per_start,
-            &mut || interrupted.get(),
-        );
+        let (x, v, _) = nelder_mead(&mut f, &x0, 0.03, opts.max_evals_per_start, &mut || {
+            interrupted.get()
+        });
         best = (x, v);
     }
     let u_best = best.0.clone();
-    let fit_loss = loss_of(&u_best, &delays);
+    // The delays at the optimum, fixed from here on (Jacobian, holdout, figures).
+    let sims = problem.simulate_all(&u_best, &all);
+    for (k, s) in sims.iter().enumerate() {
+        if let Some(s) = s {
+            delays[k] = estimate_delay(&trials[k], s);
+        }
+    }
+    let fit_loss = loss_of(&u_best, Some(&delays));
 
     // Jacobian in the unit cube (central differences, one-sided at a bound).
     let r0 = problem
-        .fit_residuals(&u_best, &fit_idx, &delays, &sc)
+        .fit_residuals(&u_best, &fit_idx, Some(&delays), &sc)
         .ok_or_else(|| CalibrationError::TooFewTrials("the optimum cannot be simulated".into()))?;
     let h = 1e-3;
     let mut jac: Vec<Vec<f64>> = Vec::with_capacity(p);
@@ -1495,14 +1694,12 @@ pub fn calibrate(
         let at = |x: f64| {
             let mut u = u_best.clone();
             u[j] = x;
-            problem.fit_residuals(&u, &fit_idx, &delays, &sc)
+            problem.fit_residuals(&u, &fit_idx, Some(&delays), &sc)
         };
         let col = match (at(lo), at(hi)) {
-            (Some(a), Some(b)) if a.len() == r0.len() && b.len() == r0.len() => a
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| (y - x) / (hi - lo))
-                .collect(),
+            (Some(a), Some(b)) if a.len() == r0.len() && b.len() == r0.len() => {
+                a.iter().zip(&b).map(|(x, y)| (y - x) / (hi - lo)).collect()
+            }
             _ => vec![0.0; r0.len()],
         };
         jac.push(col);
@@ -1561,32 +1758,45 @@ pub fn calibrate(
                 why.push(if others.is_empty() {
                     "the data do not depend on it (flat direction of the loss)".to_string()
                 } else {
-                    format!("flat direction of the loss together with {}", others.join(", "))
+                    format!(
+                        "flat direction of the loss together with {}",
+                        others.join(", ")
+                    )
                 });
             }
         }
+        let d = f.derivative(u_best[j]);
+        let se = cov_u[j][j].max(0.0).sqrt() * d.abs();
+        let fitted = f.value(u_best[j]);
+        let mut correlated = Vec::new();
         for k in 0..p {
             if k != j && correlation[j][k].abs() > CORRELATION_LIMIT {
-                why.push(format!(
-                    "correlation {:.3} with {}",
+                correlated.push(format!(
+                    "correlation {:.4} with {}",
                     correlation[j][k], opts.free[k].key
                 ));
             }
         }
+        // A strong correlation alone still leaves a key determined when the data pin the
+        // combination down tightly (its standard error is small); with a loose one, the data
+        // trade the keys against each other and the fitted values are one pair of many.
+        if !correlated.is_empty() && !(se <= MAX_RELATIVE_SE * fitted.abs()) {
+            why.push(format!(
+                "{} and a standard error of {:.1} % of its value",
+                correlated.join(", "),
+                100.0 * se / fitted.abs().max(1e-300)
+            ));
+        }
         let identifiable = why.is_empty();
-        let d = f.derivative(u_best[j]);
         keys.push(KeyFit {
             key: f.key.clone(),
             start: start_values[j],
-            fitted: f.value(u_best[j]),
+            fitted,
             lower: f.lower,
             upper: f.upper,
             at_bound: u_best[j] <= 1e-3 || u_best[j] >= 1.0 - 1e-3,
-            std_error: if identifiable {
-                Some(cov_u[j][j].max(0.0).sqrt() * d.abs())
-            } else {
-                None
-            },
+            std_error: if identifiable { Some(se) } else { None },
+            correlated: if identifiable { correlated } else { Vec::new() },
             identifiable,
             why_not: if identifiable {
                 None
@@ -1601,7 +1811,11 @@ pub fn calibrate(
     let mut trial_fits = Vec::with_capacity(trials.len());
     let mut series = Vec::new();
     for (k, t) in trials.iter().enumerate() {
-        let split_name = if hold_idx.contains(&k) { "holdout" } else { "fit" };
+        let split_name = if hold_idx.contains(&k) {
+            "holdout"
+        } else {
+            "fit"
+        };
         let Some(sim) = sims_all[k].as_ref() else {
             return Err(CalibrationError::Trial {
                 path: t.path.clone(),
@@ -1678,7 +1892,7 @@ pub fn calibrate(
     } else {
         let s = problem.simulate_all(&u_best, &hold_idx);
         let l = problem
-            .residuals(&s, &hold_idx, &delays, &sc)
+            .residuals(&s, &hold_idx, Some(&delays), &sc)
             .map(|r| r.iter().map(|v| v * v).sum::<f64>())
             .unwrap_or(f64::INFINITY);
         let refs: Vec<&TrialFit> = hold_idx.iter().map(|&k| &trial_fits[k]).collect();

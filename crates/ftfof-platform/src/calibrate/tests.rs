@@ -26,10 +26,20 @@ pub(super) fn recordings(truth: &PlatformParams, n: usize, seed: u64) -> Vec<Cal
                 Some(t.decision),
                 TrajectoryType::RandomBezier,
             );
-            let rec = record_trial(&spec, truth, &RobotInfo::from_profile(&p), trial_seed(seed, i as u64))
-                .unwrap();
-            CalTrial::from_recording(&rec, PathBuf::from(format!("t{i:03}")), "MST-M3F", "painted")
-                .unwrap()
+            let rec = record_trial(
+                &spec,
+                truth,
+                &RobotInfo::from_profile(&p),
+                trial_seed(seed, i as u64),
+            )
+            .unwrap();
+            CalTrial::from_recording(
+                &rec,
+                PathBuf::from(format!("t{i:03}")),
+                "MST-M3F",
+                "painted",
+            )
+            .unwrap()
         })
         .collect()
 }
@@ -63,19 +73,28 @@ fn keys_parse_with_aliases_bounds_and_clear_errors() {
     let lin = FreeKey::parse("foot.beta_theta").unwrap();
     assert!(!lin.log_scale);
     let e = FreeKey::parse("foot.wheel_count").unwrap_err().to_string();
-    assert!(e.contains("`foot.wheel_count` is not a [platform] key"), "{e}");
+    assert!(
+        e.contains("`foot.wheel_count` is not a [platform] key"),
+        "{e}"
+    );
     let e = FreeKey::parse("sensor.noise_n").unwrap_err().to_string();
     assert!(e.contains("noise property"), "{e}");
-    let e = FreeKey::parse("surface.g0_npm=120..20").unwrap_err().to_string();
+    let e = FreeKey::parse("surface.g0_npm=120..20")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("lower < upper"), "{e}");
-    let e = FreeKey::parse("surface.g0_npm=a..20").unwrap_err().to_string();
+    let e = FreeKey::parse("surface.g0_npm=a..20")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("`a` is not a number"), "{e}");
     let base = PlatformParams::from_profile(&profile(), "painted").unwrap();
     let e = check_free(&base, &free(&["surface.g0_npm=60..120"]))
         .unwrap_err()
         .to_string();
     assert!(e.contains("exclude its start (preset) value 55"), "{e}");
-    let e = check_free(&base, &free(&["foot.k_foot_npm"])).unwrap_err().to_string();
+    let e = check_free(&base, &free(&["foot.k_foot_npm"]))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("no such part"), "{e}");
     let e = check_free(&base, &free(&["foot.a0_m", "foot.a0_m"]))
         .unwrap_err()
@@ -101,12 +120,19 @@ fn nelder_mead_finds_the_minimum_of_a_box_constrained_quadratic() {
     // A minimum outside the box ends on the bound.
     let mut g = |u: &[f64]| (u[0] - 1.5).powi(2) + (u[1] - 0.5).powi(2);
     let (x, _, _) = nelder_mead(&mut g, &[0.2, 0.2], 0.15, 2000, &mut || false);
-    assert!((x[0] - 1.0).abs() < 1e-4 && (x[1] - 0.5).abs() < 1e-3, "{x:?}");
+    assert!(
+        (x[0] - 1.0).abs() < 1e-4 && (x[1] - 0.5).abs() < 1e-3,
+        "{x:?}"
+    );
 }
 
 #[test]
 fn jacobi_eigen_decomposes_a_known_matrix() {
-    let a = vec![vec![2.0, 1.0, 0.0], vec![1.0, 2.0, 0.0], vec![0.0, 0.0, 5.0]];
+    let a = vec![
+        vec![2.0, 1.0, 0.0],
+        vec![1.0, 2.0, 0.0],
+        vec![0.0, 0.0, 5.0],
+    ];
     let (vals, vecs) = jacobi_eigen(&a);
     for (v, want) in vals.iter().zip([1.0, 3.0, 5.0]) {
         assert!((v - want).abs() < 1e-12, "{vals:?}");
@@ -175,14 +201,23 @@ fn recovers_four_keys_from_noisy_recordings() {
         assert!(k.identifiable, "{k:?}");
         assert!(k.std_error.unwrap() > 0.0);
     }
-    assert!(cal.fit_loss < cal.start_loss / 4.0, "{} vs {}", cal.fit_loss, cal.start_loss);
+    assert!(
+        cal.fit_loss < cal.start_loss / 4.0,
+        "{} vs {}",
+        cal.fit_loss,
+        cal.start_loss
+    );
     // Against the recordings the per-trial heterogeneity field and noise leave an error no
     // deterministic model removes; against the true platform (noise-free) the fitted one
     // predicts new trajectories closely.
     let fitted = fitted_params(&base, &cal).unwrap();
     for t in &recordings(&truth, 4, 99) {
         let (a, b) = (predict(&fitted, t).unwrap(), predict(&truth, t).unwrap());
-        assert!(rel(a.max_fd_n, b.max_fd_n) < 0.05, "{}: {a:?} vs {b:?}", t.id);
+        assert!(
+            rel(a.max_fd_n, b.max_fd_n) < 0.05,
+            "{}: {a:?} vs {b:?}",
+            t.id
+        );
         let (ja, jb) = (a.max_jitter_mps2.unwrap(), b.max_jitter_mps2.unwrap());
         assert!(rel(ja, jb) < 0.15, "{}: {a:?} vs {b:?}", t.id);
     }
@@ -218,6 +253,7 @@ fn fitted_table_reads_back_through_the_profile() {
         at_bound: false,
         std_error: None,
         identifiable: true,
+        correlated: Vec::new(),
         why_not: None,
     };
     let keys = [
@@ -230,7 +266,10 @@ fn fitted_table_reads_back_through_the_profile() {
     p.platform = Some(table);
     let q = PlatformParams::from_profile(&p, "custom").unwrap();
     assert_eq!(q.surface.g0_npm, 61.5);
-    assert_eq!(q.surface.preload_saturation_n, base.surface.preload_saturation_n);
+    assert_eq!(
+        q.surface.preload_saturation_n,
+        base.surface.preload_saturation_n
+    );
     assert_eq!(q.surface.heterogeneity, base.surface.heterogeneity);
     assert_eq!(q.foot.a0_m, 0.0031);
     assert_eq!(q.body.natural_frequency_hz, 97.0);
@@ -251,12 +290,18 @@ fn a_recording_of_another_surface_or_profile_is_refused_with_its_folder() {
         .err()
         .unwrap()
         .to_string();
-    assert!(e.starts_with("data/g: meta.json: recorded on surface `glass`"), "{e}");
+    assert!(
+        e.starts_with("data/g: meta.json: recorded on surface `glass`"),
+        "{e}"
+    );
     let e = CalTrial::from_recording(&rec, "data/g".into(), "MST-Q", "glass")
         .err()
         .unwrap()
         .to_string();
-    assert!(e.contains("recorded with profile `MST-M3F`, but the calibration is for `MST-Q`"), "{e}");
+    assert!(
+        e.contains("recorded with profile `MST-M3F`, but the calibration is for `MST-Q`"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -288,7 +333,10 @@ fn summary_targets_alone_recover_the_adhesion_energy() {
                 source: format!("targets.csv:{}", i + 2),
                 trajectory: format!("t{i}"),
                 curve: Box::new(tr),
-                max_fd_n: Some(Tolerance { value: fd, tol: 0.1 }),
+                max_fd_n: Some(Tolerance {
+                    value: fd,
+                    tol: 0.1,
+                }),
                 max_fp_n: None,
                 max_jitter_mps2: None,
                 detach_height_m: None,
