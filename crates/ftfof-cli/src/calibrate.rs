@@ -202,7 +202,7 @@ fn read_targets(path: &Path, surface: &str) -> Result<Vec<SummaryTarget>> {
                 tpath.display()
             ));
         }
-        let tr = crate::compare::read_trajectory(&tpath).wrap_err_with(|| format!("{at}"))?;
+        let tr = crate::compare::read_trajectory(&tpath).wrap_err_with(|| at.clone())?;
         let mut figs: [Option<Tolerance>; 4] = [None; 4];
         for (k, (vname, tname)) in TARGET_COLUMNS.iter().enumerate() {
             let (v, t) = (cell(vname), cell(tname));

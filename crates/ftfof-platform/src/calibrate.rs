@@ -1372,6 +1372,8 @@ fn nelder_mead(
 }
 
 /// Symmetric eigen-decomposition (cyclic Jacobi): eigenvalues and eigenvectors as columns.
+// Index loops are the textbook form of the rotations; iterators would hide the (p, q) pairs.
+#[allow(clippy::needless_range_loop)]
 fn jacobi_eigen(a: &[Vec<f64>]) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = a.len();
     let mut m: Vec<Vec<f64>> = a.to_vec();
@@ -1528,6 +1530,8 @@ pub fn check_free(base: &PlatformParams, free: &[FreeKey]) -> Result<Vec<f64>, C
 /// Fits the free keys of `base` to recorded `trials` and summary `targets` (either may be
 /// empty, not both). `progress` is called after every loss evaluation; returning `false` stops
 /// the fit (Ctrl-C), which then reports the best point so far.
+// The covariance and correlation loops index matrices by key pairs (j, k).
+#[allow(clippy::needless_range_loop)]
 pub fn calibrate(
     base: &PlatformParams,
     trials: &[CalTrial],
@@ -1780,7 +1784,7 @@ pub fn calibrate(
         // A strong correlation alone still leaves a key determined when the data pin the
         // combination down tightly (its standard error is small); with a loose one, the data
         // trade the keys against each other and the fitted values are one pair of many.
-        if !correlated.is_empty() && !(se <= MAX_RELATIVE_SE * fitted.abs()) {
+        if !correlated.is_empty() && (se.is_nan() || se > MAX_RELATIVE_SE * fitted.abs()) {
             why.push(format!(
                 "{} and a standard error of {:.1} % of its value",
                 correlated.join(", "),
