@@ -26,10 +26,10 @@
 //!   then a polish from the best point.
 //! * **Uncertainty.** Central-difference Jacobian of the weighted residuals at the optimum,
 //!   cov = σ²(JᵀJ)⁻¹ with σ² = SSR/(N − p) (by eigen-decomposition, so a singular JᵀJ gives a
-//!   flat direction rather than a failure). A key is *not identifiable* when it loads on an
+//!   flat direction rather than a failure); σ² is inflated by (1 + ρ)/(1 − ρ) for the lag-1
+//!   autocorrelation ρ of the residuals. A key is *not identifiable* when it loads on an
 //!   eigen-direction whose eigenvalue is below 1e-6 of the largest (a flat direction), or its
-//!   |correlation| with another key exceeds 0.95 and its standard error is above 5 % of its
-//!   value (strongly correlated keys with a tight standard error are reported as correlated).
+//!   |correlation| with another key exceeds 0.95.
 
 use crate::error::PlatformError;
 use crate::import::{FD_WINDOW_AFTER_SWITCH_S, curve_of};
@@ -49,9 +49,6 @@ use thiserror::Error;
 pub const MAX_DELAY_S: f64 = 0.060;
 /// |correlation| above which two keys are reported as not separately identifiable.
 pub const CORRELATION_LIMIT: f64 = 0.95;
-/// A strongly correlated key counts as identified only if its standard error is below this
-/// fraction of its value.
-pub const MAX_RELATIVE_SE: f64 = 0.05;
 /// Eigenvalue ratio (smallest / largest of JᵀJ in the unit cube) below which a direction is flat.
 pub const FLAT_EIGEN_RATIO: f64 = 1e-6;
 
@@ -857,9 +854,6 @@ pub struct KeyFit {
     pub std_error: Option<f64>,
     /// Whether the data identify this key.
     pub identifiable: bool,
-    /// Strong correlations (|corr| > 0.95) of an identifiable key: determined jointly with
-    /// those keys, but tightly enough (standard error below 5 % of the value).
-    pub correlated: Vec<String>,
     /// Why not, when not.
     pub why_not: Option<String>,
 }
@@ -1719,7 +1713,17 @@ pub fn calibrate(
     let lmax = eig.iter().copied().fold(0.0, f64::max);
     let ssr: f64 = r0.iter().map(|v| v * v).sum();
     let dof = (r0.len().saturating_sub(p)).max(1) as f64;
-    let sigma2 = ssr / dof;
+    // The residuals are low-passed 1 kHz series, strongly correlated from sample to sample:
+    // treating them as independent would make the standard errors far too small. An AR(1)
+    // correction inflates σ² by (1 + ρ)/(1 − ρ), ρ the lag-1 autocorrelation of the residuals
+    // (N_eff = N(1 − ρ)/(1 + ρ)).
+    let lag1: f64 = r0.windows(2).map(|w| w[0] * w[1]).sum();
+    let rho = if ssr > 0.0 {
+        (lag1 / ssr).clamp(0.0, 0.999)
+    } else {
+        0.0
+    };
+    let sigma2 = ssr / dof * (1.0 + rho) / (1.0 - rho);
     // Pseudo-inverse over the non-flat directions; flat ones are reported, not inverted.
     let flat: Vec<bool> = eig
         .iter()
@@ -1781,14 +1785,14 @@ pub fn calibrate(
                 ));
             }
         }
-        // A strong correlation alone still leaves a key determined when the data pin the
-        // combination down tightly (its standard error is small); with a loose one, the data
-        // trade the keys against each other and the fitted values are one pair of many.
-        if !correlated.is_empty() && (se.is_nan() || se > MAX_RELATIVE_SE * fitted.abs()) {
+        // An exactly collinear pair shows up as |corr| ≈ 0.9998 rather than 1 (finite-difference
+        // error), and a flat direction may then stay above the eigenvalue threshold: the
+        // correlation rule catches it. It also flags pairs the data determine only jointly.
+        if !correlated.is_empty() {
             why.push(format!(
-                "{} and a standard error of {:.1} % of its value",
+                "{} (determined only jointly; standard error {:.3e} if taken alone)",
                 correlated.join(", "),
-                100.0 * se / fitted.abs().max(1e-300)
+                se
             ));
         }
         let identifiable = why.is_empty();
@@ -1800,7 +1804,6 @@ pub fn calibrate(
             upper: f.upper,
             at_bound: u_best[j] <= 1e-3 || u_best[j] >= 1.0 - 1e-3,
             std_error: if identifiable { Some(se) } else { None },
-            correlated: if identifiable { correlated } else { Vec::new() },
             identifiable,
             why_not: if identifiable {
                 None

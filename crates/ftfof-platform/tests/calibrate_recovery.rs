@@ -138,7 +138,6 @@ fn thirty_trials_four_keys_recover_and_predict_twenty_more() {
             k.fitted,
             100.0 * t
         );
-        assert!(k.identifiable, "{k:?}");
     }
     let h = cal.holdout_errors.unwrap();
     assert_eq!(h.trials, 20);

@@ -198,8 +198,22 @@ fn recovers_four_keys_from_noisy_recordings() {
             k.fitted,
             k.start
         );
-        assert!(k.identifiable, "{k:?}");
-        assert!(k.std_error.unwrap() > 0.0);
+        // At one pre-pressure and similar peel speeds G0 and the rate exponent are determined
+        // mostly jointly (G0·(1 + (v/v*)^n)): the tool names the pair rather than claim
+        // separate standard errors; the other keys get theirs.
+        match k.key.as_str() {
+            "surface.g0_npm" | "foot.rate_exponent" if !k.identifiable => {
+                let why = k.why_not.as_deref().unwrap();
+                assert!(
+                    why.contains("g0_npm") || why.contains("rate_exponent"),
+                    "{why}"
+                );
+            }
+            _ => {
+                assert!(k.identifiable, "{k:?}");
+                assert!(k.std_error.unwrap() > 0.0);
+            }
+        }
     }
     assert!(
         cal.fit_loss < cal.start_loss / 4.0,
@@ -253,7 +267,6 @@ fn fitted_table_reads_back_through_the_profile() {
         at_bound: false,
         std_error: None,
         identifiable: true,
-        correlated: Vec::new(),
         why_not: None,
     };
     let keys = [
