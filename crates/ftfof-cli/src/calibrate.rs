@@ -59,8 +59,9 @@ pub struct CalibrateArgs {
     /// Weight of the F_p window.
     #[arg(long, default_value_t = 1.0)]
     pub weight_fp: f64,
-    /// Weight of the IMU series (where recorded).
-    #[arg(long, default_value_t = 0.5)]
+    /// Weight of the IMU series (where recorded). Low by default: the body mode's oscillation
+    /// makes the IMU term rugged in the parameters and noisy (0.5 m/s²).
+    #[arg(long, default_value_t = 0.1)]
     pub weight_imu: f64,
     /// Weight of all summary targets together.
     #[arg(long, default_value_t = 1.0)]
@@ -381,7 +382,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
             elapsed_s: elapsed,
             noise_handling: "noise-free platform (no sensor noise, bias, drift or heterogeneity field; delay estimated per trial) against the recorded series",
             identifiability_rule: format!(
-                "not identifiable: |correlation| > {} with another key, or loading > 0.3 on an eigen-direction of J'J with eigenvalue < {} of the largest",
+                "not identifiable: |correlation| > {} with another key, or loading > 0.3 on an eigen-direction of J'J with eigenvalue < {} of the largest; standard errors from sigma^2 (J'J)^-1 with sigma^2 inflated by (1 + rho)/(1 - rho) for the lag-1 autocorrelation rho of the residuals",
                 ftfof_platform::calibrate::CORRELATION_LIMIT,
                 ftfof_platform::calibrate::FLAT_EIGEN_RATIO
             ),
