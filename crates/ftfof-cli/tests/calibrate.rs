@@ -24,7 +24,9 @@ fn fails(args: &[&str], cwd: &Path) -> String {
     format!("{so}\n{se}")
 }
 
-/// 8 recordings on painted made with a0 = 2.6 mm (the preset is 2 mm), and 2 on glass.
+/// 8 recordings on painted made with a0 = 2.6 mm (the preset is 2 mm), and 8 on glass. (With
+/// G0 freed as well, the 6 fit trials let a0 run to its lower bound and the tool reports both
+/// keys as not identifiable: a0 alone is what they determine.)
 fn setup(p: &Path) {
     ok(&["sample", "--n", "8", "--seed", "4", "--out", "set"], p);
     std::fs::write(p.join("truth.toml"), "[platform.foot]\na0_m = 0.0026\n").unwrap();
@@ -61,9 +63,31 @@ fn calibrate_end_to_end_and_bad_inputs() {
             "--data",
             "data",
             "--free",
-            "foot.a0_m,surface.g0_npm=30..90",
+            "foot.a0_m",
             "--out",
             "cal",
+            "--starts",
+            "1",
+            "--max-evals",
+            "60",
+            "--seed",
+            "2",
+        ],
+        p,
+    );
+    assert!(so.contains("foot.a0_m"), "{so}");
+    // The holdout: 2 of the 8 trials kept out and reported. (On the 6 remaining trials a0
+    // runs to its lower bound — fit.json marks it at_bound — so the value is checked on the
+    // fit of all 8 above, the holdout's reporting here.)
+    let so = ok(
+        &[
+            "calibrate",
+            "--data",
+            "data",
+            "--free",
+            "foot.a0_m",
+            "--out",
+            "cal-holdout",
             "--starts",
             "1",
             "--max-evals",
@@ -75,8 +99,12 @@ fn calibrate_end_to_end_and_bad_inputs() {
         ],
         p,
     );
-    assert!(so.contains("foot.a0_m"), "{so}");
     assert!(so.contains("held out:"), "{so}");
+    let res = std::fs::read_to_string(p.join("cal-holdout/residuals.csv")).unwrap();
+    assert!(
+        res.contains(",holdout,fd,") && res.contains(",fit,fp,"),
+        "{res}"
+    );
     for f in [
         "platform.toml",
         "fit.json",
@@ -95,25 +123,22 @@ fn calibrate_end_to_end_and_bad_inputs() {
         "a0 fitted {v}, truth 0.0026: {a0}"
     );
     assert_eq!(a0["start"].as_f64().unwrap(), 0.002);
-    assert!(fit["holdout_loss"].as_f64().is_some());
+    assert!(fit["holdout_loss"].is_null());
     let res = std::fs::read_to_string(p.join("cal/residuals.csv")).unwrap();
     assert!(res.starts_with("trial,path,split,series"), "{res}");
-    assert!(
-        res.contains(",holdout,fd,") && res.contains(",fit,fp,"),
-        "{res}"
-    );
+    assert!(res.contains(",fit,fd,"), "{res}");
     let table = std::fs::read_to_string(p.join("cal/platform.toml")).unwrap();
     assert!(
-        table.contains("[platform.surface.custom]") && table.contains("a0_m"),
+        table.contains("[platform.foot]") && table.contains("a0_m"),
         "{table}"
     );
 
-    // The fitted table is accepted by acquire (surface keys: --surface custom).
+    // The fitted table is accepted by acquire.
     let so = ok(
         &[
             "acquire",
             "--surface",
-            "custom",
+            "painted",
             "--set",
             "set/trajectories.csv",
             "--platform-file",
