@@ -281,22 +281,7 @@ fn baseline_specs(p: &Profile, duration: f64) -> Result<Vec<TrialSpec>> {
 pub fn acquire(a: AcquireArgs) -> Result<()> {
     let mut p = load_profile(&a.profile)?;
     if let Some(f) = &a.platform_file {
-        let table = crate::calibrate::read_platform_file(f)?;
-        let has_custom = table
-            .get("surface")
-            .and_then(|s| s.as_table())
-            .is_some_and(|s| s.contains_key("custom"));
-        if has_custom && !a.surface.eq_ignore_ascii_case("custom") {
-            crate::say!(
-                "note: {} has a [platform.surface.custom] table, which only --surface custom uses (this run: --surface {})",
-                f.display(),
-                a.surface
-            );
-        }
-        p.platform = Some(table);
-        // Check the table now, so an error names the file.
-        PlatformParams::from_profile(&p, &a.surface)
-            .map_err(|e| miette!("{}: {e}", f.display()))?;
+        crate::calibrate::apply_platform_file(&mut p, f, &a.surface)?;
     }
     let params = PlatformParams::from_profile(&p, &a.surface).map_err(|e| {
         miette!(

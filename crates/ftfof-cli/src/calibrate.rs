@@ -685,6 +685,29 @@ fn html(cal: &Calibration, profile: &str, surface: &str) -> String {
     s
 }
 
+/// Replaces the profile's `[platform]` table by the one in platform file `f` (a fitted table
+/// of `ftfof calibrate`), checked for `surface`; every stage that runs the platform in a study
+/// (acquire, compare, refine) applies the same file.
+pub fn apply_platform_file(p: &mut ftfof_profile::Profile, f: &Path, surface: &str) -> Result<()> {
+    let table = read_platform_file(f)?;
+    let has_custom = table
+        .get("surface")
+        .and_then(|s| s.as_table())
+        .is_some_and(|s| s.contains_key("custom"));
+    if has_custom && !surface.eq_ignore_ascii_case("custom") {
+        crate::say!(
+            "note: {} has a [platform.surface.custom] table, which only --surface custom uses (this run: --surface {})",
+            f.display(),
+            surface
+        );
+    }
+    p.platform = Some(table);
+    // Check the table now, so an error names the file.
+    ftfof_platform::PlatformParams::from_profile(p, surface)
+        .map_err(|e| miette!("{}: {e}", f.display()))?;
+    Ok(())
+}
+
 /// Reads a `--platform-file` (or a study's `[acquire] platform_file`): a TOML file with a
 /// `[platform]` table (as `ftfof calibrate` writes it) or the table's keys at the top level.
 pub fn read_platform_file(path: &Path) -> Result<toml::Table> {

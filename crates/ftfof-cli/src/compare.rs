@@ -44,6 +44,10 @@ pub struct CompareArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// A fitted `[platform]` table (`ftfof calibrate`'s `platform.toml`) instead of the
+    /// profile's own.
+    #[arg(long)]
+    pub platform_file: Option<PathBuf>,
 }
 
 /// One trajectory of the comparison.
@@ -483,7 +487,10 @@ pub fn markdown(t: &CompareTable) -> String {
 
 /// `ftfof compare`.
 pub fn compare(a: CompareArgs) -> Result<()> {
-    let p = load_profile(&a.profile)?;
+    let mut p = load_profile(&a.profile)?;
+    if let Some(f) = &a.platform_file {
+        crate::calibrate::apply_platform_file(&mut p, f, &a.surface)?;
+    }
     let optimum = read_trajectory(&a.trajectory)?;
     let table = run_compare(&p, &optimum, &a)?;
     if !crate::output::is_quiet() {

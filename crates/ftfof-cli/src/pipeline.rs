@@ -1009,6 +1009,8 @@ pub fn run(a: RunArgs) -> Result<()> {
             out: d.join("compare"),
             force: true,
             quiet,
+            // The comparison runs on the platform the data were acquired on.
+            platform_file: cfg.platform_file.as_ref().map(PathBuf::from),
         })
     })?;
 

@@ -493,8 +493,13 @@ pub fn refine(a: RefineArgs) -> Result<()> {
         }
     }
     let profile_arg = a.run.join("profile.toml").display().to_string();
-    let profile = load_profile(&profile_arg)?;
+    let mut profile = load_profile(&profile_arg)?;
     let cfg = manifest.config.clone();
+    // The run's fitted platform table, if it had one: candidates, picks and fronts are measured
+    // on the platform the data were acquired on.
+    if let Some(f) = &cfg.platform_file {
+        crate::calibrate::apply_platform_file(&mut profile, Path::new(f), &cfg.surface)?;
+    }
     let params =
         PlatformParams::from_profile(&profile, &cfg.surface).map_err(|e| miette!("{e}"))?;
     let ctx = Context {
@@ -926,6 +931,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
             out: dir.join("best-compare"),
             force: true,
             quiet: true,
+            platform_file: cfg.platform_file.as_ref().map(PathBuf::from),
         })?;
     } else {
         say!("no measured trajectory detached: there is no best measured trajectory");
