@@ -307,3 +307,64 @@ fn calibrate_end_to_end_and_bad_inputs() {
         "{e}"
     );
 }
+
+/// `ftfof compare --platform-file` measures on the fitted table, not on the profile's own.
+#[test]
+fn compare_runs_on_the_platform_file() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let tr = ftfof_core::BezierTrajectory::from_decision(
+        &ftfof_core::DecisionVector::from_mm([
+            2.3, 18.3, 31.4, 108.8, 123.7, 124.5, 23.6, 25.5, 29.0, 48.6, 30.5, 11.1,
+        ]),
+        ftfof_core::Point3::ZERO,
+        ftfof_core::Point3::xz(0.12, 0.0),
+        ftfof_core::SegmentDurations::equal(1.0),
+    )
+    .unwrap();
+    let file = ftfof_profile::TrajectoryFile::new(&tr, Some("MST-M3F"), None);
+    std::fs::write(p.join("opt.trajectory.json"), file.to_json()).unwrap();
+    // A longer initial crack than the preset's 2 mm: an easier peel.
+    std::fs::write(p.join("fitted.toml"), "[platform.foot]\na0_m = 0.008\n").unwrap();
+    let max_fd = |out: &str, extra: &[&str]| -> f64 {
+        let mut args = vec![
+            "compare",
+            "--trajectory",
+            "opt.trajectory.json",
+            "--out",
+            out,
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        ok(&args, p);
+        let t: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p.join(out).join("table.json")).unwrap())
+                .unwrap();
+        t["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["trajectory"] == "optimal")
+            .unwrap()["max_detachment_force_n"]
+            .as_f64()
+            .unwrap()
+    };
+    let own = max_fd("own", &[]);
+    let fitted = max_fd("fitted", &["--platform-file", "fitted.toml"]);
+    assert!(fitted != own, "{fitted} vs {own}");
+    // A file that is not a platform table is an error naming it.
+    std::fs::write(p.join("bad.toml"), "[platform.foot]\nwheels = 4\n").unwrap();
+    let e = fails(
+        &[
+            "compare",
+            "--trajectory",
+            "opt.trajectory.json",
+            "--out",
+            "bad",
+            "--platform-file",
+            "bad.toml",
+        ],
+        p,
+    );
+    assert!(e.contains("bad.toml"), "{e}");
+}
