@@ -353,18 +353,7 @@ impl Context {
             return Ok(Measured::default());
         };
         let samples = tr.sample(p.samples).map_err(|e| miette!("{e}"))?;
-        let mut obj = vec![0.0; p.objectives.len()];
-        objective_values(p, tr, &samples, &trial.fd_n, &trial.fp_n, &mut obj)
-            .map_err(|e| miette!("measured objectives: {e}"))?;
-        let mut m = Measured {
-            detached: true,
-            max_detachment_force_n: Some(trial.features.max_fd_n),
-            max_prepressure_n: Some(trial.features.max_fp_n),
-            max_detachment_jitter_mps2: trial.features.max_abs_accel_detachment_mps2,
-            max_body_jitter_mps2: trial.features.max_abs_accel_mps2,
-            objectives: Some(obj),
-            ..Measured::default()
-        };
+        let mut m = self.score(tr, &samples, &trial)?;
         if let Some(models) = models {
             let (fd, fp) = self.model_error(models, &samples, &trial)?;
             m.fd_mse_n2 = Some(fd.mse);
@@ -375,17 +364,17 @@ impl Context {
         Ok(m)
     }
 
-    /// The measurement of a trial recorded on a rig (imported), scored like [`Self::measure`]
-    /// scores a virtual one.
-    fn measured_from_recording(
+    /// The measured figures and the profile's objectives of a derived trial of `tr` (a virtual
+    /// one from [`Self::measure`], or one recorded on a rig and imported).
+    fn score(
         &self,
         tr: &BezierTrajectory,
+        samples: &ftfof_core::Samples,
         trial: &ftfof_platform::DatasetTrial,
     ) -> Result<Measured> {
         let p = &self.profile;
-        let samples = tr.sample(p.samples).map_err(|e| miette!("{e}"))?;
         let mut obj = vec![0.0; p.objectives.len()];
-        objective_values(p, tr, &samples, &trial.fd_n, &trial.fp_n, &mut obj)
+        objective_values(p, tr, samples, &trial.fd_n, &trial.fp_n, &mut obj)
             .map_err(|e| miette!("measured objectives of {}: {e}", trial.id))?;
         Ok(Measured {
             detached: true,
@@ -848,7 +837,12 @@ pub fn refine(a: RefineArgs) -> Result<()> {
             }
             let measured = if external {
                 match new_trials.iter().find(|t| t.id == *id) {
-                    Some(t) => ctx.measured_from_recording(&trs[k], t)?,
+                    Some(t) => {
+                        let samples = trs[k]
+                            .sample(ctx.profile.samples)
+                            .map_err(|e| miette!("{e}"))?;
+                        ctx.score(&trs[k], &samples, t)?
+                    }
                     None => Measured::default(),
                 }
             } else {

@@ -466,3 +466,11 @@ fn failure_guard_is_a_nearest_neighbour_test_against_failed_trajectories() {
     // A trajectory that gave a valid measurement is feasible, a failed one is not.
     assert!(ev.g.get(0, 8) < 0.0 && ev.g.get(1, 8) > 0.0);
 }
+
+/// The climbable set and `evaluate` (ftfof-profile) and NSGA-II (ftfof-moo) call the same
+/// trajectories feasible: one equality tolerance, pymoo's.
+#[test]
+fn profile_and_optimiser_share_the_equality_tolerance() {
+    assert_eq!(ftfof_profile::EQUALITY_TOLERANCE, ftfof_moo::EQ_TOLERANCE);
+    assert_eq!(ftfof_profile::EQUALITY_TOLERANCE, 1e-4);
+}
