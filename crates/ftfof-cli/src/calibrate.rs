@@ -142,7 +142,11 @@ const TARGET_COLUMNS: [(&str, &str); 4] = [
 ];
 
 /// Reads a `--targets` CSV; every problem names the file and row (line).
-fn read_targets(path: &Path, surface: &str) -> Result<Vec<SummaryTarget>> {
+fn read_targets(
+    path: &Path,
+    surface: &str,
+    profile: &ftfof_profile::Profile,
+) -> Result<Vec<SummaryTarget>> {
     let bytes = ftfof_core::limits::read_capped(
         path,
         ftfof_core::limits::MAX_TEXT_BYTES,
@@ -196,14 +200,7 @@ fn read_targets(path: &Path, surface: &str) -> Result<Vec<SummaryTarget>> {
                 "{at}: surface `{row_surface}`, but the calibration is for `{surface}` (one calibration per surface)"
             ));
         }
-        let tpath = base_dir.join(traj);
-        if !tpath.is_file() {
-            return Err(miette!(
-                "{at}: trajectory file `{traj}` not found ({})",
-                tpath.display()
-            ));
-        }
-        let tr = crate::compare::read_trajectory(&tpath).wrap_err_with(|| at.clone())?;
+        let curve = target_curve(traj, base_dir, profile).wrap_err_with(|| at.clone())?;
         let mut figs: [Option<Tolerance>; 4] = [None; 4];
         for (k, (vname, tname)) in TARGET_COLUMNS.iter().enumerate() {
             let (v, t) = (cell(vname), cell(tname));
@@ -236,7 +233,7 @@ fn read_targets(path: &Path, surface: &str) -> Result<Vec<SummaryTarget>> {
         out.push(SummaryTarget {
             source: at,
             trajectory: traj.to_string(),
-            curve: Box::new(tr),
+            curve,
             max_fd_n: figs[0],
             max_fp_n: figs[1],
             max_jitter_mps2: figs[2],
@@ -247,6 +244,64 @@ fn read_targets(path: &Path, surface: &str) -> Result<Vec<SummaryTarget>> {
         return Err(miette!("{}: no target rows", path.display()));
     }
     Ok(out)
+}
+
+/// The commanded trajectory of a target row: a `*.trajectory.json` file (relative to the
+/// targets file), `paper-optimum` (the paper's published optimum P_f of the profile's robot, with
+/// the profile's start, landing point and durations), or `KIND@LIFT` — an analytic baseline of
+/// `ftfof compare` (`polynomial`, `cycloid`, `low-impact-cycloid`, `mit-cheetah`) with lift
+/// height LIFT in metres and the profile's start, landing point and duration.
+fn target_curve(
+    spec: &str,
+    base_dir: &Path,
+    profile: &ftfof_profile::Profile,
+) -> Result<Box<dyn ftfof_core::FootCurve + Send + Sync>> {
+    if spec == "paper-optimum" {
+        let mm = ftfof_platform::reference::paper_optimum_mm(profile).ok_or_else(|| {
+            miette!(
+                "`paper-optimum`: the paper publishes optima for MST-M3F and MST-Q only, not for `{}`",
+                profile.name
+            )
+        })?;
+        let tr =
+            ftfof_platform::reference::paper_optimum(profile, mm).map_err(|e| miette!("{e}"))?;
+        return Ok(Box::new(tr));
+    }
+    if let Some((kind, lift)) = spec.split_once('@') {
+        let kind = ftfof_core::BaselineKind::ALL
+            .into_iter()
+            .find(|k| k.name() == kind)
+            .ok_or_else(|| {
+                miette!(
+                    "`{spec}`: unknown baseline `{kind}`; baselines: {}",
+                    ftfof_core::BaselineKind::ALL.map(|k| k.name()).join(", ")
+                )
+            })?;
+        let lift: f64 = lift
+            .parse()
+            .ok()
+            .filter(|h: &f64| h.is_finite() && *h > 0.0)
+            .ok_or_else(|| {
+                miette!("`{spec}`: the lift height after `@` must be a number > 0 (m)")
+            })?;
+        let b = ftfof_core::Baseline::new(
+            kind,
+            profile.start,
+            profile.landing,
+            lift,
+            profile.durations.total(),
+        )
+        .map_err(|e| miette!("`{spec}`: {e}"))?;
+        return Ok(Box::new(b));
+    }
+    let tpath = base_dir.join(spec);
+    if !tpath.is_file() {
+        return Err(miette!(
+            "trajectory file `{spec}` not found ({}); a target's trajectory is a file, `paper-optimum` or `KIND@LIFT_M` (e.g. `polynomial@0.064`)",
+            tpath.display()
+        ));
+    }
+    Ok(Box::new(crate::compare::read_trajectory(&tpath)?))
 }
 
 #[derive(Serialize)]
@@ -300,7 +355,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     }
     let surface = surface.unwrap_or_else(|| "painted".into());
     let targets = match &a.targets {
-        Some(f) => read_targets(f, &surface)?,
+        Some(f) => read_targets(f, &surface, &profile)?,
         None => Vec::new(),
     };
     if trials.len() < 2 && targets.is_empty() {

@@ -178,6 +178,11 @@ const KEYS: &[KeyInfo] = &[
         upper: 1.0,
     },
     KeyInfo {
+        key: "foot.mode_mix",
+        lower: 0.0,
+        upper: 10.0,
+    },
+    KeyInfo {
         key: "foot.phi_min",
         lower: 0.05,
         upper: 0.9,
@@ -349,6 +354,7 @@ fn slot<'a>(p: &'a mut PlatformParams, key: &str) -> Option<&'a mut f64> {
         "foot.rate_v_star_mps" => &mut p.foot.rate_v_star_mps,
         "foot.rate_exponent" => &mut p.foot.rate_exponent,
         "foot.beta_theta" => &mut p.foot.beta_theta,
+        "foot.mode_mix" => &mut p.foot.mode_mix,
         "foot.phi_min" => &mut p.foot.phi_min,
         "foot.k_leg_npm" => &mut p.foot.k_leg_npm,
         "foot.m_leg_kg" => &mut p.foot.m_leg_kg,

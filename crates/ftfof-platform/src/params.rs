@@ -61,6 +61,11 @@ pub struct FootParams {
     /// Adhesion fraction at zero preload φ_min (C: the φ(F) saturation form is a modelling
     /// choice).
     pub phi_min: f64,
+    /// Mixed-mode toughening β_ψ of G_c = … · (1 + β_ψ·max(cos θ, 0)²) (C, issue 16): a
+    /// low-angle, shear-dominated peel needs more energy per area than an opening (θ ≥ 90°)
+    /// one. 0 (the physics-model.md presets) switches it off.
+    #[serde(default)]
+    pub mode_mix: f64,
 }
 
 impl FootParams {
@@ -88,14 +93,32 @@ impl FootParams {
             rate_exponent: 0.4,
             beta_theta: 0.3,
             phi_min: 0.3,
+            mode_mix: 0.0,
         }
     }
 
-    /// The MST-Q foot (physics-model.md §3.9, a placeholder, uncalibrated): l_f = 30 mm,
-    /// κ = 0.36, k_foot = 400 N/m.
+    /// The MST-Q foot, the default since issue 16: the physics-model.md §3.9 placeholder
+    /// ([`FootParams::mst_q_v0`]: l_f = 30 mm, κ = 0.36) with the press-in foot spring stiffened
+    /// from 400 to 1500 N/m (C, calibrated). Why: with 400 N/m the plate top sits δ_off = a/k_ser
+    /// = 15.5 mm above the start, so a 19–23 mm lift leaves the hinge only 4–7 mm above the
+    /// plate and 23 % of the MST-Q climbable set gave no valid measurement on glass (no complete
+    /// detachment, photo switch not fired, foot low when the plate arrived: the late snap puts
+    /// the plate's arrival into the press-in descent). With 1500 N/m δ_off = 4.6 mm and 99.2 %
+    /// of 1000 climbable trajectories (sampler seed 1) are valid (crates/ftfof-platform/README.md).
     pub fn mst_q() -> Self {
         FootParams {
             preset: "mst-q".into(),
+            k_foot_npm: Some(1500.0),
+            ..Self::mst_q_v0()
+        }
+    }
+
+    /// The MST-Q placeholder foot of physics-model.md §3.9 (uncalibrated, the default before
+    /// issue 16; `foot_preset = "mst-q-v0"` reproduces older runs): l_f = 30 mm, κ = 0.36,
+    /// k_foot = 400 N/m.
+    pub fn mst_q_v0() -> Self {
+        FootParams {
+            preset: "mst-q-v0".into(),
             pad_length_m: 0.030,
             kappa: 0.36,
             k_foot_npm: Some(400.0),
@@ -108,10 +131,11 @@ impl FootParams {
         match name.to_ascii_lowercase().replace('_', "-").as_str() {
             "mst-m3f" => Ok(Self::mst_m3f()),
             "mst-q" => Ok(Self::mst_q()),
+            "mst-q-v0" => Ok(Self::mst_q_v0()),
             _ => Err(PlatformError::UnknownPreset {
                 what: "foot",
                 name: name.into(),
-                known: "mst-m3f, mst-q",
+                known: "mst-m3f, mst-q, mst-q-v0",
             }),
         }
     }
@@ -517,6 +541,7 @@ impl PlatformParams {
             ("foot.kappa", f.kappa),
             ("foot.release_sag_m", f.release_sag_m),
             ("foot.beta_theta", f.beta_theta),
+            ("foot.mode_mix", f.mode_mix),
             ("surface.heterogeneity", s.heterogeneity),
             ("surface.friction", s.friction),
             ("body.damping_ratio", b.damping_ratio),
@@ -647,7 +672,7 @@ fn unknown(prefix: &str, key: &str, known: &[&str]) -> PlatformError {
 }
 
 fn apply_foot(f: &mut FootParams, t: &toml::Table) -> Result<(), PlatformError> {
-    const KNOWN: [&str; 17] = [
+    const KNOWN: [&str; 18] = [
         "pad_width_m",
         "release_sag_m",
         "a0_m",
@@ -665,6 +690,7 @@ fn apply_foot(f: &mut FootParams, t: &toml::Table) -> Result<(), PlatformError> 
         "beta_theta",
         "phi_min",
         "film_thickness_m",
+        "mode_mix",
     ];
     for (k, v) in t {
         let key = format!("platform.foot.{k}");
@@ -687,6 +713,7 @@ fn apply_foot(f: &mut FootParams, t: &toml::Table) -> Result<(), PlatformError> 
             "beta_theta" => f.beta_theta = x,
             "phi_min" => f.phi_min = x,
             "film_thickness_m" => f.film_thickness_m = x,
+            "mode_mix" => f.mode_mix = x,
             _ => return Err(unknown("platform.foot", k, &KNOWN)),
         }
     }

@@ -21,6 +21,16 @@ pub const VERTICAL_LIFT_HEIGHT_M: f64 = 0.030;
 /// Swing apex H of the vertical-lift reference row of physics-model.md §3.10, m.
 pub const VERTICAL_LIFT_APEX_M: f64 = 0.050;
 
+/// The paper's published optimum (mm, paper order) for a profile of one of the paper's robots
+/// (by the profile's robot name, `MST-M3F` or `MST-Q`, case-insensitive); None for other robots.
+pub fn paper_optimum_mm(profile: &Profile) -> Option<[f64; 12]> {
+    match profile.name.to_ascii_uppercase().as_str() {
+        "MST-M3F" => Some(PAPER_OPTIMUM_M3F_MM),
+        "MST-Q" => Some(PAPER_OPTIMUM_Q_MM),
+        _ => None,
+    }
+}
+
 /// A paper optimum as a trajectory of `profile` (its start, landing point and durations).
 pub fn paper_optimum(
     profile: &Profile,

@@ -331,6 +331,7 @@ struct Peel<'a> {
     v_star: f64,
     n: f64,
     beta: f64,
+    mode_mix: f64,
     field: &'a Heterogeneity,
 }
 
@@ -373,9 +374,12 @@ impl Peel<'_> {
         }
     }
 
-    /// The resistance G_c(a, v) = G0·φ(F_pre)·g(a)·(1 + (v/v*)^n)·(1 + β_θ(1 − cos θ)/2).
-    /// The rate law's form is established (physics-model.md R1); β_θ bending dissipation and
-    /// the heterogeneity g(a) are **modelling choices**.
+    /// The resistance G_c(a, v) = G0·φ(F_pre)·g(a)·(1 + (v/v*)^n)·(1 + β_θ(1 − cos θ)/2)
+    /// ·(1 + β_ψ·max(cos θ, 0)²).
+    /// The rate law's form is established (physics-model.md R1); β_θ bending dissipation, the
+    /// heterogeneity g(a) and the mixed-mode factor's form are **modelling choices** (that an
+    /// interface is tougher the larger the shear share of the loading is established: Hutchinson
+    /// & Suo 1992; the shear share of the arm tension at the front is cos θ, zero from 90° on).
     #[inline]
     fn resistance(&self, a: f64, v: f64, cos_t: f64) -> f64 {
         let rate = if v > 0.0 {
@@ -383,7 +387,12 @@ impl Peel<'_> {
         } else {
             1.0
         };
-        self.g0 * self.field.at(a) * rate * (1.0 + 0.5 * self.beta * (1.0 - cos_t))
+        let shear = cos_t.max(0.0);
+        self.g0
+            * self.field.at(a)
+            * rate
+            * (1.0 + 0.5 * self.beta * (1.0 - cos_t))
+            * (1.0 + self.mode_mix * shear * shear)
     }
 
     /// Advances the peel front from `a` for a step of `dt`: the root a' ∈ (a, l_f] of
@@ -670,6 +679,7 @@ pub fn simulate(
         v_star: foot.rate_v_star_mps,
         n: foot.rate_exponent,
         beta: foot.beta_theta,
+        mode_mix: foot.mode_mix,
         field: &field,
     };
     let snap_at = foot.pad_length_m - foot.process_zone_m;
@@ -1310,6 +1320,36 @@ mod tests {
     }
 
     #[test]
+    fn mode_mix_multiplies_the_resistance_by_one_plus_beta_cos_squared_below_90_degrees() {
+        let mut p = PlatformParams::new(FootParams::mst_m3f(), SurfaceParams::painted());
+        p.surface.heterogeneity = 0.0;
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let field = Heterogeneity::new(&mut rng, &p);
+        let peel = |mode_mix: f64| Peel {
+            pad_dir: 1.0,
+            l_f: 0.05,
+            b: 0.02,
+            ea: 2e4,
+            d: 5.2e-3,
+            db: 5.2e-3 * 0.02,
+            k: 2000.0,
+            g0: 50.0,
+            v_star: 0.03,
+            n: 0.4,
+            beta: 0.0,
+            mode_mix,
+            field: &field,
+        };
+        let (off, on) = (peel(0.0), peel(2.0));
+        // No heterogeneity, no rate, no β_θ: G_c = G0 = 50 N/m without mode mixing.
+        assert_eq!(off.resistance(0.01, 0.0, 0.5), 50.0);
+        // θ = 60°: × (1 + 2·0.25) = 1.5; θ = 120° and 90°: unchanged.
+        assert!((on.resistance(0.01, 0.0, 0.5) - 75.0).abs() < 1e-12);
+        assert_eq!(on.resistance(0.01, 0.0, -0.5), 50.0);
+        assert_eq!(on.resistance(0.01, 0.0, 0.0), 50.0);
+    }
+
+    #[test]
     fn illinois_solve_finds_the_energy_balance_root() {
         let p = PlatformParams::new(FootParams::mst_m3f(), SurfaceParams::painted());
         let mut rng = ChaCha8Rng::seed_from_u64(1);
@@ -1327,6 +1367,7 @@ mod tests {
             v_star: f.rate_v_star_mps,
             n: f.rate_exponent,
             beta: f.beta_theta,
+            mode_mix: f.mode_mix,
             field: &field,
         };
         let (a, xh, zh, dt) = (0.010, 0.004, 0.012, 1e-3);

@@ -560,3 +560,54 @@ fn film_bend_radius_is_recorded_and_derived() {
     let json = serde_json::to_string(&rec.meta).unwrap();
     assert!(json.contains("\"min_film_bend_radius_m\""), "{json}");
 }
+
+/// Issue 16 §2: with the calibrated MST-Q foot (k_foot = 1500 N/m) at least 97 % of the MST-Q
+/// climbable set detaches and gives a valid measurement on glass; the old placeholder
+/// (`mst-q-v0`, 400 N/m) does not reach it — so the figure is the foot's, not the sample's.
+#[test]
+fn mst_q_climbable_set_detaches_with_the_calibrated_foot_not_with_the_placeholder() {
+    let q = ftfof_profile::builtin("mst-q").unwrap();
+    let set = ftfof_profile::sample_climbable(&q, 200, 1, 100_000).unwrap();
+    let valid_share = |params: &PlatformParams| {
+        let ok = set
+            .trajectories
+            .iter()
+            .enumerate()
+            .filter(|(i, t)| {
+                let tr = q.trajectory(&t.decision).unwrap();
+                let s = simulate(&tr, params, ftfof_platform::trial_seed(3, *i as u64)).unwrap();
+                !s.flags.invalidates_measurement()
+            })
+            .count();
+        ok as f64 / set.trajectories.len() as f64
+    };
+    let calibrated = PlatformParams::from_profile(&q, "glass").unwrap();
+    assert_eq!(calibrated.foot.k_foot_npm, Some(1500.0));
+    let mut placeholder = calibrated.clone();
+    placeholder.foot = FootParams::preset("mst-q-v0").unwrap();
+    assert_eq!(placeholder.foot.k_foot_npm, Some(400.0));
+    let (new, old) = (valid_share(&calibrated), valid_share(&placeholder));
+    assert!(new >= 0.97, "calibrated MST-Q foot: {new:.3} valid");
+    assert!(old < 0.90, "placeholder MST-Q foot: {old:.3} valid");
+}
+
+/// The mixed-mode toughening factor (1 + β_ψ·max(cos θ, 0)²) raises the force of a low-angle
+/// peel and leaves an opening (θ ≥ 90°) peel alone: β_ψ = 0 is the model without it.
+#[test]
+fn mode_mix_toughens_low_angle_peels_only() {
+    let p = m3f(1.0);
+    let base = PlatformParams::from_profile(&p, "painted").unwrap();
+    let mut mixed = base.clone();
+    mixed.foot.mode_mix = 2.0;
+    // The documented vertical lift peels at low angles (the arm behind the front).
+    let lift = vertical_lift(&p);
+    let f = |c: &dyn FootCurve, q: &PlatformParams| {
+        simulate(c, q, 0).unwrap().diagnostics.max_fd_true_n
+    };
+    let (f0, f2) = (f(&lift, &base), f(&lift, &mixed));
+    assert!(
+        f2 > 1.1 * f0,
+        "vertical lift: {f0} N without, {f2} N with mode mixing"
+    );
+    // The factor itself (exact numbers) is tested next to the peel solve (sim.rs).
+}
