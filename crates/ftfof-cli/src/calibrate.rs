@@ -25,7 +25,8 @@ pub struct CalibrateArgs {
     #[arg(long = "data", required_unless_present = "targets")]
     pub data: Vec<PathBuf>,
     /// Summary targets (CSV) for figures published without series: columns `trajectory`
-    /// (a `*.trajectory.json` file, relative to the CSV), `surface`, and any of `max_fd_n`,
+    /// (a `*.trajectory.json` file relative to the CSV, `paper-optimum`, or a baseline
+    /// `KIND@LIFT_M` such as `polynomial@0.064`), `surface`, and any of `max_fd_n`,
     /// `max_fp_n`, `max_jitter_mps2`, `detach_height_m`, each with its tolerance column
     /// (`max_fd_tol_n`, `max_fp_tol_n`, `max_jitter_tol_mps2`, `detach_height_tol_m`).
     #[arg(long)]
@@ -200,7 +201,7 @@ fn read_targets(
                 "{at}: surface `{row_surface}`, but the calibration is for `{surface}` (one calibration per surface)"
             ));
         }
-        let curve = target_curve(traj, base_dir, profile).wrap_err_with(|| at.clone())?;
+        let curve = target_curve(traj, base_dir, profile).map_err(|e| miette!("{at}: {e}"))?;
         let mut figs: [Option<Tolerance>; 4] = [None; 4];
         for (k, (vname, tname)) in TARGET_COLUMNS.iter().enumerate() {
             let (v, t) = (cell(vname), cell(tname));

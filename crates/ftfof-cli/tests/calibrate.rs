@@ -289,6 +289,62 @@ fn calibrate_end_to_end_and_bad_inputs() {
         e.contains("bad-targets.csv:3: trajectory file `missing.trajectory.json` not found"),
         "{e}"
     );
+    // Trajectories named instead of given as files: the paper's optimum of the profile's robot
+    // and `compare`'s analytic baselines at a stated lift (issue 16's Table 2 fit).
+    std::fs::write(
+        p.join("table2.csv"),
+        "trajectory,surface,max_fd_n,max_fd_tol_n,max_jitter_mps2,max_jitter_tol_mps2\npaper-optimum,painted,5.4,0.54,58.41,14.6\npolynomial@0.064,painted,7.49,0.75,327.27,81.8\n",
+    )
+    .unwrap();
+    let so = ok(
+        &[
+            "calibrate",
+            "--targets",
+            "table2.csv",
+            "--surface",
+            "painted",
+            "--free",
+            "surface.g0_npm",
+            "--out",
+            "cal2",
+            "--starts",
+            "1",
+            "--max-evals",
+            "20",
+        ],
+        p,
+    );
+    assert!(
+        so.contains("target table2.csv:2 paper-optimum max_fd_n")
+            && so.contains("target table2.csv:3 polynomial@0.064 max_jitter_mps2"),
+        "{so}"
+    );
+    for (spec, why) in [
+        ("spline@0.05", "unknown baseline `spline`"),
+        ("cycloid@-0.01", "the lift height after"),
+    ] {
+        std::fs::write(
+            p.join("bad2.csv"),
+            format!("trajectory,surface,max_fd_n,max_fd_tol_n\n{spec},painted,7,0.5\n"),
+        )
+        .unwrap();
+        let e = fails(
+            &[
+                "calibrate",
+                "--targets",
+                "bad2.csv",
+                "--free",
+                "surface.g0_npm",
+                "--out",
+                "x",
+            ],
+            p,
+        );
+        assert!(
+            e.contains("bad2.csv:2: `") && e.contains(why),
+            "{spec}: {e}"
+        );
+    }
     std::fs::write(p.join("bad.toml"), "[platform.foot]\nwheels = 3\n").unwrap();
     let e = fails(
         &[
