@@ -26,6 +26,7 @@ fit() { # name targets free
 }
 fit all-8 table2.csv "surface.g0_npm=15..120,foot.rate_exponent,foot.beta_theta,foot.mode_mix=0..10,foot.m_leg_kg=0.02..1.0,body.modal_mass_kg=0.003..0.2,body.natural_frequency_hz,body.damping_ratio"
 fit no-cycloid t2nocyc.csv "surface.g0_npm=15..120,foot.rate_exponent,foot.beta_theta,foot.mode_mix=0..10,foot.a0_m,foot.m_leg_kg=0.02..1.0,body.modal_mass_kg=0.003..0.2,body.natural_frequency_hz"
+fit shear-weighted-wide t2nocyc.csv "surface.g0_npm=10..120,foot.rate_exponent,foot.beta_theta,foot.mode_mix=0..30,foot.m_leg_kg=0.02..1.0,body.modal_mass_kg=0.003..0.2,body.natural_frequency_hz"
 fit jitter-body jit.csv "foot.m_leg_kg=0.02..1.0,body.modal_mass_kg=0.003..0.2,body.natural_frequency_hz,body.damping_ratio"
 
 echo "== MST-Q on glass: the paper's optimum and the climbable set (1000, sampler seed 1) by foot spring" | tee "$out/mst-q.txt"

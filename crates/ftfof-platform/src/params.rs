@@ -61,9 +61,10 @@ pub struct FootParams {
     /// Adhesion fraction at zero preload φ_min (C: the φ(F) saturation form is a modelling
     /// choice).
     pub phi_min: f64,
-    /// Mixed-mode toughening β_ψ of G_c = … · (1 + β_ψ·max(cos θ, 0)²) (C, issue 16): a
-    /// low-angle, shear-dominated peel needs more energy per area than an opening (θ ≥ 90°)
-    /// one. 0 (the physics-model.md presets) switches it off.
+    /// Mixed-mode toughening β_ψ of G_c = … · (1 + β_ψ·s²), s = max(cos θ, 0)·G_K/(G_K + G_B)
+    /// the shear share of the loading at the front (C, issue 16): a low-angle, shear-dominated
+    /// peel needs more energy per area than an opening (θ ≥ 90°) one. 0 (the physics-model.md
+    /// presets) switches it off.
     #[serde(default)]
     pub mode_mix: f64,
 }

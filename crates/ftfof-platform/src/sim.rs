@@ -318,6 +318,23 @@ struct Arm {
     chord: f64,
 }
 
+impl Arm {
+    /// The shear share of the loading at the peel front, for the mixed-mode factor: the in-plane
+    /// share of the arm tension, max(cos θ, 0), weighted by the membrane (Kendall) share of the
+    /// drive, G_K/(G_K + G_B). Why the weight: at initiation the chord angle is small only
+    /// because the hinge has barely left the plate; the load there is the stiff film's bending
+    /// (a cantilever opening its tip, mode I), not a tension dragging along the interface.
+    #[inline]
+    fn shear(&self) -> f64 {
+        let drive = self.gk + self.gb;
+        if drive > 0.0 {
+            self.cos_t.max(0.0) * self.gk / drive
+        } else {
+            0.0
+        }
+    }
+}
+
 /// Constants of the peel solve.
 struct Peel<'a> {
     pad_dir: f64,
@@ -375,19 +392,18 @@ impl Peel<'_> {
     }
 
     /// The resistance G_c(a, v) = G0·φ(F_pre)·g(a)·(1 + (v/v*)^n)·(1 + β_θ(1 − cos θ)/2)
-    /// ·(1 + β_ψ·max(cos θ, 0)²).
+    /// ·(1 + β_ψ·s²), with s the shear share of the loading ([`Arm::shear`]).
     /// The rate law's form is established (physics-model.md R1); β_θ bending dissipation, the
     /// heterogeneity g(a) and the mixed-mode factor's form are **modelling choices** (that an
     /// interface is tougher the larger the shear share of the loading is established: Hutchinson
     /// & Suo 1992; the shear share of the arm tension at the front is cos θ, zero from 90° on).
     #[inline]
-    fn resistance(&self, a: f64, v: f64, cos_t: f64) -> f64 {
+    fn resistance(&self, a: f64, v: f64, cos_t: f64, shear: f64) -> f64 {
         let rate = if v > 0.0 {
             1.0 + (v / self.v_star).powf(self.n)
         } else {
             1.0
         };
-        let shear = cos_t.max(0.0);
         self.g0
             * self.field.at(a)
             * rate
@@ -402,7 +418,7 @@ impl Peel<'_> {
     fn advance(&self, a: f64, xh: f64, zh: f64, dt: f64, iters: usize) -> f64 {
         let f = |ap: f64| {
             let s = self.arm(ap, xh, zh);
-            s.gk + s.gb - self.resistance(ap, (ap - a) / dt, s.cos_t)
+            s.gk + s.gb - self.resistance(ap, (ap - a) / dt, s.cos_t, s.shear())
         };
         let (mut lo, mut hi) = (a, self.l_f);
         let mut f_hi = f(hi);
@@ -410,7 +426,7 @@ impl Peel<'_> {
             return self.l_f;
         }
         let s0 = self.arm(a, xh, zh);
-        let mut f_lo = s0.gk + s0.gb - self.resistance(a, 0.0, s0.cos_t);
+        let mut f_lo = s0.gk + s0.gb - self.resistance(a, 0.0, s0.cos_t, s0.shear());
         let mut side = 0i8;
         for _ in 0..iters {
             if hi - lo < 1e-10 {
@@ -787,7 +803,7 @@ pub fn simulate(
                 // Phase B. The mechanism transform x_h = x + κ·z_h is a **modelling choice**.
                 let xh = x + foot.kappa * zh;
                 let before = peel.arm(a, xh, zh);
-                if before.gk + before.gb > peel.resistance(a, 0.0, before.cos_t) {
+                if before.gk + before.gb > peel.resistance(a, 0.0, before.cos_t, before.shear()) {
                     events.t_peel_start.get_or_insert(t);
                     a = peel.advance(a, xh, zh, dt, p.bisection_iterations);
                 }
@@ -817,7 +833,7 @@ pub fn simulate(
                 if r_film < foot.min_bend_radius_m {
                     flags.pet_overbend = true;
                 }
-                let gc = peel.resistance(a, 0.0, now.cos_t);
+                let gc = peel.resistance(a, 0.0, now.cos_t, now.shear());
                 let r_tip = (foot.bending_stiffness_nm / (2.0 * gc)).sqrt();
                 diag.min_tip_radius_m = Some(diag.min_tip_radius_m.map_or(r_tip, |m| m.min(r_tip)));
                 fz[i] = now.fz;
@@ -1320,6 +1336,25 @@ mod tests {
     }
 
     #[test]
+    fn shear_share_is_the_in_plane_share_weighted_by_the_membrane_drive() {
+        let arm = |gk: f64, gb: f64, cos_t: f64| Arm {
+            gk,
+            gb,
+            cos_t,
+            fz: 0.0,
+            fx: 0.0,
+            tension: 0.0,
+            chord: 0.0,
+        };
+        assert_eq!(arm(10.0, 0.0, 0.5).shear(), 0.5);
+        assert_eq!(arm(10.0, 10.0, 0.5).shear(), 0.25);
+        // Stiff-film bending alone (initiation) and opening angles carry no shear share.
+        assert_eq!(arm(0.0, 10.0, 0.9).shear(), 0.0);
+        assert_eq!(arm(10.0, 0.0, -0.3).shear(), 0.0);
+        assert_eq!(arm(0.0, 0.0, 1.0).shear(), 0.0);
+    }
+
+    #[test]
     fn mode_mix_multiplies_the_resistance_by_one_plus_beta_cos_squared_below_90_degrees() {
         let mut p = PlatformParams::new(FootParams::mst_m3f(), SurfaceParams::painted());
         p.surface.heterogeneity = 0.0;
@@ -1342,11 +1377,11 @@ mod tests {
         };
         let (off, on) = (peel(0.0), peel(2.0));
         // No heterogeneity, no rate, no β_θ: G_c = G0 = 50 N/m without mode mixing.
-        assert_eq!(off.resistance(0.01, 0.0, 0.5), 50.0);
+        assert_eq!(off.resistance(0.01, 0.0, 0.5, 0.5), 50.0);
         // θ = 60°: × (1 + 2·0.25) = 1.5; θ = 120° and 90°: unchanged.
-        assert!((on.resistance(0.01, 0.0, 0.5) - 75.0).abs() < 1e-12);
-        assert_eq!(on.resistance(0.01, 0.0, -0.5), 50.0);
-        assert_eq!(on.resistance(0.01, 0.0, 0.0), 50.0);
+        assert!((on.resistance(0.01, 0.0, 0.5, 0.5) - 75.0).abs() < 1e-12);
+        assert_eq!(on.resistance(0.01, 0.0, -0.5, 0.0), 50.0);
+        assert_eq!(on.resistance(0.01, 0.0, 0.0, 0.0), 50.0);
     }
 
     #[test]
@@ -1373,14 +1408,14 @@ mod tests {
         let (a, xh, zh, dt) = (0.010, 0.004, 0.012, 1e-3);
         let s = peel.arm(a, xh, zh);
         assert!(
-            s.gk + s.gb > peel.resistance(a, 0.0, s.cos_t),
+            s.gk + s.gb > peel.resistance(a, 0.0, s.cos_t, s.shear()),
             "the drive wins at a"
         );
         let root = peel.advance(a, xh, zh, dt, 40);
         assert!(root > a && root < f.pad_length_m);
         let r = peel.arm(root, xh, zh);
-        let residual = r.gk + r.gb - peel.resistance(root, (root - a) / dt, r.cos_t);
-        let scale = peel.resistance(root, (root - a) / dt, r.cos_t);
+        let residual = r.gk + r.gb - peel.resistance(root, (root - a) / dt, r.cos_t, r.shear());
+        let scale = peel.resistance(root, (root - a) / dt, r.cos_t, r.shear());
         assert!(
             residual.abs() < 1e-3 * scale,
             "residual {residual} of {scale} N/m"
