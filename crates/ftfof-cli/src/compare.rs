@@ -6,7 +6,7 @@ use crate::commands::load_profile;
 use crate::output::{num, write_atomic, write_csv, write_json};
 use crate::progress;
 use clap::Args;
-use ftfof_core::{Baseline, BaselineKind, BezierTrajectory, FootCurve, Samples};
+use ftfof_core::{Baseline, BaselineKind, BezierTrajectory, DecisionVector, FootCurve, Samples};
 use ftfof_platform::{
     BuildOptions, FlagPolicy, ImportOptions, PlatformParams, RobotInfo, TrajectoryType, TrialSpec,
     build_dataset, import_dataset,
@@ -29,7 +29,10 @@ pub struct CompareArgs {
     /// Adhesion plate of the virtual platform: glass, painted, rough or custom.
     #[arg(long, default_value = "painted")]
     pub surface: String,
-    /// Lift height of the analytic baselines, m (default: the optimum's apex, a comparable lift).
+    /// Lift height of the fixed reference baselines, m (default: the profile's `[compare]
+    /// reference_lift_m` — 64 mm for MST-M3F, 22.9 mm for MST-Q, the apex of the paper's
+    /// optimum — else the optimum's apex). A like-for-like set at the optimum's apex is always
+    /// measured as well.
     #[arg(long)]
     pub lift: Option<f64>,
     /// Seed of the platform and of the random feasible Bezier baseline.
@@ -85,6 +88,47 @@ pub struct CompareRow {
     pub min_film_bend_radius_m: Option<f64>,
     /// Lift height used (analytic baselines), m.
     pub lift_height_m: Option<f64>,
+    /// Which set the row belongs to: [`SET_PICK`], [`SET_REFERENCE`] (the fixed reference
+    /// baselines), [`SET_LIKE_FOR_LIKE`] (the baselines at the pick's apex and duration),
+    /// [`SET_RANDOM`] (the random feasible Bezier of the compare seed) or [`SET_PAPER`] (the
+    /// paper's published optimum P_f).
+    pub set: String,
+    /// Duration of this trajectory, s.
+    pub duration_s: f64,
+    /// Change of max F_d against the like-for-like polynomial (the pick's apex and duration),
+    /// % (negative = lower).
+    pub fd_change_vs_polynomial_at_apex_pct: Option<f64>,
+    /// Change of max jitter against the like-for-like polynomial, % (negative = lower).
+    pub jitter_change_vs_polynomial_at_apex_pct: Option<f64>,
+    /// Change of the detachment jitter against the like-for-like polynomial, % (negative =
+    /// lower).
+    pub detachment_jitter_change_vs_polynomial_at_apex_pct: Option<f64>,
+}
+
+/// [`CompareRow::set`] of the pick (row `optimal`).
+pub const SET_PICK: &str = "pick";
+/// [`CompareRow::set`] of the fixed reference baselines (the profile's reference lift and
+/// duration), the yardstick of the `*_vs_polynomial_pct` changes.
+pub const SET_REFERENCE: &str = "reference";
+/// [`CompareRow::set`] of the baselines at the pick's apex and duration (rows `*-at-apex`).
+pub const SET_LIKE_FOR_LIKE: &str = "like-for-like";
+/// [`CompareRow::set`] of the random feasible Bezier (drawn with the compare seed).
+pub const SET_RANDOM: &str = "random";
+/// [`CompareRow::set`] of the paper's published optimum (row `paper-optimum`).
+pub const SET_PAPER: &str = "paper";
+/// Suffix of the like-for-like baselines' row names (`polynomial-at-apex`, …).
+pub const AT_APEX_SUFFIX: &str = "-at-apex";
+/// Row name of the paper's published optimum P_f (MST-M3F and MST-Q profiles).
+pub const PAPER_OPTIMUM_ROW: &str = "paper-optimum";
+
+/// Why the pick gave no valid measurement on the platform, and what to change.
+#[derive(Debug, Clone, Serialize)]
+pub struct PickWarning {
+    /// The platform's flags that invalidate the measurement (`no_complete_detachment`,
+    /// `photo_switch_not_fired`, `foot_low_when_plate_arrived`).
+    pub causes: Vec<String>,
+    /// One paragraph: what happened and what to change.
+    pub message: String,
 }
 
 /// The paper's Table 2 (MST-M3F, real hardware): polynomial, cycloidal, random Bezier, optimal.
@@ -107,12 +151,24 @@ pub struct CompareTable {
     pub profile: String,
     /// Surface of the virtual platform.
     pub surface: String,
-    /// Duration of every trajectory, s.
+    /// Duration of the pick (and of the like-for-like baselines and the random Bezier), s.
     pub duration_s: f64,
     /// The film's minimum bend radius f_c of the profile's foot, m.
     pub film_min_bend_radius_m: f64,
-    /// Rows, optimal first.
+    /// Rows, optimal first; then the fixed reference baselines, the random Bezier, the
+    /// like-for-like baselines and the paper's optimum (see [`CompareRow::set`]).
     pub rows: Vec<CompareRow>,
+    /// Lift height of the fixed reference baselines, m.
+    pub reference_lift_m: f64,
+    /// Where the reference lift comes from (`--lift`, the profile's `[compare]
+    /// reference_lift_m`, or the pick's apex when the profile sets none).
+    pub reference_lift_source: String,
+    /// Duration of the fixed reference baselines (the profile's), s.
+    pub reference_duration_s: f64,
+    /// The pick's apex above the start point, m: the lift of the like-for-like baselines.
+    pub pick_apex_m: f64,
+    /// Set when the pick gave no valid measurement on the platform (did not detach, …).
+    pub pick_warning: Option<PickWarning>,
     /// The paper's figures for MST-M3F (measured on real hardware), when the profile is MST-M3F.
     pub paper: Option<Vec<PaperRow>>,
     /// How to read the figures.
@@ -146,6 +202,82 @@ pub fn read_trajectory(path: &Path) -> Result<BezierTrajectory> {
         .map_err(|e| miette!("{}: {e}", path.display()))
 }
 
+/// The analytic baselines of the comparison, in row order.
+const BASELINE_KINDS: [BaselineKind; 4] = [
+    BaselineKind::Polynomial,
+    BaselineKind::Cycloid,
+    BaselineKind::LowImpactCycloid,
+    BaselineKind::MitCheetah,
+];
+
+/// One trajectory to run: its recording, its constraint check and how the table labels it.
+struct Planned {
+    name: String,
+    set: &'static str,
+    check: (bool, Vec<String>),
+    lift_height_m: Option<f64>,
+    duration_s: f64,
+}
+
+/// The reference lift of the comparison and where it comes from.
+fn reference_lift(p: &Profile, lift_flag: Option<f64>, pick_apex_m: f64) -> (f64, String) {
+    match (lift_flag, p.compare.reference_lift_m) {
+        (Some(l), _) => (l, "--lift (a study's [compare] lift_m)".to_string()),
+        (None, Some(l)) => (l, "the profile's [compare] reference_lift_m".to_string()),
+        // Without a documented lift there is no fixed yardstick; say so rather than invent one.
+        (None, None) => (
+            pick_apex_m,
+            "the pick's apex (the profile sets no [compare] reference_lift_m)".to_string(),
+        ),
+    }
+}
+
+/// The paper's published optimum of a built-in robot, by profile name.
+fn paper_optimum_of(p: &Profile) -> Option<[f64; 12]> {
+    match p.name.as_str() {
+        "MST-M3F" => Some(ftfof_platform::reference::PAPER_OPTIMUM_M3F_MM),
+        "MST-Q" => Some(ftfof_platform::reference::PAPER_OPTIMUM_Q_MM),
+        _ => None,
+    }
+}
+
+/// The platform flags that make a trial's force measurement invalid, with what each means for
+/// the pick and what to change; `apex_mm` is the pick's apex.
+fn pick_warning(flags: &[String], apex_mm: f64, switch_height_mm: f64) -> Option<PickWarning> {
+    let mut causes = Vec::new();
+    let mut what = Vec::new();
+    for f in flags {
+        let text = match f.as_str() {
+            "no_complete_detachment" => format!(
+                "the pad did not detach completely (no_complete_detachment): the peel front never reached the pad's end, so the foot never left the plate — the pick's motion (apex {apex_mm:.1} mm) is too low or too gentle for this foot and surface"
+            ),
+            "photo_switch_not_fired" => format!(
+                "the photo switch never fired (photo_switch_not_fired): the pad never rose {switch_height_mm:.1} mm above the plate, so there is no detachment window and no pre-pressure measurement"
+            ),
+            "foot_low_when_plate_arrived" => "the foot was already low when the plate arrived (foot_low_when_plate_arrived): the pick lands before the platform's plate is back in place, so its pre-pressure is mis-measured".to_string(),
+            _ => continue,
+        };
+        if !causes.contains(f) {
+            causes.push(f.clone());
+            what.push(text);
+        }
+    }
+    if causes.is_empty() {
+        return None;
+    }
+    Some(PickWarning {
+        message: format!(
+            "The pick gave no valid measurement on the platform: {}. Do not use it on the robot as it is. \
+The force models learn only from trials that gave a valid measurement, so they cannot see this failure: \
+keep the failure guard on ([uncertainty] failure_guard, on by default when the data hold failures), \
+keep the optimiser near the data ([uncertainty] max_data_distance_m), measure the front's neighbourhood \
+(`ftfof refine --run RUN`), or check the platform's foot and surface ([platform], `ftfof calibrate`) against the robot.",
+            what.join("; ")
+        ),
+        causes,
+    })
+}
+
 /// Runs the comparison and returns the table (also written to `out`).
 pub fn run_compare(
     p: &Profile,
@@ -155,41 +287,62 @@ pub fn run_compare(
     let params = PlatformParams::from_profile(p, &a.surface).map_err(|e| miette!("{e}"))?;
     let duration = optimum.duration();
     let fine = optimum.sample(20_001).map_err(|e| miette!("{e}"))?;
-    let lift = a.lift.unwrap_or(fine.max_z() - p.start.z);
+    let pick_apex = fine.max_z() - p.start.z;
+    let (lift, lift_source) = reference_lift(p, a.lift, pick_apex);
     if !(lift.is_finite() && lift >= 0.0) {
         return Err(miette!("--lift must be a finite height >= 0 m, got {lift}"));
     }
+    let reference_duration = p.durations.total();
     let mut specs = vec![TrialSpec::bezier(
         "optimal",
         optimum.clone(),
         None,
         TrajectoryType::FtfofBezier5x3,
     )];
-    let mut checks = vec![(
-        "optimal".to_string(),
-        constraints_of(
+    let mut planned = vec![Planned {
+        name: "optimal".to_string(),
+        set: SET_PICK,
+        check: constraints_of(
             p,
             &optimum.sample(p.samples).map_err(|e| miette!("{e}"))?,
             Some(optimum.control_points()),
         )?,
-        None,
-    )];
-    for kind in [
-        BaselineKind::Polynomial,
-        BaselineKind::Cycloid,
-        BaselineKind::LowImpactCycloid,
-        BaselineKind::MitCheetah,
-    ] {
-        let b =
-            Baseline::new(kind, p.start, p.landing, lift, duration).map_err(|e| miette!("{e}"))?;
-        let s = b.sample(p.samples).map_err(|e| miette!("{e}"))?;
-        checks.push((
-            kind.name().to_string(),
-            constraints_of(p, &s, None)?,
-            Some(lift),
-        ));
-        specs.push(TrialSpec::baseline(kind.name(), b));
-    }
+        lift_height_m: None,
+        duration_s: duration,
+    }];
+    let baselines = |suffix: &str,
+                         set: &'static str,
+                         lift: f64,
+                         duration: f64,
+                         specs: &mut Vec<TrialSpec>,
+                         planned: &mut Vec<Planned>|
+     -> Result<()> {
+        for kind in BASELINE_KINDS {
+            let b = Baseline::new(kind, p.start, p.landing, lift, duration)
+                .map_err(|e| miette!("{e}"))?;
+            let s = b.sample(p.samples).map_err(|e| miette!("{e}"))?;
+            let name = format!("{}{suffix}", kind.name());
+            planned.push(Planned {
+                name: name.clone(),
+                set,
+                check: constraints_of(p, &s, None)?,
+                lift_height_m: Some(lift),
+                duration_s: duration,
+            });
+            specs.push(TrialSpec::baseline(&name, b));
+        }
+        Ok(())
+    };
+    // The fixed reference set keeps the old row names, so old readers of the table see the
+    // yardstick the percentages are against.
+    baselines(
+        "",
+        SET_REFERENCE,
+        lift,
+        reference_duration,
+        &mut specs,
+        &mut planned,
+    )?;
     // The random feasible Bezier baseline: the profile's own timing scaled to the optimum's duration.
     let mut q = p.clone();
     let k = duration / p.durations.total();
@@ -201,15 +354,17 @@ pub fn run_compare(
     match random_feasible_bezier(&q, a.seed) {
         Ok(t) => {
             let tr = q.trajectory(&t.decision).map_err(|e| miette!("{e}"))?;
-            checks.push((
-                "random-bezier".to_string(),
-                constraints_of(
+            planned.push(Planned {
+                name: "random-bezier".to_string(),
+                set: SET_RANDOM,
+                check: constraints_of(
                     &q,
                     &tr.sample(q.samples).map_err(|e| miette!("{e}"))?,
                     Some(tr.control_points()),
                 )?,
-                None,
-            ));
+                lift_height_m: None,
+                duration_s: duration,
+            });
             specs.push(TrialSpec::bezier(
                 "random-bezier",
                 tr,
@@ -218,6 +373,37 @@ pub fn run_compare(
             ));
         }
         Err(e) => crate::say!("random-bezier: no feasible draw ({e})"),
+    }
+    // Like for like: the same baselines at the pick's own apex and duration (what the table
+    // held before the fixed reference set).
+    baselines(
+        AT_APEX_SUFFIX,
+        SET_LIKE_FOR_LIKE,
+        pick_apex,
+        duration,
+        &mut specs,
+        &mut planned,
+    )?;
+    // The paper's optimum P_f of a built-in robot, to read the platform against Table 2.
+    if let Some(mm) = paper_optimum_of(p) {
+        let tr = ftfof_platform::reference::paper_optimum(p, mm).map_err(|e| miette!("{e}"))?;
+        planned.push(Planned {
+            name: PAPER_OPTIMUM_ROW.to_string(),
+            set: SET_PAPER,
+            check: constraints_of(
+                p,
+                &tr.sample(p.samples).map_err(|e| miette!("{e}"))?,
+                Some(tr.control_points()),
+            )?,
+            lift_height_m: None,
+            duration_s: tr.duration(),
+        });
+        specs.push(TrialSpec::bezier(
+            PAPER_OPTIMUM_ROW,
+            tr,
+            Some(DecisionVector::from_mm(mm)),
+            TrajectoryType::FtfofBezier5x3,
+        ));
     }
 
     let rec_dir = a.out.join("recordings");
@@ -264,7 +450,14 @@ pub fn run_compare(
     };
 
     let mut rows = Vec::new();
-    for (name, (ok, violated), lift) in checks {
+    for Planned {
+        name,
+        set,
+        check: (ok, violated),
+        lift_height_m: lift,
+        duration_s,
+    } in planned
+    {
         let row = match trials.iter().find(|t| t.id == name) {
             Some(t) => CompareRow {
                 trajectory: name,
@@ -281,6 +474,11 @@ pub fn run_compare(
                 flags: t.flags.names().iter().map(|s| s.to_string()).collect(),
                 min_film_bend_radius_m: t.features.min_film_bend_radius_m,
                 lift_height_m: lift,
+                set: set.to_string(),
+                duration_s,
+                fd_change_vs_polynomial_at_apex_pct: None,
+                jitter_change_vs_polynomial_at_apex_pct: None,
+                detachment_jitter_change_vs_polynomial_at_apex_pct: None,
             },
             None => {
                 let skipped = skipped
@@ -292,6 +490,30 @@ pub fn run_compare(
                         rec_dir.display()
                     ));
                 };
+                // The simulator's own flags say why first (no_complete_detachment, …); a real
+                // rig's recording has none, and the import problems below say it then.
+                let mut flags: Vec<String> =
+                    ftfof_platform::import::read_meta(&skipped.dir.join("meta.json"))
+                        .ok()
+                        .and_then(|m| m.simulator)
+                        .map(|s| s.flags.names().iter().map(|f| f.to_string()).collect())
+                        .unwrap_or_default();
+                // Paths relative to the comparison folder, so that the same study in two
+                // folders writes the same table.
+                flags.extend(skipped.problems.iter().map(|p| {
+                    let file = p.file.strip_prefix(&a.out).unwrap_or(&p.file);
+                    match p.line {
+                        Some(l) => format!("{}:{l}: {}", file.display(), p.message),
+                        None => format!("{}: {}", file.display(), p.message),
+                    }
+                }));
+                if !flags
+                    .iter()
+                    .any(|f| f == "no_complete_detachment" || f == "photo_switch_not_fired")
+                {
+                    // A recording without simulator flags (a rig's) that never detached.
+                    flags.insert(0, "photo_switch_not_fired".to_string());
+                }
                 CompareRow {
                     trajectory: name,
                     detached: false,
@@ -304,31 +526,25 @@ pub fn run_compare(
                     detachment_jitter_change_vs_polynomial_pct: None,
                     meets_profile_constraints: ok,
                     violated,
-                    // Paths relative to the comparison folder, so that the same study in two
-                    // folders writes the same table.
-                    flags: skipped
-                        .problems
-                        .iter()
-                        .map(|p| {
-                            let file = p.file.strip_prefix(&a.out).unwrap_or(&p.file);
-                            match p.line {
-                                Some(l) => format!("{}:{l}: {}", file.display(), p.message),
-                                None => format!("{}: {}", file.display(), p.message),
-                            }
-                        })
-                        .collect(),
+                    flags,
                     min_film_bend_radius_m: None,
                     lift_height_m: lift,
+                    set: set.to_string(),
+                    duration_s,
+                    fd_change_vs_polynomial_at_apex_pct: None,
+                    jitter_change_vs_polynomial_at_apex_pct: None,
+                    detachment_jitter_change_vs_polynomial_at_apex_pct: None,
                 }
             }
         };
         rows.push(row);
     }
+    let change = |base: Option<f64>, x: Option<f64>| match (base, x) {
+        (Some(b), Some(v)) if b > 0.0 => Some(100.0 * (v - b) / b),
+        _ => None,
+    };
+    // Against the fixed reference polynomial (the headline figures) ...
     if let Some(poly) = rows.iter().find(|r| r.trajectory == "polynomial").cloned() {
-        let change = |base: Option<f64>, x: Option<f64>| match (base, x) {
-            (Some(b), Some(v)) if b > 0.0 => Some(100.0 * (v - b) / b),
-            _ => None,
-        };
         for r in &mut rows {
             r.fd_change_vs_polynomial_pct =
                 change(poly.max_detachment_force_n, r.max_detachment_force_n);
@@ -340,6 +556,23 @@ pub fn run_compare(
             );
         }
     }
+    // ... and against the like-for-like one, at the pick's apex and duration.
+    let at_apex = format!("polynomial{AT_APEX_SUFFIX}");
+    if let Some(poly) = rows.iter().find(|r| r.trajectory == at_apex).cloned() {
+        for r in &mut rows {
+            r.fd_change_vs_polynomial_at_apex_pct =
+                change(poly.max_detachment_force_n, r.max_detachment_force_n);
+            r.jitter_change_vs_polynomial_at_apex_pct =
+                change(poly.max_body_jitter_mps2, r.max_body_jitter_mps2);
+            r.detachment_jitter_change_vs_polynomial_at_apex_pct = change(
+                poly.max_detachment_jitter_mps2,
+                r.max_detachment_jitter_mps2,
+            );
+        }
+    }
+    let pick_warning = rows
+        .first()
+        .and_then(|r| pick_warning(&r.flags, pick_apex * 1e3, params.switch_height_m * 1e3));
     let paper = (p.name == "MST-M3F").then(|| {
         PAPER_M3F
             .iter()
@@ -352,18 +585,28 @@ pub fn run_compare(
             .collect()
     });
     let has_paper = paper.is_some();
+    let has_paper_optimum = rows.iter().any(|r| r.trajectory == PAPER_OPTIMUM_ROW);
+    let fmt_mm = |m: f64| format!("{:.1}", m * 1e3);
     let table = CompareTable {
         profile: p.name.clone(),
         surface: params.surface.id.clone(),
         duration_s: duration,
         film_min_bend_radius_m: p.foot.min_bend_radius_m,
         rows,
+        reference_lift_m: lift,
+        reference_lift_source: lift_source.clone(),
+        reference_duration_s: reference_duration,
+        pick_apex_m: pick_apex,
+        pick_warning,
         paper,
         note: format!(
             "ours: the virtual platform (physics-model.md), sensed force and IMU-mode acceleration of one run each \
 (max jitter over the whole trial includes the landing impact; the detachment column stops 50 ms after the photo switch); {} \
-Changes are against the polynomial baseline, in % (negative = lower). The film's smallest bend radius is the platform's \
-elastica radius at the peel front (crates/ftfof-platform/README.md) against the foot's f_c.",
+Changes are against the fixed reference polynomial (lift {} mm from {}, the profile's duration {} s), \
+in % (negative = lower); the like-for-like baselines (`*-at-apex`) run at the pick's apex ({} mm) and duration, and the \
+`*_at_apex_pct` changes are against that polynomial; random-bezier is one feasible draw of the compare seed{}. \
+The film's smallest bend radius is the platform's elastica radius at the peel front (crates/ftfof-platform/README.md) \
+against the foot's f_c.",
             if has_paper {
                 "the paper's: MST-M3F on real hardware (force on the platform, jitter from the robot's body IMU while climbing)."
                     .to_string()
@@ -372,6 +615,15 @@ elastica radius at the peel front (crates/ftfof-platform/README.md) against the 
                     "the paper reports Table 2 for MST-M3F only, so there are no paper figures for {}.",
                     p.name
                 )
+            },
+            fmt_mm(lift),
+            lift_source,
+            reference_duration,
+            fmt_mm(pick_apex),
+            if has_paper_optimum {
+                "; paper-optimum is the paper's published optimum P_f of this robot on this platform"
+            } else {
+                ""
             }
         ),
     };
@@ -391,6 +643,13 @@ elastica radius at the peel front (crates/ftfof-platform/README.md) against the 
         "flags",
         "min_film_bend_radius_m",
         "f_c_m",
+        // Appended (the fixed reference set): readers of the columns above are unaffected.
+        "set",
+        "lift_height_m",
+        "duration_s",
+        "fd_change_vs_polynomial_at_apex_pct",
+        "jitter_change_vs_polynomial_at_apex_pct",
+        "detachment_jitter_change_vs_polynomial_at_apex_pct",
     ]
     .map(String::from)
     .to_vec();
@@ -414,6 +673,12 @@ elastica radius at the peel front (crates/ftfof-platform/README.md) against the 
                 r.flags.join(" "),
                 opt(r.min_film_bend_radius_m),
                 num(table.film_min_bend_radius_m),
+                r.set.clone(),
+                opt(r.lift_height_m),
+                num(r.duration_s),
+                opt(r.fd_change_vs_polynomial_at_apex_pct),
+                opt(r.jitter_change_vs_polynomial_at_apex_pct),
+                opt(r.detachment_jitter_change_vs_polynomial_at_apex_pct),
             ]
         })
         .collect();
@@ -429,8 +694,18 @@ pub fn markdown(t: &CompareTable) -> String {
         "Comparison on the virtual platform ({}, surface {}, T = {} s)\n\n",
         t.profile, t.surface, t.duration_s
     );
+    if let Some(w) = &t.pick_warning {
+        s.push_str(&format!("**WARNING: {}**\n\n", w.message));
+    }
+    s.push_str(&format!(
+        "Changes against the fixed reference polynomial (lift {:.1} mm, T = {} s; {}); the like-for-like baselines (`-at-apex`) run at the pick's apex, {:.1} mm.\n\n",
+        t.reference_lift_m * 1e3,
+        t.reference_duration_s,
+        t.reference_lift_source,
+        t.pick_apex_m * 1e3
+    ));
     let fc_mm = t.film_min_bend_radius_m * 1e3;
-    s.push_str(&format!("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | jitter in detachment (m/s²) | F_d change vs polynomial (%) | jitter change vs polynomial (%) | detachment jitter change vs polynomial (%) | film bend radius (mm) vs f_c = {fc_mm} mm | profile constraints |\n|---|---|---|---|---|---|---|---|---|---|\n"));
+    s.push_str(&format!("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | jitter in detachment (m/s²) | F_d change vs polynomial (%) | jitter change vs polynomial (%) | detachment jitter change vs polynomial (%) | film bend radius (mm) vs f_c = {fc_mm} mm | profile constraints | set | F_d change vs polynomial at the pick's apex (%) | jitter change vs polynomial at the pick's apex (%) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"));
     for r in &t.rows {
         let pct = |v: Option<f64>| {
             // Signed change against the polynomial: −55 % means 55 % lower.
@@ -458,8 +733,12 @@ pub fn markdown(t: &CompareTable) -> String {
             Some(v) => format!("{:.2} ≥ f_c", v * 1e3),
             None => "-".into(),
         };
+        let set = match r.lift_height_m {
+            Some(l) => format!("{} ({:.1} mm, {} s)", r.set, l * 1e3, r.duration_s),
+            None => r.set.clone(),
+        };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.trajectory,
             f(r.max_detachment_force_n, 2),
             f(r.max_prepressure_n, 2),
@@ -469,7 +748,10 @@ pub fn markdown(t: &CompareTable) -> String {
             pct(r.jitter_change_vs_polynomial_pct),
             pct(r.detachment_jitter_change_vs_polynomial_pct),
             film,
-            cons
+            cons,
+            set,
+            pct(r.fd_change_vs_polynomial_at_apex_pct),
+            pct(r.jitter_change_vs_polynomial_at_apex_pct),
         ));
     }
     if let Some(paper) = &t.paper {
@@ -508,6 +790,10 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             p.name,
             unfit.join(", ")
         );
+    }
+    if let Some(w) = &table.pick_warning {
+        // On stderr whatever --quiet says (`ftfof run` repeats it at its end).
+        eprintln!("WARNING: {}", w.message);
     }
     crate::say!(
         "wrote {}, {} and {}",

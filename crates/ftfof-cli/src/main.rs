@@ -121,7 +121,14 @@ fn main() -> miette::Result<()> {
     })?;
     let cli = Cli::parse();
     match cli.command {
-        Command::Run(a) => pipeline::run(a),
+        Command::Run(a) => match pipeline::run(a)? {
+            pipeline::RunOutcome::Done => Ok(()),
+            pipeline::RunOutcome::PickInvalid => {
+                use std::io::Write;
+                let _ = std::io::stdout().flush();
+                std::process::exit(pipeline::EXIT_PICK_INVALID)
+            }
+        },
         Command::Sample(a) => commands::sample(a),
         Command::Evaluate(a) => {
             if commands::evaluate(a)? {

@@ -832,7 +832,11 @@ pub(crate) fn load_models(
             profile.uncertainty.data_distance_objective,
             "data_distance_objective",
         ),
-        (profile.uncertainty.failure_guard, "failure_guard"),
+        // Only when asked for explicitly: by default the guard applies where the files exist.
+        (
+            profile.uncertainty.failure_guard == Some(true),
+            "failure_guard",
+        ),
     ] {
         if set && curves.is_none() {
             return Err(miette!(

@@ -138,8 +138,12 @@ pub struct OptimizeStudy {
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CompareStudy {
-    /// Lift height of the analytic baselines, m (default: the optimum's apex).
+    /// Lift height of the fixed reference baselines, m (default: the profile's `[compare]
+    /// reference_lift_m`, else the optimum's apex).
     pub lift_m: Option<f64>,
+    /// A `[platform]` table file for the comparison only (default: the acquisition's), e.g. to
+    /// read an old run's pick on a newly calibrated platform; relative to the study file.
+    pub platform_file: Option<String>,
 }
 
 /// `[export]` of a study file.
@@ -196,8 +200,16 @@ pub struct RunConfig {
     pub population: usize,
     /// Generations.
     pub generations: usize,
-    /// Baseline lift height, m (None: the optimum's apex).
+    /// Lift height of the fixed reference baselines, m (None: the profile's reference lift,
+    /// else the optimum's apex).
     pub lift_m: Option<f64>,
+    /// The [platform] table file of the comparison when it differs from acquisition's
+    /// (`[compare] platform_file`).
+    #[serde(default)]
+    pub compare_platform_file: Option<String>,
+    /// SHA-256 of that file's content (part of the compare stage's fingerprint).
+    #[serde(default)]
+    pub compare_platform_file_sha256: Option<String>,
     /// Export rate, Hz.
     pub rate_hz: f64,
 }
@@ -252,6 +264,10 @@ pub struct RunManifest {
     pub determinism: BTreeMap<String, String>,
     /// Start of this invocation, seconds since the Unix epoch (only here, never in data files).
     pub started_unix_s: u64,
+    /// Warnings about the result that are not a failed stage: today, a pick that gave no valid
+    /// measurement on the platform (compare/table.json `pick_warning`), with its cause.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
     /// Total wall time of this invocation, s.
     pub wall_time_s: f64,
 }
@@ -565,6 +581,8 @@ fn resolve(
         rate_hz: study.export.rate_hz.unwrap_or(1000.0),
         platform_file: None,
         platform_file_sha256: None,
+        compare_platform_file: None,
+        compare_platform_file_sha256: None,
     };
     let platform_file = match (&a.platform_file, &study.acquire.platform_file) {
         (Some(f), _) => Some(f.clone()),
@@ -577,18 +595,28 @@ fn resolve(
         (None, None) => None,
     };
     let mut cfg = cfg;
-    if let Some(f) = platform_file {
-        // Read and check it here, so a bad table fails before the first stage.
-        let table = crate::calibrate::read_platform_file(&f)?;
+    // Read and check a platform file here, so a bad table fails before the first stage.
+    let checked = |f: &Path| -> Result<String> {
+        let table = crate::calibrate::read_platform_file(f)?;
         let mut q = profile.clone();
         q.platform = Some(table);
         ftfof_platform::params::PlatformParams::from_profile(&q, &cfg.surface)
             .map_err(|e| miette::miette!("{}: {e}", f.display()))?;
-        let bytes = std::fs::read(&f)
+        let bytes = std::fs::read(f)
             .into_diagnostic()
             .wrap_err_with(|| format!("cannot read {}", f.display()))?;
-        cfg.platform_file_sha256 = Some(sha256_hex(&bytes));
+        Ok(sha256_hex(&bytes))
+    };
+    if let Some(f) = platform_file {
+        cfg.platform_file_sha256 = Some(checked(&f)?);
         cfg.platform_file = Some(f.display().to_string());
+    }
+    if let Some(f) = &study.compare.platform_file {
+        let f = study_dir
+            .map(|d| d.join(f))
+            .unwrap_or_else(|| PathBuf::from(f));
+        cfg.compare_platform_file_sha256 = Some(checked(&f)?);
+        cfg.compare_platform_file = Some(f.display().to_string());
     }
     Ok((cfg, profile))
 }
@@ -772,7 +800,7 @@ fn git_revision() -> Option<String> {
 }
 
 /// `ftfof run`.
-pub fn run(a: RunArgs) -> Result<()> {
+pub fn run(a: RunArgs) -> Result<RunOutcome> {
     let started = Instant::now();
     let study = match &a.study {
         Some(p) => read_study(p)?,
@@ -837,6 +865,7 @@ pub fn run(a: RunArgs) -> Result<()> {
                 ),
                 ("threads".to_string(), "2".to_string()),
             ]),
+            warnings: Vec::new(),
             started_unix_s: std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map(|d| d.as_secs())
@@ -996,7 +1025,10 @@ pub fn run(a: RunArgs) -> Result<()> {
     let fp_cmp = fingerprint(&[
         "compare",
         &fp_opt,
-        &cfg_json(serde_json::json!({"surface": cfg.surface, "lift": cfg.lift_m, "seed": seed})),
+        &cfg_json(
+            serde_json::json!({"surface": cfg.surface, "lift": cfg.lift_m, "seed": seed,
+            "platform_file_sha256": cfg.compare_platform_file_sha256}),
+        ),
     ]);
     let (d, pp) = (dir.clone(), p.clone());
     runner.stage("compare", &fp_cmp, &["compare"], |_| {
@@ -1009,8 +1041,13 @@ pub fn run(a: RunArgs) -> Result<()> {
             out: d.join("compare"),
             force: true,
             quiet,
-            // The comparison runs on the platform the data were acquired on.
-            platform_file: cfg.platform_file.as_ref().map(PathBuf::from),
+            // The comparison runs on the platform the data were acquired on, unless the study
+            // names another for it.
+            platform_file: cfg
+                .compare_platform_file
+                .as_ref()
+                .or(cfg.platform_file.as_ref())
+                .map(PathBuf::from),
         })
     })?;
 
@@ -1061,6 +1098,19 @@ pub fn run(a: RunArgs) -> Result<()> {
     let mut parts: Vec<&str> = vec!["report"];
     parts.extend(stage_fps.iter().map(String::as_str));
     let fp_report = fingerprint(&parts);
+    // A pick that does not detach on the platform is a result, not a failed stage, but it must
+    // never reach the user unsaid: the manifest, the end of the run and the report's top say it.
+    let compare_done = runner
+        .manifest
+        .stages
+        .iter()
+        .any(|s| s.name == "compare" && s.status == "done");
+    let pick_warning = if compare_done {
+        pick_warning_of(&dir)
+    } else {
+        None
+    };
+    runner.manifest.warnings = pick_warning.iter().cloned().collect();
     // The manifest the report reads is final but for the report's own record and time.
     runner.manifest.wall_time_s = started.elapsed().as_secs_f64();
     runner.save()?;
@@ -1114,12 +1164,62 @@ pub fn run(a: RunArgs) -> Result<()> {
             .iter()
             .find(|s| s.status == "failed")
             .map(|s| s.name.clone());
-        runner.event(serde_json::json!({"event": "done", "run": dir.display().to_string(), "wall_time_s": runner.manifest.wall_time_s, "failed_stage": failed, "table": table}));
+        if let Some(w) = &pick_warning {
+            runner.event(
+                serde_json::json!({"event": "warning", "kind": "pick_invalid", "message": w}),
+            );
+        }
+        runner.event(serde_json::json!({"event": "done", "run": dir.display().to_string(), "wall_time_s": runner.manifest.wall_time_s, "failed_stage": failed, "pick_valid": pick_warning.is_none(), "table": table}));
     }
     match runner.failure.take() {
         Some(e) => Err(e),
-        None => Ok(()),
+        None => match pick_warning {
+            Some(w) => {
+                // On stderr whatever --quiet says: this is the run's result.
+                eprintln!("\nWARNING: {w}");
+                Ok(RunOutcome::PickInvalid)
+            }
+            None => Ok(RunOutcome::Done),
+        },
     }
+}
+
+/// How a run that finished every stage ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunOutcome {
+    /// Every stage done and the pick gave a valid measurement on the platform (exit status 0).
+    Done,
+    /// Every stage done, but the pick gave no valid measurement on the platform (did not
+    /// detach, …): exit status [`EXIT_PICK_INVALID`], so that a script never deploys it unseen.
+    PickInvalid,
+}
+
+/// Exit status of `ftfof run` when every stage is done but the pick gave no valid measurement
+/// on the platform (1 is a failed stage, 2 `ftfof evaluate`'s infeasible trajectory).
+pub const EXIT_PICK_INVALID: i32 = 3;
+
+/// The warning of a run whose pick gave no valid measurement in the comparison
+/// (compare/table.json `pick_warning`), with what the optimiser knew about failures
+/// (optimize/selected.uncertainty.json); `None` when the pick is fine or the table is absent.
+fn pick_warning_of(dir: &Path) -> Option<String> {
+    let read = |rel: &str| -> Option<serde_json::Value> {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(rel)).ok()?).ok()
+    };
+    let table = read("compare/table.json")?;
+    let w = table.get("pick_warning").filter(|w| !w.is_null())?;
+    let mut msg = w["message"].as_str().unwrap_or("").to_string();
+    if let Some(u) = read("optimize/selected.uncertainty.json") {
+        let known = u["failures_known"].as_u64().unwrap_or(0);
+        let guard = u["failure_guard"].as_bool().unwrap_or(false);
+        msg.push_str(&match (guard, known) {
+            (_, 0) => " The training data held no failed trial, so the failure guard had nothing to learn from: more (or more varied) trajectories near the pick are needed.".to_string(),
+            (true, n) => format!(" The failure guard was on ({n} failed trajectories known) and the pick is still nearer to a valid one: it is too coarse here; more data near the pick (`ftfof refine`) or a larger [sample] n is what helps."),
+            (false, n) => format!(" The data held {n} failed trajectories but the failure guard was off ([uncertainty] failure_guard = false): remove that line to turn it on."),
+        });
+    }
+    Some(format!(
+        "{msg} (compare/table.json; report.html says it at the top; exit status {EXIT_PICK_INVALID})"
+    ))
 }
 
 #[cfg(test)]

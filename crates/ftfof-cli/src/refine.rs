@@ -742,7 +742,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
         header.push("valid_measurement".into());
         header.push("flags".into());
         write_csv(&rdir.join("candidates.csv"), &header, &cand_rows)?;
-        if n_new == 0 && !ctx.profile.uncertainty.failure_guard {
+        if n_new == 0 && !ctx.profile.uncertainty.failure_guard_wanted() {
             // The surrogates learn only from valid force measurements; with none (and no failure
             // guard to learn the failures), retraining would reproduce the same models and front,
             // and the next round the same candidates.
@@ -753,7 +753,7 @@ pub fn refine(a: RefineArgs) -> Result<()> {
                 }
             }
             let why = format!(
-                "round {round}: none of the {} candidates gave a valid force measurement ({}); the surrogates cannot learn from them, so the refinement stops here (the models are trained on trials that detached; [uncertainty] failure_guard = true learns the failures, max_data_distance_m keeps the optimiser near the trials that detached)",
+                "round {round}: none of the {} candidates gave a valid force measurement ({}); the surrogates cannot learn from them, so the refinement stops here (the models are trained on trials that detached; the failure guard learns the failures unless [uncertainty] failure_guard = false, max_data_distance_m keeps the optimiser near the trials that detached)",
                 ids.len(),
                 counts
                     .iter()

@@ -502,7 +502,7 @@ fn failure_guard_learns_the_trajectories_that_did_not_detach() {
         "[sample]\nn = 60\n[train]\nepochs = 3\nmse_comparison = false\n[optimize]\npopulation = 20\ngenerations = 10\n",
     )
     .unwrap();
-    ok(&ftfof(
+    let o = ftfof(
         &[
             "run",
             "--quick",
@@ -515,7 +515,13 @@ fn failure_guard_learns_the_trajectories_that_did_not_detach() {
             "--quiet",
         ],
         tmp.path(),
-    ));
+    );
+    // Every stage done; 3 says the pick gave no valid measurement (the guard is no guarantee).
+    assert!(
+        matches!(o.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // MST-Q's placeholder foot fails to detach on part of the climbable set: those trials are
     // not trained on, but their paths are kept for the guard.
     let train = json(&tmp.path().join("run/models/fd.train.json"));

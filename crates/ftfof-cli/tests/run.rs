@@ -104,6 +104,8 @@ fn check_run_folder(run: &Path, profile: &str, with_export: bool) {
         .iter()
         .map(|r| r["trajectory"].as_str().unwrap())
         .collect();
+    // The old rows first (the fixed reference set keeps the baselines' names), then the
+    // like-for-like set at the pick's apex and the paper's optimum of the built-in robots.
     assert_eq!(
         rows,
         [
@@ -112,8 +114,42 @@ fn check_run_folder(run: &Path, profile: &str, with_export: bool) {
             "cycloid",
             "low-impact-cycloid",
             "mit-cheetah",
-            "random-bezier"
+            "random-bezier",
+            "polynomial-at-apex",
+            "cycloid-at-apex",
+            "low-impact-cycloid-at-apex",
+            "mit-cheetah-at-apex",
+            "paper-optimum",
         ]
+    );
+    // The fixed reference lift is the paper's optimum's apex, whatever the pick.
+    let reference_lift = if profile == "MST-M3F" { 0.064 } else { 0.0229 };
+    assert_eq!(table["reference_lift_m"], reference_lift);
+    let apex = table["pick_apex_m"].as_f64().unwrap();
+    for r in table["rows"].as_array().unwrap() {
+        let name = r["trajectory"].as_str().unwrap();
+        let set = r["set"].as_str().unwrap();
+        match set {
+            "reference" => assert_eq!(r["lift_height_m"], reference_lift, "{name}"),
+            "like-for-like" => {
+                assert!(name.ends_with("-at-apex"), "{name}");
+                assert_eq!(r["lift_height_m"].as_f64().unwrap(), apex, "{name}");
+            }
+            _ => assert!(r["lift_height_m"].is_null(), "{name}"),
+        }
+    }
+    // The pick's warning agrees with its row: set exactly when it gave no valid measurement.
+    let pick = &table["rows"][0];
+    let invalid = pick["detached"] == false
+        || pick["flags"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|f| f == "foot_low_when_plate_arrived");
+    assert_eq!(table["pick_warning"].is_null(), !invalid, "{pick}");
+    assert_eq!(
+        m["warnings"].as_array().map_or(0, |w| w.len()),
+        usize::from(invalid)
     );
     for r in table["rows"].as_array().unwrap() {
         // A run whose pad did not detach has no force figures, and says so.
@@ -240,7 +276,7 @@ fn quick_run_for_mst_q_reports_the_baselines_that_fail_its_constraints() {
         "[sample]\nn = 80\n[train]\nepochs = 4\n",
     )
     .unwrap();
-    let so = ok(&ftfof(
+    let o = ftfof(
         &[
             "run",
             "--quick",
@@ -252,7 +288,16 @@ fn quick_run_for_mst_q_reports_the_baselines_that_fail_its_constraints() {
             "q",
         ],
         d.path(),
-    ));
+    );
+    // Today's MST-Q foot often gives a pick that does not detach on glass: every stage is done,
+    // and the run says so with exit status 3 (check_run_folder checks the table agrees).
+    let so = String::from_utf8_lossy(&o.stdout).into_owned();
+    let se = String::from_utf8_lossy(&o.stderr).into_owned();
+    match o.status.code() {
+        Some(0) => {}
+        Some(3) => assert!(se.contains("WARNING: The pick gave no valid measurement"), "{se}"),
+        c => panic!("exit status {c:?}\n{so}\n{se}"),
+    }
     assert!(so.contains("surface glass"), "{so}");
     assert!(so.contains("baselines that cannot satisfy MST-Q's constraints: polynomial, cycloid, low-impact-cycloid, mit-cheetah"), "{so}");
     check_run_folder(&d.path().join("q"), "MST-Q", false);
@@ -274,6 +319,14 @@ fn quick_run_for_mst_q_reports_the_baselines_that_fail_its_constraints() {
         table["paper"].is_null(),
         "the paper's Table 2 is for MST-M3F only"
     );
+    // The failure guard is on by default wherever the data hold failures.
+    let unc = json(&d.path().join("q/optimize/selected.uncertainty.json"));
+    assert_eq!(
+        unc["failure_guard"].as_bool().unwrap(),
+        unc["failures_known"].as_u64().unwrap() > 0,
+        "{unc}"
+    );
+    assert_eq!(o.status.code() == Some(3), !table["pick_warning"].is_null());
 }
 
 #[test]
@@ -378,4 +431,74 @@ fn two_quick_runs_write_byte_identical_outputs() {
             "stage {name}: outputs differ between two runs with the same seed"
         );
     }
+}
+
+/// A pick that gives no valid measurement on the platform ends `ftfof run` with a warning naming
+/// the cause and what to change, exit status 3 (every stage done), the manifest's `warnings`,
+/// and a banner at the top of the report. The comparison's platform (the study's `[compare]
+/// platform_file`) puts the photo switch 0.5 m above the plate, which no foot path reaches, so
+/// the pick cannot detach there whatever the optimiser chose or the platform's physics.
+#[test]
+fn a_pick_that_does_not_detach_ends_the_run_with_a_warning_and_exit_status_3() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("high-switch.toml"), "switch_height_m = 0.5\n").unwrap();
+    std::fs::write(
+        d.path().join("study.toml"),
+        "[sample]\nn = 80\n[train]\nepochs = 4\nmse_comparison = false\n[optimize]\npopulation = 12\ngenerations = 4\n[compare]\nplatform_file = \"high-switch.toml\"\n",
+    )
+    .unwrap();
+    let args = ["run", "--quick", "--study", "study.toml", "--out", "r"];
+    let o = ftfof(&args, d.path());
+    let (so, se) = (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    );
+    assert_eq!(o.status.code(), Some(3), "{so}\n{se}");
+    // The warning names the cause (the platform's flag) and what to change.
+    let warning = se
+        .lines()
+        .find(|l| l.starts_with("WARNING: The pick gave no valid measurement"))
+        .unwrap_or_else(|| panic!("no warning in\n{se}"));
+    assert!(warning.contains("photo_switch_not_fired"), "{warning}");
+    assert!(warning.contains("500.0 mm above the plate"), "{warning}");
+    assert!(warning.contains("failure guard"), "{warning}");
+    assert!(warning.contains("exit status 3"), "{warning}");
+    // Every stage is done: the outputs are valid, the pick is what does not work.
+    let m = json(&d.path().join("r/manifest.json"));
+    assert!(
+        m["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["status"] == "done" || s["status"] == "not-applicable"),
+        "{m}"
+    );
+    assert!(
+        m["warnings"][0]
+            .as_str()
+            .unwrap()
+            .contains("photo_switch_not_fired"),
+        "{m}"
+    );
+    let table = json(&d.path().join("r/compare/table.json"));
+    assert_eq!(table["rows"][0]["detached"], false);
+    assert!(
+        table["pick_warning"]["causes"]
+            .as_array()
+            .unwrap()
+            .contains(&serde_json::json!("photo_switch_not_fired"))
+    );
+    let md = std::fs::read_to_string(d.path().join("r/compare/table.md")).unwrap();
+    assert!(md.contains("**WARNING: The pick gave no valid measurement"), "{md}");
+    // The report says it at the top, before the table of contents.
+    let page = std::fs::read_to_string(d.path().join("r/report.html")).unwrap();
+    let banner = page
+        .find("id=\"pick-warning\"")
+        .expect("the report has the pick banner");
+    assert!(banner < page.find("<nav>").unwrap());
+    assert!(page[banner..].contains("photo_switch_not_fired"));
+    // A rerun skips every stage and says it again, with the same status.
+    let o = ftfof(&args, d.path());
+    assert_eq!(o.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("WARNING: The pick gave no valid measurement"));
 }

@@ -123,7 +123,8 @@ impl<'a> FtfofProblem<'a> {
     }
 
     /// Adds the curves of trajectories that gave no valid force measurement on the platform: with
-    /// training curves and `failure_guard` in the profile, the constraint `failure_nearest`,
+    /// training curves, and unless the profile sets `failure_guard = false`, the constraint
+    /// `failure_nearest`,
     /// `d_valid − d_failed ≤ 0` (the candidate is at least as near to a trajectory the models
     /// were trained on as to any failed one).
     pub fn with_failure_curves(
@@ -157,7 +158,9 @@ impl<'a> FtfofProblem<'a> {
 
     /// Whether the `failure_nearest` constraint is active.
     pub fn failure_guard_active(&self) -> bool {
-        self.curves.is_some() && self.failures.is_some() && self.profile.uncertainty.failure_guard
+        self.curves.is_some()
+            && self.failures.is_some()
+            && self.profile.uncertainty.failure_guard_wanted()
     }
 
     /// The nearest failed trajectory of a sampled trajectory (`None` without failure curves).

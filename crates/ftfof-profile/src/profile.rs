@@ -77,9 +77,27 @@ pub struct UncertaintySettings {
     /// Maximum RMS distance to the nearest training curve, m (a constraint when set).
     pub max_data_distance_m: Option<f64>,
     /// The `failure_nearest` constraint: nearer to a valid-measurement curve than to a failed one.
-    pub failure_guard: bool,
+    /// `None` (the default): on whenever the data hold failures; `Some(true)`: on, and required;
+    /// `Some(false)`: off. See [`UncertaintySettings::failure_guard_wanted`].
+    pub failure_guard: Option<bool>,
     /// The distance to the nearest training curve as a last objective, `data_distance`.
     pub data_distance_objective: bool,
+}
+
+/// `[compare]` settings.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct CompareSettings {
+    /// Lift height of the fixed reference baselines of `ftfof compare`, m above the start
+    /// point (unset: the pick's apex).
+    pub reference_lift_m: Option<f64>,
+}
+
+impl UncertaintySettings {
+    /// Whether the failure guard applies when the models' data hold failures: unless the profile
+    /// sets `failure_guard = false`. (With no failure in the data there is nothing to guard.)
+    pub fn failure_guard_wanted(&self) -> bool {
+        self.failure_guard != Some(false)
+    }
 }
 
 /// Where a profile came from.
@@ -136,6 +154,8 @@ pub struct Profile {
     pub optimizer: OptimizerSettings,
     /// Ensemble pessimism and the distance-to-data guard.
     pub uncertainty: UncertaintySettings,
+    /// The fixed reference set of `ftfof compare`.
+    pub compare: CompareSettings,
     /// The raw `[platform]` table (virtual platform parameters), if the profile has one.
     pub platform: Option<toml::Table>,
     /// The leg model and its stance, if the profile has a `[leg]` table.
@@ -602,6 +622,16 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
         }
     }
 
+    if let Some(l) = &file.compare.reference_lift_m {
+        let v = *l.get_ref();
+        if !(v.is_finite() && v > 0.0) {
+            return Err(ProfileError::at(
+                format!("compare.reference_lift_m must be finite and > 0 m, got {v}"),
+                span_of(l),
+            ));
+        }
+    }
+
     let profile = Profile {
         name: file.robot.name.clone(),
         description: file.robot.description.clone(),
@@ -648,6 +678,9 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             max_data_distance_m: unc.max_data_distance_m.as_ref().map(|d| *d.get_ref()),
             failure_guard: unc.failure_guard,
             data_distance_objective: unc.data_distance_objective,
+        },
+        compare: CompareSettings {
+            reference_lift_m: file.compare.reference_lift_m.as_ref().map(|l| *l.get_ref()),
         },
         platform: file.platform.clone(),
         leg,

@@ -55,6 +55,9 @@ pub struct ProfileFile {
     /// `[uncertainty]`: how the optimiser treats model disagreement and distance to the data.
     #[serde(default)]
     pub uncertainty: UncertaintySection,
+    /// `[compare]`: the fixed reference set `ftfof compare` measures every pick against.
+    #[serde(default)]
+    pub compare: CompareSection,
     /// `[platform]`: virtual acquisition platform parameters (foot, surface, sensor), checked
     /// by the platform crate, which owns their meaning.
     #[serde(default)]
@@ -372,11 +375,14 @@ pub struct UncertaintySection {
     /// curve is infeasible (constraint `data_distance`). Unset: the distance is only reported.
     #[serde(default)]
     pub max_data_distance_m: Option<Spanned<f64>>,
-    /// If true, a candidate whose foot curve is nearer to a trajectory that gave no valid force
-    /// measurement on the platform (did not detach, …) than to every one that did is infeasible
-    /// (constraint `failure_nearest`, a nearest-neighbour test of detachability).
+    /// The constraint `failure_nearest` (a nearest-neighbour test of detachability): a candidate
+    /// whose foot curve is nearer to a trajectory that gave no valid force measurement on the
+    /// platform (did not detach, …) than to every one that did is infeasible. Unset: on whenever
+    /// the models' data hold such failures (the models learn only from valid measurements, so
+    /// without it they cannot see failure); `true`: on, and an error without the curves files;
+    /// `false`: off (the paper's optimiser).
     #[serde(default)]
-    pub failure_guard: bool,
+    pub failure_guard: Option<bool>,
     /// If true, the RMS distance to the nearest training curve (m) is one more objective, after
     /// the profile's (lowest priority in the RHS), named `data_distance`.
     #[serde(default)]
@@ -388,10 +394,22 @@ impl Default for UncertaintySection {
         UncertaintySection {
             kappa: one_f(),
             max_data_distance_m: None,
-            failure_guard: false,
+            failure_guard: None,
             data_distance_objective: false,
         }
     }
+}
+
+/// `[compare]`: the fixed reference set of `ftfof compare`.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareSection {
+    /// Lift height of the fixed reference baselines (polynomial, cycloid, …), m above the start
+    /// point. They run with this lift and the profile's duration whatever the pick is, so that
+    /// changes against them compare picks of different seeds with one yardstick. Unset: the
+    /// reference set is at the pick's apex (like the like-for-like set).
+    #[serde(default)]
+    pub reference_lift_m: Option<Spanned<f64>>,
 }
 
 fn one_f() -> Spanned<f64> {

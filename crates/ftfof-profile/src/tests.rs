@@ -517,13 +517,18 @@ fn uncertainty_section_defaults_and_checks() {
     let p = m3f();
     assert_eq!(p.uncertainty.kappa, 1.0);
     assert_eq!(p.uncertainty.max_data_distance_m, None);
-    assert!(!p.uncertainty.failure_guard);
+    // The failure guard is on by default (where the data hold failures), off only when asked.
+    assert_eq!(p.uncertainty.failure_guard, None);
+    assert!(p.uncertainty.failure_guard_wanted());
     let text = m3f_text().replace(
         "kappa = 1.0",
         "kappa = 2.5\nmax_data_distance_m = 0.004\nfailure_guard = true",
     );
     let p = Profile::from_toml(&text, ProfileOrigin::File("u.toml".into())).unwrap();
-    assert!(p.uncertainty.failure_guard);
+    assert_eq!(p.uncertainty.failure_guard, Some(true));
+    let off = m3f_text().replace("kappa = 1.0", "kappa = 1.0\nfailure_guard = false");
+    let off = Profile::from_toml(&off, ProfileOrigin::File("u.toml".into())).unwrap();
+    assert!(!off.uncertainty.failure_guard_wanted());
     assert_eq!(p.uncertainty.kappa, 2.5);
     assert_eq!(p.uncertainty.max_data_distance_m, Some(0.004));
     for (bad, needle) in [
@@ -546,4 +551,43 @@ fn uncertainty_section_defaults_and_checks() {
         let (line, _) = line_col(&text, e.span.unwrap().start);
         assert_eq!(text.lines().nth(line - 1).unwrap(), bad);
     }
+}
+
+/// The built-in profiles' fixed reference lift is the apex of the paper's optimum of that robot
+/// (63.98 mm for MST-M3F, which the issue rounds to the paper's 64 mm; 22.88 mm for MST-Q,
+/// computed by hand from its control points with the C2 swing points P6..P9).
+#[test]
+fn builtin_reference_lift_is_the_apex_of_the_papers_optimum() {
+    for (p, mm, expected_m) in [(m3f(), M3F_OPT_MM, 0.064), (mstq(), MSTQ_OPT_MM, 0.0229)] {
+        assert_eq!(p.compare.reference_lift_m, Some(expected_m), "{}", p.name);
+        let t = p.trajectory(&DecisionVector::from_mm(mm)).unwrap();
+        let apex = t.sample(20_001).unwrap().max_z() - p.start.z;
+        assert!(
+            (apex - expected_m).abs() < 0.1e-3,
+            "{}: apex {apex} m vs reference lift {expected_m} m",
+            p.name
+        );
+    }
+}
+
+#[test]
+fn compare_section_is_optional_and_checked() {
+    let text = m3f_text().replace("reference_lift_m = 0.064\n", "");
+    let p = Profile::from_toml(&text, ProfileOrigin::File("c.toml".into())).unwrap();
+    assert_eq!(p.compare.reference_lift_m, None);
+    for bad in ["reference_lift_m = -0.01", "reference_lift_m = nan"] {
+        let text = m3f_text().replace("reference_lift_m = 0.064", bad);
+        let e = Profile::from_toml(&text, ProfileOrigin::File("c.toml".into())).unwrap_err();
+        assert!(
+            e.message
+                .contains("compare.reference_lift_m must be finite and > 0 m"),
+            "{}",
+            e.message
+        );
+        let (line, _) = line_col(&text, e.span.unwrap().start);
+        assert_eq!(text.lines().nth(line - 1).unwrap(), bad);
+    }
+    let text = m3f_text().replace("reference_lift_m = 0.064", "lift = 0.05");
+    let e = Profile::from_toml(&text, ProfileOrigin::File("c.toml".into())).unwrap_err();
+    assert!(e.message.contains("lift"), "{}", e.message);
 }

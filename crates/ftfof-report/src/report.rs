@@ -111,6 +111,28 @@ fn failure_banner(run: &Run<'_>) -> String {
     s
 }
 
+/// The banner at the top of the page when the pick gave no valid measurement on the platform
+/// (`pick_warning` of compare/table.json: it did not detach, the photo switch never fired, or
+/// the foot was low when the plate arrived); without it the page would lead with a pick that
+/// cannot be used.
+fn pick_banner(run: &Run<'_>) -> String {
+    let Ok(t) = &run.compare else {
+        return String::new();
+    };
+    let Some(w) = t.get("pick_warning").filter(|w| !w.is_null()) else {
+        return String::new();
+    };
+    let causes: Vec<&str> = w["causes"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_str).collect())
+        .unwrap_or_default();
+    format!(
+        "<p class=\"failed\" id=\"pick-warning\"><strong>The pick does not give a valid measurement on the platform ({}).</strong> {}</p>\n",
+        esc(&causes.join(", ")),
+        esc(w["message"].as_str().unwrap_or(""))
+    )
+}
+
 /// A short "not available: …" note.
 fn na(msg: &str) -> String {
     format!("<p class=\"na\">not available: {}</p>\n", esc(msg))
@@ -501,6 +523,7 @@ pub fn build_report(run_dir: &Path) -> Result<String, ReportError> {
             .unwrap_or_else(|| run_dir.display().to_string())
     )));
     page.push_str(&failure_banner(&run));
+    page.push_str(&pick_banner(&run));
     page.push_str("<nav><ol>\n");
     for (id, h) in SECTIONS {
         let _ = writeln!(page, "<li><a href=\"#{id}\">{}</a></li>", esc(h));
@@ -1537,6 +1560,16 @@ fn rhs(run: &Run<'_>) -> String {
 }
 
 /// One comparison row's smallest film bend radius against f_c, in mm.
+/// The row's set (pick, reference, like-for-like, random, paper) with the baselines' lift and
+/// duration; tables written before the fixed reference set have no `set`.
+fn set_cell(r: &Value) -> String {
+    let set = r["set"].as_str().unwrap_or("–");
+    match (r["lift_height_m"].as_f64(), r["duration_s"].as_f64()) {
+        (Some(l), Some(d)) => format!("{set} ({} mm, {} s)", fmt_sig(l * 1e3, 3), fmt_sig(d, 4)),
+        _ => set.to_string(),
+    }
+}
+
 fn film_radius_cell(r: Option<f64>, fc: Option<f64>) -> String {
     match (r, fc) {
         (Some(r), Some(fc)) if r < fc => format!("{:.2} < f_c (over-bent)", r * 1e3),
@@ -1552,6 +1585,21 @@ fn comparison(run: &Run<'_>) -> String {
         Ok(t) => t,
         Err(e) => return na(e),
     };
+    if let (Some(l), Some(apex)) = (t["reference_lift_m"].as_f64(), t["pick_apex_m"].as_f64()) {
+        s.push_str(&para(&format!(
+            "The changes in % are against the fixed reference polynomial: lift {} mm ({}), \
+             duration {} s, the same for every seed. The like-for-like baselines (`-at-apex`) \
+             run at the pick's own apex, {} mm, and duration; the last columns are against \
+             that polynomial.",
+            fmt_sig(l * 1e3, 3),
+            t["reference_lift_source"].as_str().unwrap_or("?"),
+            t["reference_duration_s"]
+                .as_f64()
+                .map(|v| fmt_sig(v, 4))
+                .unwrap_or_else(|| "?".into()),
+            fmt_sig(apex * 1e3, 3)
+        )));
+    }
     s.push_str(&para(&format!(
         "{} on the virtual platform (surface {}, duration {} s). {}",
         t["profile"].as_str().unwrap_or("?"),
@@ -1567,6 +1615,13 @@ fn comparison(run: &Run<'_>) -> String {
     };
     let paper = t["paper"].as_array();
     let paper_of = |name: &str, key: &str| -> Option<f64> {
+        // The paper's Table 2 "optimal" is its P_f, our row `paper-optimum` (and the one our
+        // pick is read against); the like-for-like baselines have no counterpart there.
+        let name = if name == "paper-optimum" {
+            "optimal"
+        } else {
+            name
+        };
         paper?
             .iter()
             .find(|r| r["trajectory"].as_str() == Some(name))
@@ -1638,6 +1693,9 @@ fn comparison(run: &Run<'_>) -> String {
             film_radius_cell(get("min_film_bend_radius_m"), fc),
             cons,
             flags.join(", "),
+            set_cell(r),
+            pct(get("fd_change_vs_polynomial_at_apex_pct")),
+            pct(get("jitter_change_vs_polynomial_at_apex_pct")),
         ]);
         for (i, (k, _, _)) in keys.iter().enumerate() {
             ours[i].push(get(k));
@@ -1660,6 +1718,9 @@ fn comparison(run: &Run<'_>) -> String {
         film_header.as_str(),
         "profile constraints",
         "platform flags",
+        "set",
+        "F_d change vs polynomial at the pick's apex (%)",
+        "jitter change vs polynomial at the pick's apex (%)",
     ];
     if paper.is_none() {
         // No paper figures for this profile: drop the empty "paper" columns.

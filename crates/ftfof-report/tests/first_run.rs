@@ -150,3 +150,61 @@ fn objectives_carry_units_and_coinciding_lines_stay_visible() {
     let line_start = page[..front].rfind("<polyline").unwrap();
     assert!(page[line_start..front].contains("stroke-dasharray"));
 }
+
+/// A pick that gave no valid measurement (compare/table.json `pick_warning`) is said at the top
+/// of the page, before the sections; the comparison names the fixed reference lift, shows each
+/// row's set and lift, and reads the paper's optimum against the paper's Table 2 "optimal".
+#[test]
+fn a_pick_without_a_valid_measurement_is_said_at_the_top() {
+    let d = tempfile::tempdir().unwrap();
+    let run = d.path();
+    write(
+        run,
+        "manifest.json",
+        r#"{"tool": "ftfof", "profile": "MST-M3F", "stages": [{"name": "compare", "status": "done"}]}"#,
+    );
+    write(
+        run,
+        "compare/table.json",
+        r#"{"profile": "MST-M3F", "surface": "painted", "duration_s": 1.0, "note": "n",
+            "reference_lift_m": 0.064, "reference_lift_source": "the profile's [compare] reference_lift_m",
+            "reference_duration_s": 1.0, "pick_apex_m": 0.031,
+            "pick_warning": {"causes": ["no_complete_detachment"], "message": "The pick gave no valid measurement on the platform: the pad did not detach completely."},
+            "rows": [
+              {"trajectory": "optimal", "set": "pick", "duration_s": 1.0, "detached": false, "meets_profile_constraints": true,
+               "violated": [], "flags": ["no_complete_detachment"]},
+              {"trajectory": "polynomial", "set": "reference", "lift_height_m": 0.064, "duration_s": 1.0, "detached": true,
+               "max_detachment_force_n": 7.0, "fd_change_vs_polynomial_pct": 0.0, "fd_change_vs_polynomial_at_apex_pct": 40.0,
+               "meets_profile_constraints": true, "violated": [], "flags": []},
+              {"trajectory": "polynomial-at-apex", "set": "like-for-like", "lift_height_m": 0.031, "duration_s": 1.0, "detached": true,
+               "max_detachment_force_n": 5.0, "fd_change_vs_polynomial_pct": -28.6, "fd_change_vs_polynomial_at_apex_pct": 0.0,
+               "meets_profile_constraints": true, "violated": [], "flags": []},
+              {"trajectory": "paper-optimum", "set": "paper", "duration_s": 1.0, "detached": true,
+               "max_detachment_force_n": 6.97, "meets_profile_constraints": true, "violated": [], "flags": []}],
+            "paper": [
+              {"trajectory": "polynomial", "max_detachment_force_n": 7.49, "max_prepressure_n": 5.41, "max_body_jitter_mps2": 327.27},
+              {"trajectory": "optimal", "max_detachment_force_n": 5.40, "max_prepressure_n": 5.85, "max_body_jitter_mps2": 58.41}]}"#,
+    );
+    let page = build_report(run).unwrap();
+    let banner = page.find("id=\"pick-warning\"").expect("no pick banner");
+    assert!(banner < page.find("<nav>").unwrap());
+    assert!(page[banner..].starts_with(
+        "id=\"pick-warning\"><strong>The pick does not give a valid measurement on the platform (no_complete_detachment).</strong> The pick gave no valid measurement"
+    ));
+    assert!(page.contains("fixed reference polynomial: lift 64 mm"));
+    assert!(page.contains("own apex, 31 mm"));
+    assert!(page.contains("reference (64 mm, 1 s)"));
+    assert!(page.contains("like-for-like (31 mm, 1 s)"));
+    assert!(page.contains("F_d change vs polynomial at the pick&#39;s apex (%)") || page.contains("F_d change vs polynomial at the pick's apex (%)"));
+    // The paper's optimum row carries the paper's figure for P_f (5.40 N) beside ours (6.97 N).
+    let row = &page[page.find("<td>paper-optimum</td>").expect("paper-optimum row")..];
+    let row = &row[..row.find("</tr>").unwrap()];
+    assert!(row.contains("6.97") && row.contains("5.40"), "{row}");
+    // Without a warning there is no banner.
+    let t = std::fs::read_to_string(run.join("compare/table.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+    let mut v = v;
+    v["pick_warning"] = serde_json::Value::Null;
+    write(run, "compare/table.json", &v.to_string());
+    assert!(!build_report(run).unwrap().contains("id=\"pick-warning\""));
+}
