@@ -269,7 +269,8 @@ fn pick_warning(flags: &[String], apex_mm: f64, switch_height_mm: f64) -> Option
         message: format!(
             "The pick gave no valid measurement on the platform: {}. Do not use it on the robot as it is. \
 The force models learn only from trials that gave a valid measurement, so they cannot see this failure: \
-keep the failure guard on ([uncertainty] failure_guard, on by default when the data hold failures), \
+keep the failure guard and the detachability classifier on ([uncertainty] failure_guard, min_detach_probability: \
+on by default when the data hold failures; a higher min_detach_probability keeps more margin), \
 keep the optimiser near the data ([uncertainty] max_data_distance_m), measure the front's neighbourhood \
 (`ftfof refine --run RUN`), or check the platform's foot and surface ([platform], `ftfof calibrate`) against the robot.",
             what.join("; ")
@@ -311,11 +312,11 @@ pub fn run_compare(
         duration_s: duration,
     }];
     let baselines = |suffix: &str,
-                         set: &'static str,
-                         lift: f64,
-                         duration: f64,
-                         specs: &mut Vec<TrialSpec>,
-                         planned: &mut Vec<Planned>|
+                     set: &'static str,
+                     lift: f64,
+                     duration: f64,
+                     specs: &mut Vec<TrialSpec>,
+                     planned: &mut Vec<Planned>|
      -> Result<()> {
         for kind in BASELINE_KINDS {
             let b = Baseline::new(kind, p.start, p.landing, lift, duration)

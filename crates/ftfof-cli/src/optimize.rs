@@ -414,6 +414,13 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
     if let Some(f) = &loaded.failures {
         problem = problem.with_failure_curves(f).map_err(|e| miette!("{e}"))?;
     }
+    if let Some(c) = &loaded.detach
+        && profile.uncertainty.min_detach_probability > 0.0
+    {
+        problem = problem
+            .with_detach_classifier(c, profile.uncertainty.min_detach_probability)
+            .map_err(|e| miette!("{e}"))?;
+    }
 
     let params = Nsga2Params {
         pop_size: pop,
@@ -757,6 +764,9 @@ pub(crate) struct LoadedModels {
     pub curves_path: PathBuf,
     /// The curves of the trajectories that gave no valid measurement, if the folder has them.
     pub failures: Option<TrainingCurves>,
+    /// The learned detachability classifier, if the folder has one (written by `train` when
+    /// the data hold failures).
+    pub detach: Option<ftfof_optimize::DetachClassifier>,
 }
 
 /// Loads `--models DIR` (every ensemble member listed there, and its training curves) or the
@@ -846,8 +856,31 @@ pub(crate) fn load_models(
             ));
         }
     }
+    let detach_path = curves_dir.join(crate::train::DETACH_CLASSIFIER_FILE);
+    let detach = if detach_path.exists() {
+        let text = ftfof_core::limits::read_capped_to_string(
+            &detach_path,
+            ftfof_core::limits::MAX_TEXT_BYTES,
+            "a detachability classifier",
+        )
+        .map_err(|e| miette!("{}: {e}", detach_path.display()))?;
+        let c: ftfof_optimize::DetachClassifier = serde_json::from_str(&text).map_err(|e| {
+            miette!(
+                "{}: not a detachability classifier: {e}",
+                detach_path.display()
+            )
+        })?;
+        c.validate()
+            .map_err(|e| miette!("{}: {e}", detach_path.display()))?;
+        Some(c)
+    } else {
+        None
+    };
     let mut files = fd_files;
     files.extend(fp_files);
+    if detach.is_some() {
+        files.push(detach_path);
+    }
     if curves.is_some() {
         files.push(curves_path.clone());
     }
@@ -860,6 +893,7 @@ pub(crate) fn load_models(
         curves,
         curves_path,
         failures,
+        detach,
     })
 }
 
@@ -905,6 +939,13 @@ pub(crate) struct PickUncertainty {
     pub failures_known: usize,
     /// Whether the `failure_nearest` constraint was active.
     pub failure_guard: bool,
+    /// The detachability classifier's P(valid measurement) at the pick, if the models folder
+    /// has one and the constraint is on.
+    #[serde(default)]
+    pub detach_probability: Option<f64>,
+    /// The threshold of the `detachability` constraint when it was active.
+    #[serde(default)]
+    pub min_detach_probability: Option<f64>,
 }
 
 /// Writes `selected.uncertainty.json` and `selected.forces.csv` (per-step ensemble mean and
@@ -1029,6 +1070,12 @@ fn write_uncertainty(
         }),
         failures_known: problem.failure_curves().map_or(0, |c| c.len()),
         failure_guard: problem.failure_guard_active(),
+        detach_probability: problem
+            .detach_probability(&samples)
+            .map_err(|e| miette!("{e}"))?,
+        min_detach_probability: problem
+            .detach_guard_active()
+            .then_some(profile.uncertainty.min_detach_probability),
     };
     write_json(&out.join("selected.uncertainty.json"), &unc)?;
     Ok(unc)

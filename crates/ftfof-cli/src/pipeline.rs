@@ -1211,6 +1211,14 @@ fn pick_warning_of(dir: &Path) -> Option<String> {
     if let Some(u) = read("optimize/selected.uncertainty.json") {
         let known = u["failures_known"].as_u64().unwrap_or(0);
         let guard = u["failure_guard"].as_bool().unwrap_or(false);
+        if let (Some(prob), Some(min)) = (
+            u["detach_probability"].as_f64(),
+            u["min_detach_probability"].as_f64(),
+        ) {
+            msg.push_str(&format!(
+                " The detachability classifier gave the pick P(valid) = {prob:.2} (the constraint asks ≥ {min}): raise [uncertainty] min_detach_probability for more margin."
+            ));
+        }
         msg.push_str(&match (guard, known) {
             (_, 0) => " The training data held no failed trial, so the failure guard had nothing to learn from: more (or more varied) trajectories near the pick are needed.".to_string(),
             (true, n) => format!(" The failure guard was on ({n} failed trajectories known) and the pick is still nearer to a valid one: it is too coarse here; more data near the pick (`ftfof refine`) or a larger [sample] n is what helps."),

@@ -432,6 +432,41 @@ pub fn train_on(a: TrainArgs, profile: &ftfof_profile::Profile, set: &TrainingSe
             failures_path.display()
         );
     }
+    // The learned detachability constraint: a classifier on every trial's path, valid or not.
+    let detach_path = a.out.join(DETACH_CLASSIFIER_FILE);
+    if set.failed.is_empty() {
+        match std::fs::remove_file(&detach_path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(miette!("cannot remove {}: {e}", detach_path.display())),
+        }
+    } else {
+        let nf = FEATURE_NAMES.len();
+        let valid: Vec<Vec<[f64; 2]>> = inputs
+            .chunks_exact(sub.n_steps * nf)
+            .map(|trial| {
+                trial
+                    .chunks_exact(nf)
+                    .map(|f| [f64::from(f[0]), f64::from(f[1])])
+                    .collect()
+            })
+            .collect();
+        let failed: Vec<Vec<[f64; 2]>> = set.failed.iter().map(|(_, p)| p.clone()).collect();
+        let c = ftfof_optimize::DetachClassifier::fit(
+            &valid,
+            &failed,
+            ftfof_optimize::detach::DEFAULT_POINTS,
+        )
+        .map_err(|e| miette!("detachability classifier: {e}"))?;
+        crate::output::write_json(&detach_path, &c)?;
+        crate::say!(
+            "detachability classifier on {} valid and {} failed trajectories: {:.1} % right on them; {}",
+            c.n_valid,
+            c.n_failed,
+            100.0 * c.training_accuracy,
+            detach_path.display()
+        );
+    }
     for &(which, stem, series, name) in targets {
         if a.target != which && a.target != TrainTarget::Both {
             continue;
@@ -642,6 +677,10 @@ pub const TRAINING_CURVES_FILE: &str = "training-curves.safetensors";
 
 /// File name of the failed trajectories' curves in a models folder.
 pub const FAILURE_CURVES_FILE: &str = "failure-curves.safetensors";
+
+/// The learned detachability classifier next to the models (written when the data hold
+/// failures; `ftfof_optimize::DetachClassifier` as JSON).
+pub const DETACH_CLASSIFIER_FILE: &str = "detachability.json";
 
 const ENSEMBLE_FORMAT: &str = "ftfof-ensemble/1";
 

@@ -35,7 +35,14 @@ fn trajectory_file(dir: &Path, file: &str, mm: [f64; 12]) {
 }
 
 fn compare(dir: &Path, trajectory: &str, out: &str, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec!["compare", "--trajectory", trajectory, "--out", out, "--quiet"];
+    let mut args = vec![
+        "compare",
+        "--trajectory",
+        trajectory,
+        "--out",
+        out,
+        "--quiet",
+    ];
     args.extend_from_slice(extra);
     let o = ftfof(&args, dir);
     let (so, se) = text(&o);
@@ -177,7 +184,10 @@ fn every_pick_meets_the_same_reference_set_and_its_like_for_like_one() {
     let recs: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
     assert_eq!(recs.len(), 11);
     let poly = recs.iter().find(|r| &r[0] == "polynomial").unwrap();
-    assert_eq!((&poly[14], &poly[15], &poly[16]), ("reference", "0.064", "1"));
+    assert_eq!(
+        (&poly[14], &poly[15], &poly[16]),
+        ("reference", "0.064", "1")
+    );
     let opt = &recs[0];
     assert_eq!(
         opt[17].parse::<f64>().unwrap(),
@@ -202,7 +212,12 @@ fn lift_overrides_the_reference_and_a_profile_without_one_uses_the_pick_apex() {
     trajectory_file(p, "paper.json", M3F_OPT_MM);
     let t = compare(p, "paper.json", "lift", &["--lift", "0.05"]);
     assert_eq!(t["reference_lift_m"], 0.05);
-    assert!(t["reference_lift_source"].as_str().unwrap().contains("--lift"));
+    assert!(
+        t["reference_lift_source"]
+            .as_str()
+            .unwrap()
+            .contains("--lift")
+    );
     assert_eq!(row(&t, "cycloid")["lift_height_m"], 0.05);
 
     // A robot of one's own without `[compare] reference_lift_m`: no fixed yardstick to invent,
@@ -256,12 +271,22 @@ fn a_pick_that_does_not_detach_is_a_warning_with_its_cause() {
     });
     std::fs::write(p.join("low.json"), file.to_string()).unwrap();
     let o = ftfof(
-        &["compare", "--trajectory", "low.json", "--out", "c", "--quiet"],
+        &[
+            "compare",
+            "--trajectory",
+            "low.json",
+            "--out",
+            "c",
+            "--quiet",
+        ],
         p,
     );
     let (so, se) = text(&o);
     assert!(o.status.success(), "{so}\n{se}");
-    assert!(se.contains("WARNING: The pick gave no valid measurement"), "{se}");
+    assert!(
+        se.contains("WARNING: The pick gave no valid measurement"),
+        "{se}"
+    );
     let t = json(&p.join("c/table.json"));
     let opt = row(&t, "optimal");
     assert_eq!(opt["detached"], false);

@@ -295,7 +295,10 @@ fn quick_run_for_mst_q_reports_the_baselines_that_fail_its_constraints() {
     let se = String::from_utf8_lossy(&o.stderr).into_owned();
     match o.status.code() {
         Some(0) => {}
-        Some(3) => assert!(se.contains("WARNING: The pick gave no valid measurement"), "{se}"),
+        Some(3) => assert!(
+            se.contains("WARNING: The pick gave no valid measurement"),
+            "{se}"
+        ),
         c => panic!("exit status {c:?}\n{so}\n{se}"),
     }
     assert!(so.contains("surface glass"), "{so}");
@@ -489,7 +492,10 @@ fn a_pick_that_does_not_detach_ends_the_run_with_a_warning_and_exit_status_3() {
             .contains(&serde_json::json!("photo_switch_not_fired"))
     );
     let md = std::fs::read_to_string(d.path().join("r/compare/table.md")).unwrap();
-    assert!(md.contains("**WARNING: The pick gave no valid measurement"), "{md}");
+    assert!(
+        md.contains("**WARNING: The pick gave no valid measurement"),
+        "{md}"
+    );
     // The report says it at the top, before the table of contents.
     let page = std::fs::read_to_string(d.path().join("r/report.html")).unwrap();
     let banner = page
@@ -500,5 +506,7 @@ fn a_pick_that_does_not_detach_ends_the_run_with_a_warning_and_exit_status_3() {
     // A rerun skips every stage and says it again, with the same status.
     let o = ftfof(&args, d.path());
     assert_eq!(o.status.code(), Some(3));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("WARNING: The pick gave no valid measurement"));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("WARNING: The pick gave no valid measurement")
+    );
 }

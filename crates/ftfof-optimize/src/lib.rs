@@ -17,12 +17,14 @@
 //! trajectories that failed on the platform, `failure_nearest` keeps candidates nearer to ones
 //! that gave a valid measurement (see [`FtfofProblem`]).
 
+pub mod detach;
 pub mod error;
 pub mod force;
 pub mod objectives;
 pub mod problem;
 pub mod select;
 
+pub use detach::DetachClassifier;
 pub use error::OptimizeError;
 pub use force::{ForceModel, ForceSeries, SurrogateForces};
 pub use objectives::objective_values;

@@ -1,5 +1,6 @@
 //! The FTFOF problem as a batched multi-objective problem (paper Eq. multi_objective_fun).
 
+use crate::detach::DetachClassifier;
 use crate::error::OptimizeError;
 use crate::force::{ForceModel, ForceSeries};
 use crate::objectives::ensemble_objective_values;
@@ -59,6 +60,7 @@ pub struct FtfofProblem<'a> {
     n_eq: usize,
     curves: Option<&'a TrainingCurves>,
     failures: Option<&'a TrainingCurves>,
+    detach: Option<(&'a DetachClassifier, f64)>,
     scratch: Mutex<Scratch>,
     first_error: Mutex<Option<String>>,
 }
@@ -81,6 +83,7 @@ impl<'a> FtfofProblem<'a> {
             n_eq: profile.constraints.equality_names().len(),
             curves: None,
             failures: None,
+            detach: None,
             scratch: Mutex::new(Scratch::default()),
             first_error: Mutex::new(None),
         })
@@ -134,6 +137,45 @@ impl<'a> FtfofProblem<'a> {
         self.check_grid("failure", failures)?;
         self.failures = Some(failures);
         Ok(self)
+    }
+
+    /// Adds the learned detachability constraint `detachability`, `p_min − P(valid) ≤ 0`
+    /// (last, after `failure_nearest`): the classifier's probability that the candidate gives
+    /// a valid measurement on the platform must reach `p_min` ∈ (0, 1). It must be fitted on
+    /// the profile's grid.
+    pub fn with_detach_classifier(
+        mut self,
+        classifier: &'a DetachClassifier,
+        p_min: f64,
+    ) -> Result<Self, OptimizeError> {
+        classifier.validate()?;
+        if classifier.n_steps != self.profile.samples {
+            return Err(OptimizeError::Invalid(format!(
+                "the detachability classifier was fitted on {} samples per path, the profile samples {}",
+                classifier.n_steps, self.profile.samples
+            )));
+        }
+        if !(p_min > 0.0 && p_min < 1.0) {
+            return Err(OptimizeError::Invalid(format!(
+                "the detachability threshold must be in (0, 1), got {p_min}"
+            )));
+        }
+        self.detach = Some((classifier, p_min));
+        Ok(self)
+    }
+
+    /// Whether the `detachability` constraint is active.
+    pub fn detach_guard_active(&self) -> bool {
+        self.detach.is_some()
+    }
+
+    /// The classifier's P(valid measurement) of a sampled trajectory (`None` without one).
+    pub fn detach_probability(&self, samples: &Samples) -> Result<Option<f64>, OptimizeError> {
+        let Some((c, _)) = self.detach else {
+            return Ok(None);
+        };
+        let xz: Vec<[f64; 2]> = samples.position.iter().map(|p| [p.x, p.z]).collect();
+        c.probability(&xz).map(Some)
     }
 
     /// Whether the distance to data is an objective (the last, `data_distance`).
@@ -212,6 +254,9 @@ impl<'a> FtfofProblem<'a> {
         if self.failure_guard_active() {
             names.push("failure_nearest".into());
         }
+        if self.detach_guard_active() {
+            names.push("detachability".into());
+        }
         names
     }
 
@@ -272,6 +317,7 @@ impl Problem for FtfofProblem<'_> {
         self.n_ieq
             + usize::from(self.data_guard_active())
             + usize::from(self.failure_guard_active())
+            + usize::from(self.detach_guard_active())
     }
 
     fn n_eq_constr(&self) -> usize {
@@ -305,7 +351,10 @@ impl Problem for FtfofProblem<'_> {
             .max_data_distance_m
             .filter(|_| self.data_guard_active());
         let failures = self.failures.filter(|_| self.failure_guard_active());
-        let extra = usize::from(max_distance.is_some()) + usize::from(failures.is_some());
+        let detach = self.detach;
+        let extra = usize::from(max_distance.is_some())
+            + usize::from(failures.is_some())
+            + usize::from(detach.is_some());
         let dist_obj = self.distance_objective_active();
         let n_prof = p.objectives.len();
         s.distances.clear();
@@ -342,7 +391,7 @@ impl Problem for FtfofProblem<'_> {
                 }
             });
             // The guards' constraint values, in column order after the profile's.
-            let mut guards = [f64::NAN; 2];
+            let mut guards = [f64::NAN; 3];
             let mut n_guards = 0;
             let mut distance = f64::NAN;
             if ok && (extra > 0 || dist_obj) {
@@ -361,6 +410,15 @@ impl Problem for FtfofProblem<'_> {
                 {
                     guards[n_guards] = d.rms_m - f.rms_m;
                     n_guards += 1;
+                }
+                if let Some((c, p_min)) = detach {
+                    match c.probability(&s.xz) {
+                        Ok(prob) => {
+                            guards[n_guards] = p_min - prob;
+                            n_guards += 1;
+                        }
+                        Err(e) => self.note_error(format_args!("detachability of a row: {e}")),
+                    }
                 }
             }
             s.distances.push(distance);

@@ -474,3 +474,61 @@ fn profile_and_optimiser_share_the_equality_tolerance() {
     assert_eq!(ftfof_profile::EQUALITY_TOLERANCE, ftfof_moo::EQ_TOLERANCE);
     assert_eq!(ftfof_profile::EQUALITY_TOLERANCE, 1e-4);
 }
+
+/// The learned detachability constraint is `p_min − P(valid)` from the classifier, last among
+/// the inequalities, and `detach_probability` reports the same P.
+#[test]
+fn detachability_constraint_is_the_threshold_minus_the_classifier_probability() {
+    let p = m3f_with("kappa = 1.0");
+    let set = ftfof_profile::sample_climbable(&p, 6, 21, 100_000).unwrap();
+    let paths: Vec<Vec<[f64; 2]>> = set
+        .trajectories
+        .iter()
+        .map(|t| {
+            let s = p.trajectory(&t.decision).unwrap().sample(100).unwrap();
+            s.position.iter().map(|q| [q.x, q.z]).collect()
+        })
+        .collect();
+    let c = ftfof_optimize::DetachClassifier::fit(&paths[..3], &paths[3..], 36).unwrap();
+    let problem = FtfofProblem::new(&p, &ToyForces)
+        .unwrap()
+        .with_detach_classifier(&c, 0.8)
+        .unwrap();
+    assert_eq!(problem.n_ieq_constr(), 9);
+    assert_eq!(problem.inequality_names().last().unwrap(), "detachability");
+    let rows: Vec<Vec<f64>> = [0, 4]
+        .iter()
+        .map(|&i| problem.row_of_unit(&set.trajectories[i].unit))
+        .collect();
+    let x = Matrix::from_rows(&rows).unwrap();
+    let mut ev = Evaluation::for_problem(&problem, 2);
+    problem.evaluate(&x, &mut ev).unwrap();
+    for (r, &i) in [0usize, 4].iter().enumerate() {
+        let prob = c.probability(&paths[i]).unwrap();
+        assert!((ev.g.get(r, 8) - (0.8 - prob)).abs() < 1e-12, "row {r}");
+        let s = problem
+            .decode_row(x.row(r))
+            .unwrap()
+            .trajectory
+            .sample(100)
+            .unwrap();
+        assert!((problem.detach_probability(&s).unwrap().unwrap() - prob).abs() < 1e-12);
+    }
+    // Bad thresholds and another grid are refused.
+    for bad in [0.0, 1.0, f64::NAN] {
+        assert!(
+            FtfofProblem::new(&p, &ToyForces)
+                .unwrap()
+                .with_detach_classifier(&c, bad)
+                .is_err()
+        );
+    }
+    let short: Vec<Vec<[f64; 2]>> = paths.iter().map(|q| q[..50].to_vec()).collect();
+    let c50 = ftfof_optimize::DetachClassifier::fit(&short[..3], &short[3..], 36).unwrap();
+    assert!(
+        FtfofProblem::new(&p, &ToyForces)
+            .unwrap()
+            .with_detach_classifier(&c50, 0.8)
+            .is_err()
+    );
+}

@@ -40,8 +40,8 @@ pub use error::{DecodeError, DecodeErrorKind, ProfileError, SampleError};
 pub use leg::{LegSource, ProfileLeg};
 pub use policy::{ConstraintPolicy, VariableKind, VariableSpec};
 pub use profile::{
-    CompareSettings, FootConstants, FootLimits, OptimizerSettings, Profile, ProfileOrigin,
-    UncertaintySettings,
+    CompareSettings, DEFAULT_MIN_DETACH_PROBABILITY, FootConstants, FootLimits, OptimizerSettings,
+    Profile, ProfileOrigin, UncertaintySettings,
 };
 pub use trajectory_file::{TRAJECTORY_FORMAT, TRAJECTORY_VERSION, TrajectoryFile};
 

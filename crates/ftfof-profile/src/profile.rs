@@ -80,9 +80,19 @@ pub struct UncertaintySettings {
     /// `None` (the default): on whenever the data hold failures; `Some(true)`: on, and required;
     /// `Some(false)`: off. See [`UncertaintySettings::failure_guard_wanted`].
     pub failure_guard: Option<bool>,
+    /// Threshold of the learned detachability constraint `detachability` (P(valid measurement)
+    /// ≥ this, where the data hold failures); 0 turns it off. Default
+    /// [`DEFAULT_MIN_DETACH_PROBABILITY`].
+    pub min_detach_probability: f64,
     /// The distance to the nearest training curve as a last objective, `data_distance`.
     pub data_distance_objective: bool,
 }
+
+/// Default threshold of the learned detachability constraint: at P ≥ 0.8 the classifier leaves
+/// 6 of the 221 failures of the MST-Q glass study predicted safe in cross-validation (and keeps
+/// 87 % of the valid trajectories), against 29 for the nearest-neighbour failure guard (README,
+/// "Trusting the optimum").
+pub const DEFAULT_MIN_DETACH_PROBABILITY: f64 = 0.8;
 
 /// `[compare]` settings.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -622,6 +632,21 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
         }
     }
 
+    let min_detach_probability = match &unc.min_detach_probability {
+        None => DEFAULT_MIN_DETACH_PROBABILITY,
+        Some(v) => {
+            let p = *v.get_ref();
+            if !(0.0..1.0).contains(&p) {
+                return Err(ProfileError::at(
+                    format!(
+                        "uncertainty.min_detach_probability must be in [0, 1) (0 turns the constraint off), got {p}"
+                    ),
+                    span_of(v),
+                ));
+            }
+            p
+        }
+    };
     if let Some(l) = &file.compare.reference_lift_m {
         let v = *l.get_ref();
         if !(v.is_finite() && v > 0.0) {
@@ -677,6 +702,7 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             kappa,
             max_data_distance_m: unc.max_data_distance_m.as_ref().map(|d| *d.get_ref()),
             failure_guard: unc.failure_guard,
+            min_detach_probability,
             data_distance_objective: unc.data_distance_objective,
         },
         compare: CompareSettings {

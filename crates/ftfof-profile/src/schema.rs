@@ -383,6 +383,11 @@ pub struct UncertaintySection {
     /// `false`: off (the paper's optimiser).
     #[serde(default)]
     pub failure_guard: Option<bool>,
+    /// The learned detachability constraint: where the models' data hold failures, `train`
+    /// fits a classifier of "gives a valid measurement" on every trial's foot path and the
+    /// optimiser requires its probability to reach this value (0.8; 0 turns it off).
+    #[serde(default)]
+    pub min_detach_probability: Option<Spanned<f64>>,
     /// If true, the RMS distance to the nearest training curve (m) is one more objective, after
     /// the profile's (lowest priority in the RHS), named `data_distance`.
     #[serde(default)]
@@ -395,6 +400,7 @@ impl Default for UncertaintySection {
             kappa: one_f(),
             max_data_distance_m: None,
             failure_guard: None,
+            min_detach_probability: None,
             data_distance_objective: false,
         }
     }

@@ -696,12 +696,20 @@ fn paths(run: &Run<'_>) -> String {
             }
         }
     }
-    for (k, t) in run.baselines().iter().enumerate() {
-        chart = chart.series(
-            Series::line(t.id.clone(), mm(t.position.iter().map(|p| (p[0], p[1]))))
-                .color(baseline_color(k))
-                .width(1.5),
-        );
+    let baselines = run.baselines();
+    for (k, t) in baselines.iter().enumerate() {
+        // A like-for-like baseline (`…-at-apex`) is drawn dashed in its reference's colour.
+        let reference = t.id.strip_suffix("-at-apex");
+        let colour = reference
+            .and_then(|r| baselines.iter().position(|b| b.id == r))
+            .unwrap_or(k);
+        let mut s = Series::line(t.id.clone(), mm(t.position.iter().map(|p| (p[0], p[1]))))
+            .color(baseline_color(colour))
+            .width(1.5);
+        if reference.is_some() {
+            s = s.dashed();
+        }
+        chart = chart.series(s);
     }
     match &run.optimum {
         Ok(tr) => {

@@ -195,9 +195,14 @@ fn a_pick_without_a_valid_measurement_is_said_at_the_top() {
     assert!(page.contains("own apex, 31 mm"));
     assert!(page.contains("reference (64 mm, 1 s)"));
     assert!(page.contains("like-for-like (31 mm, 1 s)"));
-    assert!(page.contains("F_d change vs polynomial at the pick&#39;s apex (%)") || page.contains("F_d change vs polynomial at the pick's apex (%)"));
+    assert!(
+        page.contains("F_d change vs polynomial at the pick&#39;s apex (%)")
+            || page.contains("F_d change vs polynomial at the pick's apex (%)")
+    );
     // The paper's optimum row carries the paper's figure for P_f (5.40 N) beside ours (6.97 N).
-    let row = &page[page.find("<td>paper-optimum</td>").expect("paper-optimum row")..];
+    let row = &page[page
+        .find("<td>paper-optimum</td>")
+        .expect("paper-optimum row")..];
     let row = &row[..row.find("</tr>").unwrap()];
     assert!(row.contains("6.97") && row.contains("5.40"), "{row}");
     // Without a warning there is no banner.
