@@ -33,7 +33,7 @@ struct Cli {
 enum Command {
     /// Run the whole pipeline on a profile (default: the built-in MST-M3F).
     #[command(
-        after_help = "Exit status: 0 when every stage is done (or not applicable); 1 when a stage failed (the manifest records it as \"failed\" with its error and report.html says so at the top), when the run was interrupted, or on any other error."
+        after_help = "Exit status: 0 when every stage is done (or not applicable); 1 when a stage failed (the manifest records it as \"failed\" with its error and report.html says so at the top), when the run was interrupted, or on any other error; 3 when every stage is done but the pick gave no valid measurement on the platform (did not detach completely, photo switch not fired, or foot low when the plate arrived): the run ends with a warning naming the cause, the manifest lists it under \"warnings\" and report.html says it at the top."
     )]
     Run(pipeline::RunArgs),
     /// Draw the climbable trajectory set of a profile.
