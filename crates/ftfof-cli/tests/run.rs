@@ -457,10 +457,13 @@ fn a_pick_that_does_not_detach_ends_the_run_with_a_warning_and_exit_status_3() {
         String::from_utf8_lossy(&o.stderr).into_owned(),
     );
     assert_eq!(o.status.code(), Some(3), "{so}\n{se}");
-    // The warning names the cause (the platform's flag) and what to change.
+    // The run's last word names the cause (the platform's flag) and what to change (the
+    // compare stage said it once already, when it happened).
     let warning = se
         .lines()
-        .find(|l| l.starts_with("WARNING: The pick gave no valid measurement"))
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .filter(|l| l.starts_with("WARNING: The pick gave no valid measurement"))
         .unwrap_or_else(|| panic!("no warning in\n{se}"));
     assert!(warning.contains("photo_switch_not_fired"), "{warning}");
     assert!(warning.contains("500.0 mm above the plate"), "{warning}");
