@@ -77,9 +77,37 @@ pub struct UncertaintySettings {
     /// Maximum RMS distance to the nearest training curve, m (a constraint when set).
     pub max_data_distance_m: Option<f64>,
     /// The `failure_nearest` constraint: nearer to a valid-measurement curve than to a failed one.
-    pub failure_guard: bool,
+    /// `None` (the default): on whenever the data hold failures; `Some(true)`: on, and required;
+    /// `Some(false)`: off. See [`UncertaintySettings::failure_guard_wanted`].
+    pub failure_guard: Option<bool>,
+    /// Threshold of the learned detachability constraint `detachability` (P(valid measurement)
+    /// ≥ this, where the data hold failures); 0 turns it off. Default
+    /// [`DEFAULT_MIN_DETACH_PROBABILITY`].
+    pub min_detach_probability: f64,
     /// The distance to the nearest training curve as a last objective, `data_distance`.
     pub data_distance_objective: bool,
+}
+
+/// Default threshold of the learned detachability constraint: at P ≥ 0.8 the classifier leaves
+/// 6 of the 221 failures of the MST-Q glass study predicted safe in cross-validation (and keeps
+/// 87 % of the valid trajectories), against 29 for the nearest-neighbour failure guard (README,
+/// "Trusting the optimum").
+pub const DEFAULT_MIN_DETACH_PROBABILITY: f64 = 0.8;
+
+/// `[compare]` settings.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct CompareSettings {
+    /// Lift height of the fixed reference baselines of `ftfof compare`, m above the start
+    /// point (unset: the pick's apex).
+    pub reference_lift_m: Option<f64>,
+}
+
+impl UncertaintySettings {
+    /// Whether the failure guard applies when the models' data hold failures: unless the profile
+    /// sets `failure_guard = false`. (With no failure in the data there is nothing to guard.)
+    pub fn failure_guard_wanted(&self) -> bool {
+        self.failure_guard != Some(false)
+    }
 }
 
 /// Where a profile came from.
@@ -136,6 +164,8 @@ pub struct Profile {
     pub optimizer: OptimizerSettings,
     /// Ensemble pessimism and the distance-to-data guard.
     pub uncertainty: UncertaintySettings,
+    /// The fixed reference set of `ftfof compare`.
+    pub compare: CompareSettings,
     /// The raw `[platform]` table (virtual platform parameters), if the profile has one.
     pub platform: Option<toml::Table>,
     /// The leg model and its stance, if the profile has a `[leg]` table.
@@ -602,6 +632,31 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
         }
     }
 
+    let min_detach_probability = match &unc.min_detach_probability {
+        None => DEFAULT_MIN_DETACH_PROBABILITY,
+        Some(v) => {
+            let p = *v.get_ref();
+            if !(0.0..1.0).contains(&p) {
+                return Err(ProfileError::at(
+                    format!(
+                        "uncertainty.min_detach_probability must be in [0, 1) (0 turns the constraint off), got {p}"
+                    ),
+                    span_of(v),
+                ));
+            }
+            p
+        }
+    };
+    if let Some(l) = &file.compare.reference_lift_m {
+        let v = *l.get_ref();
+        if !(v.is_finite() && v > 0.0) {
+            return Err(ProfileError::at(
+                format!("compare.reference_lift_m must be finite and > 0 m, got {v}"),
+                span_of(l),
+            ));
+        }
+    }
+
     let profile = Profile {
         name: file.robot.name.clone(),
         description: file.robot.description.clone(),
@@ -647,7 +702,11 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
             kappa,
             max_data_distance_m: unc.max_data_distance_m.as_ref().map(|d| *d.get_ref()),
             failure_guard: unc.failure_guard,
+            min_detach_probability,
             data_distance_objective: unc.data_distance_objective,
+        },
+        compare: CompareSettings {
+            reference_lift_m: file.compare.reference_lift_m.as_ref().map(|l| *l.get_ref()),
         },
         platform: file.platform.clone(),
         leg,
