@@ -66,6 +66,9 @@ pub struct CompareRow {
     pub max_body_jitter_mps2: Option<f64>,
     /// Max body jitter during detachment only ([0, t_switch + 50 ms]), m/s².
     pub max_detachment_jitter_mps2: Option<f64>,
+    /// Max body jitter in the landing window (model-grid instants t ≥ T2, the measured f_b2),
+    /// m/s².
+    pub max_landing_jitter_mps2: Option<f64>,
     /// Change of max F_d against the polynomial baseline, % (negative = lower; the sign
     /// convention of every file `compare` writes, and the paper's).
     pub fd_change_vs_polynomial_pct: Option<f64>,
@@ -273,6 +276,7 @@ pub fn run_compare(
                 max_prepressure_n: Some(t.features.max_fp_n),
                 max_body_jitter_mps2: t.features.max_abs_accel_mps2,
                 max_detachment_jitter_mps2: t.features.max_abs_accel_detachment_mps2,
+                max_landing_jitter_mps2: t.features.max_abs_accel_landing_mps2,
                 fd_change_vs_polynomial_pct: None,
                 jitter_change_vs_polynomial_pct: None,
                 detachment_jitter_change_vs_polynomial_pct: None,
@@ -299,6 +303,7 @@ pub fn run_compare(
                     max_prepressure_n: None,
                     max_body_jitter_mps2: None,
                     max_detachment_jitter_mps2: None,
+                    max_landing_jitter_mps2: None,
                     fd_change_vs_polynomial_pct: None,
                     jitter_change_vs_polynomial_pct: None,
                     detachment_jitter_change_vs_polynomial_pct: None,
@@ -391,6 +396,7 @@ elastica radius at the peel front (crates/ftfof-platform/README.md) against the 
         "flags",
         "min_film_bend_radius_m",
         "f_c_m",
+        "max_landing_jitter_mps2",
     ]
     .map(String::from)
     .to_vec();
@@ -414,6 +420,7 @@ elastica radius at the peel front (crates/ftfof-platform/README.md) against the 
                 r.flags.join(" "),
                 opt(r.min_film_bend_radius_m),
                 num(table.film_min_bend_radius_m),
+                opt(r.max_landing_jitter_mps2),
             ]
         })
         .collect();

@@ -749,7 +749,8 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
 pub(crate) struct LoadedModels {
     /// The force model (one member, or an ensemble).
     pub forces: SurrogateForces,
-    /// Every model file, F_d members then F_p members (for fingerprints).
+    /// Every model file, F_d members, F_p members, then the body members when the profile needs
+    /// them (for fingerprints).
     pub files: Vec<PathBuf>,
     /// The training curves of the models folder, if it has them.
     pub curves: Option<TrainingCurves>,
@@ -802,12 +803,43 @@ pub(crate) fn load_models(
         .iter()
         .map(|p| load_surrogate(p, "F_p"))
         .collect::<Result<Vec<_>>>()?;
-    let forces = SurrogateForces::ensemble(fds, fps, profile.samples, threads)
+    let mut forces = SurrogateForces::ensemble(fds, fps, profile.samples, threads)
         .map_err(|e| miette!("{e}"))?;
     let curves_dir = models
         .map(Path::to_path_buf)
         .or_else(|| fd.and_then(Path::parent).map(Path::to_path_buf))
         .unwrap_or_default();
+    // The body-acceleration model only when an objective needs it: the paper's objectives do not,
+    // and a models folder without `fb` must keep working for them.
+    let fb_files = if crate::train::needs_body_model(profile) {
+        let files = crate::train::ensemble_members(&curves_dir, "fb")?;
+        if let Some(missing) = files.iter().find(|f| !f.exists()) {
+            return Err(miette!(
+                help = "train it with `ftfof train --target all` (or `--target body`) on recordings with imu.csv; `ftfof run` does so when the profile lists f_b1 or f_b2",
+                "the profile's objectives {} need the body-acceleration model, but {} does not exist",
+                crate::train::body_codes(profile),
+                missing.display()
+            ));
+        }
+        if files.len() != fd_files.len() {
+            return Err(miette!(
+                help = "train every target with the same --ensemble K",
+                "the models folder has {} F_d member(s) but {} body-acceleration member(s)",
+                fd_files.len(),
+                files.len()
+            ));
+        }
+        let fbs = files
+            .iter()
+            .map(|p| load_surrogate(p, "body-acceleration (fb)"))
+            .collect::<Result<Vec<_>>>()?;
+        forces = forces
+            .with_body(fbs, profile.samples)
+            .map_err(|e| miette!("{e}"))?;
+        files
+    } else {
+        Vec::new()
+    };
     // Curves files are optional: without them the guards are unavailable (checked below).
     let optional_curves = |name: &str, what: &str| -> Result<(PathBuf, Option<TrainingCurves>)> {
         let path = curves_dir.join(name);
@@ -844,6 +876,7 @@ pub(crate) fn load_models(
     }
     let mut files = fd_files;
     files.extend(fp_files);
+    files.extend(fb_files);
     if curves.is_some() {
         files.push(curves_path.clone());
     }
@@ -937,29 +970,36 @@ fn write_uncertainty(
     .map_err(|e| miette!("objectives of the pick: {e}"))?;
     let kappa = profile.uncertainty.kappa;
     let [fd_mean, fd_spread, fp_mean, fp_spread] = series.mean_and_spread(0);
+    // The body columns only with a body model, so the paper's study writes the same file.
+    let body = series.body_mean_and_spread(0);
     let rows: Vec<Vec<String>> = (0..samples.len())
         .map(|k| {
-            vec![
+            let mut r = vec![
                 num(samples.t[k]),
                 num(fd_mean[k]),
                 num(fd_spread[k]),
                 num(fp_mean[k]),
                 num(fp_spread[k]),
-            ]
+            ];
+            if let Some((m, s)) = &body {
+                r.extend([num(m[k]), num(s[k])]);
+            }
+            r
         })
         .collect();
-    write_csv(
-        &out.join("selected.forces.csv"),
-        &[
-            "t_s",
-            "fd_mean_n",
-            "fd_spread_n",
-            "fp_mean_n",
-            "fp_spread_n",
-        ]
-        .map(String::from),
-        &rows,
-    )?;
+    let mut header: Vec<String> = [
+        "t_s",
+        "fd_mean_n",
+        "fd_spread_n",
+        "fp_mean_n",
+        "fp_spread_n",
+    ]
+    .map(String::from)
+    .to_vec();
+    if body.is_some() {
+        header.extend(["fb_mean_mps2".into(), "fb_spread_mps2".into()]);
+    }
+    write_csv(&out.join("selected.forces.csv"), &header, &rows)?;
     let nearest = problem
         .data_distance(&samples)
         .map_err(|e| miette!("{e}"))?;

@@ -907,7 +907,14 @@ pub fn run(a: RunArgs) -> Result<()> {
 
     // train (DILATE pair, and the MSE pair for the comparison)
     let train_cfg = serde_json::json!({"hidden": cfg.hidden, "epochs": cfg.epochs, "patience": cfg.patience, "lr": cfg.lr, "batch": cfg.batch, "alpha": cfg.alpha, "gamma": cfg.gamma, "clip": cfg.clip, "mse": cfg.mse_comparison, "ensemble": cfg.ensemble, "seed": seed});
-    let fp_train = fingerprint(&["train", &fp_acquire, &cfg_json(train_cfg)]);
+    // The body-acceleration model is trained only when the profile's objectives need it (f_b1,
+    // f_b2): the paper's study keeps its cost, its outputs and its fingerprint.
+    let body_model = crate::train::needs_body_model(&profile);
+    let fp_train = if body_model {
+        fingerprint(&["train", &fp_acquire, &cfg_json(train_cfg), "body model fb"])
+    } else {
+        fingerprint(&["train", &fp_acquire, &cfg_json(train_cfg)])
+    };
     let (d, pp) = (dir.clone(), p.clone());
     let train_outputs: &[&str] = if cfg.mse_comparison {
         &["models", "models-mse"]
@@ -947,6 +954,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         crate::train::train_on(
             crate::train::TrainArgs {
                 ensemble: cfg.ensemble,
+                target: crate::train::study_target(&profile),
                 ..args(crate::train::LossArg::Dilate, "models")
             },
             &profile,

@@ -374,7 +374,15 @@ impl Context {
     ) -> Result<Measured> {
         let p = &self.profile;
         let mut obj = vec![0.0; p.objectives.len()];
-        objective_values(p, tr, samples, &trial.fd_n, &trial.fp_n, &mut obj)
+        objective_values(
+            p,
+            tr,
+            samples,
+            &trial.fd_n,
+            &trial.fp_n,
+            trial.fb_mps2.as_deref(),
+            &mut obj,
+        )
             .map_err(|e| miette!("measured objectives of {}: {e}", trial.id))?;
         Ok(Measured {
             detached: true,
@@ -773,7 +781,8 @@ pub fn refine(a: RefineArgs) -> Result<()> {
         crate::train::train_on(
             crate::train::TrainArgs {
                 data: data_dirs.clone(),
-                target: crate::train::TrainTarget::Both,
+                // The body model too when the profile's objectives need it.
+                target: crate::train::study_target(&ctx.profile),
                 profile: ctx.profile_arg.clone(),
                 loss: crate::train::LossArg::Dilate,
                 hidden: cfg.hidden,

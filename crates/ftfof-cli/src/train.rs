@@ -24,8 +24,53 @@ pub enum TrainTarget {
     Detachment,
     /// F_p, the pre-pressure (written as fp.safetensors).
     Prepressure,
-    /// Both, one after the other.
+    /// Both F_d and F_p, one after the other.
     Both,
+    /// The body-acceleration envelope |a_body| (written as fb.safetensors), trained on the
+    /// recordings that have an imu.csv (the others are skipped with a count).
+    Body,
+    /// F_d, F_p and the body acceleration.
+    All,
+}
+
+impl TrainTarget {
+    /// Whether this choice trains the model `which` (Detachment, Prepressure or Body).
+    fn includes(self, which: TrainTarget) -> bool {
+        self == which
+            || match self {
+                TrainTarget::Both => {
+                    matches!(which, TrainTarget::Detachment | TrainTarget::Prepressure)
+                }
+                TrainTarget::All => true,
+                _ => false,
+            }
+    }
+}
+
+/// Whether a profile's objectives need the body-acceleration model (f_b1 or f_b2).
+pub fn needs_body_model(profile: &ftfof_profile::Profile) -> bool {
+    profile.objectives.iter().any(|o| o.needs_body())
+}
+
+/// The profile's objective codes that need the body-acceleration model, for messages.
+pub fn body_codes(profile: &ftfof_profile::Profile) -> String {
+    profile
+        .objectives
+        .iter()
+        .filter(|o| o.needs_body())
+        .map(|o| o.code())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The models a profile's study trains: F_d and F_p, and the body model when its objectives
+/// need it (so the paper's study trains and writes what it always did).
+pub fn study_target(profile: &ftfof_profile::Profile) -> TrainTarget {
+    if needs_body_model(profile) {
+        TrainTarget::All
+    } else {
+        TrainTarget::Both
+    }
 }
 
 /// The loss function.
@@ -383,6 +428,7 @@ pub fn train_on(a: TrainArgs, profile: &ftfof_profile::Profile, set: &TrainingSe
             SeriesTarget::Prepressure,
             "prepressure",
         ),
+        (TrainTarget::Body, "fb", SeriesTarget::Body, "body"),
     ];
     if a.ensemble == 0 || a.ensemble > 64 {
         return Err(miette!(
@@ -432,12 +478,36 @@ pub fn train_on(a: TrainArgs, profile: &ftfof_profile::Profile, set: &TrainingSe
             failures_path.display()
         );
     }
+    // The body model learns from the trials with an IMU only.
+    let mut body_cache: Option<(ftfof_platform::Dataset, Vec<f32>)> = None;
     for &(which, stem, series, name) in targets {
-        if a.target != which && a.target != TrainTarget::Both {
+        if !a.target.includes(which) {
             continue;
         }
+        let (sub, inputs) = if which == TrainTarget::Body {
+            let (with, skipped) = sub.with_body();
+            if with.len() < 2 {
+                return Err(miette!(
+                    help = "the body-acceleration model (objectives f_b1, f_b2) learns from the IMU series; record with an IMU, or leave f_b1 and f_b2 out of [objectives] priority",
+                    "body: {} of the {} usable trial(s) have an imu.csv; training needs at least 2",
+                    with.len(),
+                    sub.len()
+                ));
+            }
+            if skipped > 0 {
+                crate::say!(
+                    "body: skipped {skipped} of {} trial(s) without an imu.csv",
+                    sub.len()
+                );
+            }
+            let with_inputs = with.inputs_f32();
+            let (set, inputs) = &*body_cache.insert((with, with_inputs));
+            (set, inputs)
+        } else {
+            (sub, &inputs)
+        };
         let targets = sub.targets_f32(series);
-        let hash = dataset_hash(&inputs, &targets);
+        let hash = dataset_hash(inputs, &targets);
         // A data set too large for memory is refused before training starts.
         let need = ftfof_model::train::training_memory_bytes(
             sub.len(),
@@ -611,8 +681,13 @@ pub fn train_on(a: TrainArgs, profile: &ftfof_profile::Profile, set: &TrainingSe
                 dataset_hash: hash.clone(),
             };
             write_json(&a.out.join(format!("{member_stem}.train.json")), &summary)?;
+            let unit = if which == TrainTarget::Body {
+                "m/s²"
+            } else {
+                "N"
+            };
             crate::say!(
-                "{member_name}: stopped after {} epochs ({stop:?}); best validation loss {:.6}; validation MSE {:.4} N², peak error {:.3} N; wrote {}",
+                "{member_name}: stopped after {} epochs ({stop:?}); best validation loss {:.6}; validation MSE {:.4} ({unit})², peak error {:.3} {unit}; wrote {}",
                 trainer.epoch(),
                 trainer.best_val_loss(),
                 manifest.metrics.get("mse").copied().unwrap_or(f64::NAN),

@@ -34,11 +34,32 @@ pub enum Objective {
     /// f_s7: jitter (sum of z-score excess of F_d'' beyond m standard deviations).
     #[serde(rename = "f_s7")]
     Jitter,
+    /// f_b1 (beyond the paper): maximum predicted body-acceleration magnitude |a_body| over the
+    /// whole trial, m/s² (the whole-trial body jitter of the comparison, as the `fb` model sees it).
+    #[serde(rename = "f_b1")]
+    MaxBodyAcceleration,
+    /// f_b2 (beyond the paper): maximum predicted |a_body| over the landing window (model-grid
+    /// instants t ≥ T2: the adhesion segment, touchdown and the dwell after it), m/s².
+    #[serde(rename = "f_b2")]
+    LandingBodyAcceleration,
 }
 
 impl Objective {
-    /// All seven, in index order f_s1..f_s7.
-    pub const ALL: [Objective; 7] = [
+    /// All nine: the paper's seven in index order f_s1..f_s7, then f_b1 and f_b2.
+    pub const ALL: [Objective; 9] = [
+        Objective::MaxDetachmentForce,
+        Objective::MeanDetachmentForce,
+        Objective::PrePressureError,
+        Objective::MeanLiftHeight,
+        Objective::AdhesionPathLength,
+        Objective::Bending,
+        Objective::Jitter,
+        Objective::MaxBodyAcceleration,
+        Objective::LandingBodyAcceleration,
+    ];
+
+    /// The paper's seven, f_s1..f_s7.
+    pub const PAPER: [Objective; 7] = [
         Objective::MaxDetachmentForce,
         Objective::MeanDetachmentForce,
         Objective::PrePressureError,
@@ -48,7 +69,7 @@ impl Objective {
         Objective::Jitter,
     ];
 
-    /// The paper's name, "f_s1" … "f_s7".
+    /// The paper's name, "f_s1" … "f_s7"; "f_b1", "f_b2" for the body-acceleration objectives.
     pub fn code(self) -> &'static str {
         match self {
             Objective::MaxDetachmentForce => "f_s1",
@@ -58,10 +79,12 @@ impl Objective {
             Objective::AdhesionPathLength => "f_s5",
             Objective::Bending => "f_s6",
             Objective::Jitter => "f_s7",
+            Objective::MaxBodyAcceleration => "f_b1",
+            Objective::LandingBodyAcceleration => "f_b2",
         }
     }
 
-    /// Parses "f_s1" … "f_s7".
+    /// Parses "f_s1" … "f_s7", "f_b1", "f_b2".
     pub fn from_code(code: &str) -> Option<Objective> {
         Objective::ALL.into_iter().find(|o| o.code() == code)
     }
@@ -78,6 +101,10 @@ impl Objective {
             Objective::AdhesionPathLength => "adhesion-segment path length (m)",
             Objective::Bending => "bending penalty (rad)",
             Objective::Jitter => "detachment-force jitter (z-score excess)",
+            Objective::MaxBodyAcceleration => "max body acceleration |a_body| (m/s^2)",
+            Objective::LandingBodyAcceleration => {
+                "max body acceleration |a_body| in the landing window t >= T2 (m/s^2)"
+            }
         }
     }
 
@@ -89,6 +116,16 @@ impl Objective {
                 | Objective::MeanDetachmentForce
                 | Objective::PrePressureError
                 | Objective::Jitter
+                | Objective::MaxBodyAcceleration
+                | Objective::LandingBodyAcceleration
+        )
+    }
+
+    /// Whether the objective needs the body-acceleration series (the `fb` model).
+    pub fn needs_body(self) -> bool {
+        matches!(
+            self,
+            Objective::MaxBodyAcceleration | Objective::LandingBodyAcceleration
         )
     }
 }
@@ -139,6 +176,42 @@ fn finite_parameter(what: &'static str, v: f64) -> Result<(), CoreError> {
 pub fn max_detachment_force(fd: &[f64]) -> Result<f64, CoreError> {
     check_series("detachment force F_d", fd, 1)?;
     Ok(fd.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+}
+
+/// f_b1 = max |a_body| over the series, m/s² (the series is the per-step envelope of the body
+/// acceleration magnitude, so its maximum is the trial's maximum).
+pub fn max_body_acceleration(body_mps2: &[f64]) -> Result<f64, CoreError> {
+    check_series("body acceleration |a_body|", body_mps2, 1)?;
+    Ok(body_mps2.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+}
+
+/// f_b2 = max |a_body| over the landing window, m/s²: the samples at instants `t ≥ T2` (the
+/// adhesion segment, in which the foot comes down and touches the plate; the last sample's
+/// envelope also covers the dwell after T3). `t` are the series' instants (s) and `t2_s` the
+/// swing segment's end T2 (s). A window with no sample is an error.
+pub fn landing_body_acceleration(body_mps2: &[f64], t: &[f64], t2_s: f64) -> Result<f64, CoreError> {
+    check_series("body acceleration |a_body|", body_mps2, 1)?;
+    finite_parameter("swing end T2", t2_s)?;
+    if t.len() != body_mps2.len() {
+        return Err(CoreError::BadSeries {
+            what: "body acceleration |a_body|",
+            why: format!(
+                "{} values for {} instants",
+                body_mps2.len(),
+                t.len()
+            ),
+        });
+    }
+    body_mps2
+        .iter()
+        .zip(t)
+        .filter(|(_, ti)| **ti >= t2_s)
+        .map(|(v, _)| *v)
+        .reduce(f64::max)
+        .ok_or_else(|| CoreError::BadSeries {
+            what: "landing window",
+            why: format!("no instant at or after T2 = {t2_s} s"),
+        })
 }
 
 /// f_s2 = mean F_d over the detachment window (sample indices, start to complete detachment);
@@ -338,6 +411,34 @@ mod tests {
     use super::*;
     use crate::bezier::{BezierTrajectory, ControlPoints, SegmentDurations};
     use std::f64::consts::PI;
+
+    #[test]
+    fn body_objectives_take_the_maximum_of_the_whole_series_and_of_t_at_or_after_t2() {
+        let t = [0.0, 0.25, 0.5, 0.75, 1.0];
+        let a = [3.0, 40.0, 7.0, 12.0, 9.0];
+        assert_eq!(max_body_acceleration(&a).unwrap(), 40.0);
+        // T2 = 0.5 s: the window is {7, 12, 9}; the detachment spike of 40 is outside it.
+        assert_eq!(landing_body_acceleration(&a, &t, 0.5).unwrap(), 12.0);
+        assert_eq!(landing_body_acceleration(&a, &t, 0.9).unwrap(), 9.0);
+        assert!(landing_body_acceleration(&a, &t, 1.5).is_err());
+        assert!(landing_body_acceleration(&a, &t[..4], 0.5).is_err());
+        assert!(max_body_acceleration(&[1.0, f64::NAN]).is_err());
+        assert!(max_body_acceleration(&[]).is_err());
+    }
+
+    #[test]
+    fn body_objective_codes_round_trip_and_are_not_the_papers() {
+        for o in [
+            Objective::MaxBodyAcceleration,
+            Objective::LandingBodyAcceleration,
+        ] {
+            assert_eq!(Objective::from_code(o.code()), Some(o));
+            assert!(o.needs_body() && o.needs_forces());
+            assert!(!Objective::PAPER.contains(&o));
+        }
+        assert_eq!(Objective::from_code("f_b1"), Some(Objective::MaxBodyAcceleration));
+        assert!(Objective::PAPER.iter().all(|o| !o.needs_body()));
+    }
 
     #[test]
     fn straight_line_has_no_bending_and_hairpin_has() {

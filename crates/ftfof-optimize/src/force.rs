@@ -8,13 +8,16 @@ use ftfof_model::surrogate::Surrogate;
 use std::sync::Mutex;
 
 /// Force series of a batch of trajectories, in N: row-major `[members, batch, steps]`, one block
-/// per ensemble member (a single model pair is one member).
+/// per ensemble member (a single model pair is one member). With a body-acceleration model the
+/// body series (m/s²) have the same layout; without one `body_mps2` is empty.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ForceSeries {
     /// Detachment force F_d.
     pub detachment_n: Vec<f64>,
     /// Pre-pressure F_p.
     pub prepressure_n: Vec<f64>,
+    /// Body-acceleration envelope |a_body|, m/s² (empty without a body model).
+    pub body_mps2: Vec<f64>,
     /// Steps per trajectory.
     pub steps: usize,
     /// Trajectories in the batch.
@@ -49,6 +52,20 @@ impl ForceSeries {
         &self.prepressure_n[self.range(member, i)]
     }
 
+    /// |a_body| of trajectory `i` from ensemble member `member`, when the series has a body model.
+    pub fn member_body(&self, member: usize, i: usize) -> Option<&[f64]> {
+        if self.body_mps2.is_empty() {
+            None
+        } else {
+            Some(&self.body_mps2[self.range(member, i)])
+        }
+    }
+
+    /// Whether the series carry body accelerations.
+    pub fn has_body(&self) -> bool {
+        !self.body_mps2.is_empty()
+    }
+
     /// Resizes for one member, `batch` trajectories of `steps` samples (contents unspecified).
     pub fn resize(&mut self, batch: usize, steps: usize) {
         self.resize_members(1, batch, steps);
@@ -61,6 +78,22 @@ impl ForceSeries {
         self.members = members;
         self.detachment_n.resize(members * batch * steps, 0.0);
         self.prepressure_n.resize(members * batch * steps, 0.0);
+    }
+
+    /// Sizes the body series like the force series (`with` true) or drops it (`with` false).
+    pub fn resize_body(&mut self, with: bool) {
+        if with {
+            self.body_mps2
+                .resize(self.members * self.batch * self.steps, 0.0);
+        } else {
+            self.body_mps2.clear();
+        }
+    }
+
+    /// Per-step ensemble mean and spread of the body series of trajectory `i`, m/s², when it has
+    /// one.
+    pub fn body_mean_and_spread(&self, i: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+        self.has_body().then(|| self.stats(&self.body_mps2, i))
     }
 
     /// Per-step ensemble mean and spread (sample standard deviation over the members, 0 for a
@@ -121,6 +154,8 @@ struct Buffers {
 pub struct SurrogateForces {
     detachment: Vec<Surrogate>,
     prepressure: Vec<Surrogate>,
+    /// The body-acceleration models (`fb`), one per member, or none.
+    body: Vec<Surrogate>,
     buffers: Mutex<Buffers>,
 }
 
@@ -201,6 +236,7 @@ impl SurrogateForces {
         Ok(SurrogateForces {
             detachment,
             prepressure,
+            body: Vec::new(),
             buffers: Mutex::new(Buffers {
                 features: Vec::new(),
                 output: Vec::new(),
@@ -209,6 +245,34 @@ impl SurrogateForces {
                 vxz: Vec::new(),
             }),
         })
+    }
+
+    /// Adds the body-acceleration models (`fb`, one per member, as many as the F_d models), so
+    /// that [`ForceModel::predict`] also fills [`ForceSeries::body_mps2`] — one more batched
+    /// forward pass per member. Checked like the force models.
+    pub fn with_body(mut self, body: Vec<Surrogate>, steps: usize) -> Result<Self, OptimizeError> {
+        if body.len() != self.detachment.len() {
+            return Err(OptimizeError::Invalid(format!(
+                "an ensemble needs as many body-acceleration as F_d models (got {} and {})",
+                body.len(),
+                self.detachment.len()
+            )));
+        }
+        for (k, b) in body.iter().enumerate() {
+            let tag = if body.len() == 1 {
+                "fb".to_string()
+            } else {
+                format!("fb member {k}")
+            };
+            check_model(&tag, b, steps)?;
+        }
+        self.body = body;
+        Ok(self)
+    }
+
+    /// The body-acceleration model (of member 0), if there is one.
+    pub fn body_model(&self) -> Option<&Surrogate> {
+        self.body.first()
     }
 
     /// The F_d model (of member 0).
@@ -233,9 +297,13 @@ impl ForceModel for SurrogateForces {
         let p = self.prepressure[0].manifest();
         let k = self.detachment.len();
         format!(
-            "GRU surrogates (F_d: H = {}, F_p: H = {}){}",
+            "GRU surrogates (F_d: H = {}, F_p: H = {}{}){}",
             d.hidden_size,
             p.hidden_size,
+            match self.body.first() {
+                Some(b) => format!(", fb: H = {}", b.manifest().hidden_size),
+                None => String::new(),
+            },
             if k > 1 {
                 format!(", ensemble of {k}")
             } else {
@@ -248,6 +316,7 @@ impl ForceModel for SurrogateForces {
         let b = batch.len();
         let steps = batch.first().map(|s| s.len()).unwrap_or(0);
         out.resize_members(self.detachment.len(), b, steps);
+        out.resize_body(!self.body.is_empty());
         if b == 0 {
             return Ok(());
         }
@@ -318,6 +387,16 @@ impl ForceModel for SurrogateForces {
                 .zip(output.iter())
             {
                 *o = f64::from(*v);
+            }
+            if let Some(bm) = self.body.get(k) {
+                bm.predict(features, b, steps, output, workspaces)?;
+                check("fb", k, output)?;
+                for (o, v) in out.body_mps2[k * block..(k + 1) * block]
+                    .iter_mut()
+                    .zip(output.iter())
+                {
+                    *o = f64::from(*v);
+                }
             }
         }
         Ok(())

@@ -2,8 +2,9 @@
 
 use crate::force::ForceSeries;
 use ftfof_core::objectives::{
-    adhesion_path_length_checked, bending, jitter, max_detachment_force, mean_detachment_force,
-    mean_lift_height, prepressure_error,
+    adhesion_path_length_checked, bending, jitter, landing_body_acceleration,
+    max_body_acceleration, max_detachment_force, mean_detachment_force, mean_lift_height,
+    prepressure_error,
 };
 use ftfof_core::{BezierTrajectory, CoreError, Objective, Samples};
 use ftfof_profile::Profile;
@@ -11,15 +12,25 @@ use ftfof_profile::Profile;
 /// Writes the values of `profile.objectives` (in priority order) into `out`.
 ///
 /// f_s2 averages F_d over the whole series: a force model's output does not mark the instant of
-/// complete detachment (SPEC §6, "the whole series when the window is unknown").
+/// complete detachment (SPEC §6, "the whole series when the window is unknown"). f_b1 and f_b2
+/// need `body_mps2`, the body-acceleration envelope on the samples' instants (m/s²); without it
+/// they are an error, so a profile that lists them must come with a body model.
 pub fn objective_values(
     profile: &Profile,
     trajectory: &BezierTrajectory,
     samples: &Samples,
     detachment_n: &[f64],
     prepressure_n: &[f64],
+    body_mps2: Option<&[f64]>,
     out: &mut [f64],
 ) -> Result<(), CoreError> {
+    let body = || {
+        body_mps2.ok_or_else(|| CoreError::BadSeries {
+            what: "body acceleration |a_body|",
+            why: "f_b1 and f_b2 need a body-acceleration series (the fb model), none was given"
+                .into(),
+        })
+    };
     for (o, slot) in profile.objectives.iter().zip(out.iter_mut()) {
         *slot = match o {
             Objective::MaxDetachmentForce => max_detachment_force(detachment_n)?,
@@ -31,6 +42,10 @@ pub fn objective_values(
             Objective::AdhesionPathLength => adhesion_path_length_checked(trajectory)?,
             Objective::Bending => bending(&samples.position)?,
             Objective::Jitter => jitter(detachment_n, profile.jitter_threshold_sigma)?,
+            Objective::MaxBodyAcceleration => max_body_acceleration(body()?)?,
+            Objective::LandingBodyAcceleration => {
+                landing_body_acceleration(body()?, &samples.t, trajectory.end_times()[1])?
+            }
         };
     }
     Ok(())
@@ -65,6 +80,7 @@ pub fn ensemble_objective_values(
             samples,
             forces.member_detachment(m, i),
             forces.member_prepressure(m, i),
+            forces.member_body(m, i),
             member_row,
         )?;
         let n = (m + 1) as f64;

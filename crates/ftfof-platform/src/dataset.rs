@@ -28,6 +28,10 @@ pub struct ScalarFeatures {
     /// max |a| of the IMU during the detachment window [0, t_switch + 50 ms] (the jitter of the
     /// paper's "when the foot was disengaged", without the landing impact), m/s².
     pub max_abs_accel_detachment_mps2: Option<f64>,
+    /// max of the body envelope (`fb_mps2`) over the landing window, the grid instants t ≥ T2
+    /// (adhesion segment, touchdown and the dwell), m/s²: the measured counterpart of f_b2.
+    /// `None` without an IMU or for a curve without phases.
+    pub max_abs_accel_landing_mps2: Option<f64>,
     /// Photo switch time, s.
     pub t_switch_s: f64,
     /// Plate-ready time, s.
@@ -61,6 +65,9 @@ pub struct DatasetTrial {
     pub fd_n: Vec<f64>,
     /// F_p on the grid, N (0 before t_plate_ready).
     pub fp_n: Vec<f64>,
+    /// Body-acceleration envelope on the grid, m/s² (per step the largest IMU |a| of the
+    /// samples nearest to it: [`crate::import::body_envelope`]); `None` without `imu.csv`.
+    pub fb_mps2: Option<Vec<f64>>,
     /// Scalar features.
     pub features: ScalarFeatures,
     /// Flags (from the simulator for virtual data; none known for real data).
@@ -74,6 +81,9 @@ pub enum Target {
     Detachment,
     /// Pre-pressure F_p(t).
     Prepressure,
+    /// Body-acceleration envelope |a_body|(t) (trials with an IMU only: see
+    /// [`Dataset::with_body`]).
+    Body,
 }
 
 /// Number of per-step input features of [`Dataset::inputs_f32`].
@@ -120,16 +130,37 @@ impl Dataset {
         out
     }
 
-    /// Targets `[N, n_steps]` row-major f32.
+    /// Targets `[N, n_steps]` row-major f32. For [`Target::Body`] a trial without an IMU gives
+    /// no values, so call it on [`Dataset::with_body`]'s subset.
     pub fn targets_f32(&self, target: Target) -> Vec<f32> {
         self.trials
             .iter()
             .flat_map(|t| match target {
                 Target::Detachment => t.fd_n.iter(),
                 Target::Prepressure => t.fp_n.iter(),
+                Target::Body => t.fb_mps2.as_deref().unwrap_or(&[]).iter(),
             })
             .map(|v| *v as f32)
             .collect()
+    }
+
+    /// The trials that carry a body-acceleration series (recorded with `imu.csv`), and how many
+    /// were left out for having none.
+    pub fn with_body(&self) -> (Dataset, usize) {
+        let trials: Vec<DatasetTrial> = self
+            .trials
+            .iter()
+            .filter(|t| t.fb_mps2.is_some())
+            .cloned()
+            .collect();
+        let skipped = self.trials.len() - trials.len();
+        (
+            Dataset {
+                n_steps: self.n_steps,
+                trials,
+            },
+            skipped,
+        )
     }
 
     /// The derived series as CSV (long format: one row per trial and grid step):

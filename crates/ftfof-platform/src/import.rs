@@ -962,6 +962,15 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
     };
     let max_abs_accel = accel_max_until(f64::INFINITY);
     let max_abs_accel_detachment = accel_max_until(fd_end);
+    let fb = rec.imu.as_ref().map(|imu| body_envelope(imu, &grid));
+    if let Some(fb) = &fb
+        && let Some(k) = fb.iter().position(|v| !v.is_finite())
+    {
+        return Err(format!(
+            "derived body acceleration on the model grid is not finite at step {k} (t = {} s): the values of imu.csv are too large",
+            grid[k]
+        ));
+    }
     let flags = match meta.simulator.as_ref() {
         Some(s) => s.flags,
         // A real recording: what can be told from the files. (No complete detachment means no
@@ -991,6 +1000,10 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         ));
     }
     let mean_fd = if n_fd > 0 { sum_fd / n_fd as f64 } else { 0.0 };
+    // The measured f_b2, on the same envelope and window as the objective.
+    let max_abs_accel_landing = fb.as_ref().zip(ends).and_then(|(fb, e)| {
+        ftfof_core::objectives::landing_body_acceleration(fb, &grid, e[1]).ok()
+    });
     for (name, file, v) in [
         ("max_fd_n", "force.csv", Some(max_fd)),
         ("mean_fd_n", "force.csv", Some(mean_fd)),
@@ -1019,6 +1032,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         velocity_mps: velocity,
         fd_n: fd,
         fp_n: fp,
+        fb_mps2: fb,
         features: ScalarFeatures {
             max_fd_n: max_fd,
             mean_fd_n: mean_fd,
@@ -1026,6 +1040,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
             fd_jitter_fs7: fs7,
             max_abs_accel_mps2: max_abs_accel,
             max_abs_accel_detachment_mps2: max_abs_accel_detachment,
+            max_abs_accel_landing_mps2: max_abs_accel_landing,
             t_switch_s: t_switch,
             t_plate_ready_s: t_ready,
             min_film_bend_radius_m: meta
@@ -1035,6 +1050,45 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         },
         flags,
     })
+}
+
+/// The body-acceleration target of the `fb` model on the model grid: per grid instant t_k, the
+/// largest IMU magnitude |a| = √(ax² + ay² + az²) (m/s²) among the IMU samples nearer to t_k
+/// than to any other grid instant (the bin between the midpoints to its neighbours; the first
+/// bin reaches back to the recording's start and the last forward to its end, so it covers the
+/// dwell after T3).
+///
+/// An envelope rather than a resampling: the landing impact lasts a few ms, shorter than the
+/// model grid's step (10 ms for the built-ins), and interpolation at the grid instants would miss
+/// it. With it, the series' maximum is exactly the trial's max |a| (the whole-trial body jitter
+/// of `ftfof compare`). A bin with no IMU sample (an IMU slower than the grid) takes |a|
+/// interpolated linearly at t_k.
+pub fn body_envelope(imu: &ImuTable, grid: &[f64]) -> Vec<f64> {
+    let [ax, ay, az] = &imu.accel_mps2;
+    let mag: Vec<f64> = (0..imu.t_s.len())
+        .map(|i| (ax[i] * ax[i] + ay[i] * ay[i] + az[i] * az[i]).sqrt())
+        .collect();
+    let n = grid.len();
+    let mut out = vec![f64::NEG_INFINITY; n];
+    let mut k = 0;
+    for (&t, &m) in imu.t_s.iter().zip(&mag) {
+        // Advance to the bin of t: the bins' right edges are the midpoints between grid instants.
+        while k + 1 < n && t >= 0.5 * (grid[k] + grid[k + 1]) {
+            k += 1;
+        }
+        out[k] = out[k].max(m);
+    }
+    let mut h = 0;
+    for (o, &t) in out.iter_mut().zip(grid) {
+        if *o == f64::NEG_INFINITY {
+            *o = if imu.t_s.is_empty() {
+                0.0
+            } else {
+                lerp_at(&imu.t_s, &mag, t, &mut h)
+            };
+        }
+    }
+    out
 }
 
 /// How the importer treats flagged trials.
@@ -1303,4 +1357,37 @@ pub fn import_dataset(dir: &Path, opts: &ImportOptions) -> Result<ImportReport, 
         excluded_flagged: excluded,
         warnings,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_body_envelope_keeps_short_peaks_the_grid_would_miss() {
+        // 1 kHz IMU over 0..=45 ms, grid at 0, 10, 20, 30, 40 ms: bins [0, 5), [5, 15), …,
+        // [35 ms, end].
+        let t: Vec<f64> = (0..=45).map(|i| i as f64 * 1e-3).collect();
+        let mut az = vec![1.0; t.len()];
+        az[13] = -50.0; // a 1 ms spike at 13 ms, in the bin of 10 ms
+        az[44] = 9.0; // in the dwell after the last grid instant: the last bin
+        let mut ax = vec![0.0; t.len()];
+        ax[22] = 3.0; // |(3, 0, 1)| = √10 at 22 ms, in the bin of 20 ms
+        let imu = ImuTable {
+            t_s: t,
+            accel_mps2: [ax, vec![0.0; 46], az],
+        };
+        let grid = [0.0, 0.01, 0.02, 0.03, 0.04];
+        let env = body_envelope(&imu, &grid);
+        assert_eq!(env, vec![1.0, 50.0, 10f64.sqrt(), 1.0, 9.0]);
+        // An IMU slower than the grid: empty bins interpolate |a| at their instant.
+        let slow = ImuTable {
+            t_s: vec![0.0, 0.04],
+            accel_mps2: [vec![0.0; 2], vec![0.0; 2], vec![2.0, 6.0]],
+        };
+        let env = body_envelope(&slow, &grid);
+        for (e, want) in env.iter().zip([2.0, 3.0, 4.0, 5.0, 6.0]) {
+            assert!((e - want).abs() < 1e-12, "{env:?}");
+        }
+    }
 }

@@ -92,6 +92,21 @@ fn write_import_rederive_round_trip() {
         assert_eq!(back, rec, "trial {}", spec.id);
         assert_eq!(imported.fd_n.len(), p.samples);
         assert!(imported.features.max_fd_n > 0.5 && imported.features.max_fp_n > 4.0);
+        // The body envelope's maximum is the whole recording's max |a| (incl. the dwell), and
+        // its maximum before the detachment window's end never exceeds the recording's there.
+        let fb = imported.fb_mps2.as_ref().expect("virtual recordings have an IMU");
+        assert_eq!(fb.len(), p.samples);
+        let max_fb = fb.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(Some(max_fb), imported.features.max_abs_accel_mps2);
+    }
+    {
+        let ds = &report.dataset;
+        let (with, skipped) = ds.with_body();
+        assert_eq!((with.len(), skipped), (ds.len(), 0));
+        assert_eq!(
+            with.targets_f32(ftfof_platform::Target::Body).len(),
+            ds.len() * p.samples
+        );
     }
     // The hand-off to model training: [N, n, 5] inputs and [N, n] targets.
     let ds = &report.dataset;
@@ -441,7 +456,13 @@ fn a_real_recording_with_a_custom_trajectory_imports() {
     assert!(rec.imu.is_none() && rec.meta.simulator.is_none());
     let d = derive(&rec, p.samples, p.jitter_threshold_sigma).unwrap();
     assert_eq!(d.source, ftfof_platform::Source::Real);
-    assert!(d.features.max_abs_accel_mps2.is_none());
+    assert!(d.features.max_abs_accel_mps2.is_none() && d.fb_mps2.is_none());
+    let ds = ftfof_platform::Dataset {
+        n_steps: p.samples,
+        trials: vec![d.clone(), reference.clone()],
+    };
+    let (with, skipped) = ds.with_body();
+    assert_eq!((with.len(), skipped), (1, 1));
     // The force series do not depend on how the trajectory was described.
     assert_eq!(d.fd_n, reference.fd_n);
     assert_eq!(d.features.max_fd_n, reference.features.max_fd_n);

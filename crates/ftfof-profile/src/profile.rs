@@ -516,7 +516,7 @@ fn resolve(file: ProfileFile, text: &str, origin: ProfileOrigin) -> Result<Profi
         let Some(o) = Objective::from_code(code.get_ref()) else {
             return Err(ProfileError::at(
                 format!(
-                    "objectives.priority: unknown objective `{}` (known: f_s1 … f_s7)",
+                    "objectives.priority: unknown objective `{}` (known: f_s1 … f_s7, f_b1, f_b2)",
                     code.get_ref()
                 ),
                 span_of(code),

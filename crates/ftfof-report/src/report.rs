@@ -1063,6 +1063,7 @@ fn forces(run: &Run<'_>) -> String {
         }
     }
     s.push_str("</div>\n");
+    s.push_str(&body_acceleration(run, &sub));
     if !rows.is_empty() {
         s.push_str("<h3>Errors on the shown trajectories</h3>\n");
         s.push_str(&html_table(
@@ -1073,6 +1074,117 @@ fn forces(run: &Run<'_>) -> String {
                 "MSE (N²)",
                 "peak error (N)",
                 "peak time error (s)",
+            ],
+            &rows,
+        ));
+    }
+    s
+}
+
+/// Predicted vs measured body acceleration of the shown trials, when the run has the
+/// body-acceleration model (`models/fb.safetensors`, trained when the profile's objectives list
+/// f_b1 or f_b2); nothing otherwise, so the paper's study's page is unchanged.
+fn body_acceleration(run: &Run<'_>, sub: &Dataset) -> String {
+    let path = run.dir.join("models/fb.safetensors");
+    if !path.exists() {
+        return String::new();
+    }
+    let mut s = String::from("<h3>Body acceleration</h3>\n");
+    s.push_str(&para(
+        "The body-acceleration model fb (objectives f_b1, f_b2) against the platform's IMU: per \
+         grid step the largest |a_body| of the IMU samples nearest to it (the envelope the model \
+         is trained on; its maximum is the trial's whole-trial body jitter). The landing window \
+         of f_b2 starts at T2 (dotted grey line).",
+    ));
+    let model = match Surrogate::load(&path) {
+        Ok(m) => m,
+        Err(e) => return s + &na(&format!("{}: {e}", rel(run.dir, &path))),
+    };
+    let steps = sub.n_steps;
+    if model.manifest().n_steps != steps {
+        return s + &na("models/fb.safetensors was trained on another grid");
+    }
+    let pred = match predict(&model, &sub.inputs_f32(), sub.len(), steps) {
+        Ok(p) => p,
+        Err(e) => return s + &na(&format!("predictions of models/fb.safetensors: {e}")),
+    };
+    let t2 = run
+        .profile
+        .as_ref()
+        .ok()
+        .map(|p| p.durations.end_times()[1]);
+    let mut rows = Vec::new();
+    s.push_str("<div class=\"figs\">\n");
+    for (k, t) in sub.trials.iter().enumerate() {
+        let Some(measured) = &t.fb_mps2 else {
+            s.push_str(&na(&format!("{}: no imu.csv", t.id)));
+            continue;
+        };
+        let pk: Vec<f64> = pred[k * steps..(k + 1) * steps]
+            .iter()
+            .map(|v| f64::from(*v))
+            .collect();
+        let mut chart = Chart::new(
+            format!("|a_body|(t), {}", t.id),
+            Axis::new("t", "s"),
+            Axis::new("|a_body|", "m/s²"),
+        )
+        .size(580.0, 320.0)
+        .series(
+            Series::line(
+                "measured (platform IMU, envelope)",
+                t.t_s.iter().copied().zip(measured.iter().copied()).collect(),
+            )
+            .color("#222222")
+            .width(2.2),
+        )
+        .series(
+            Series::line(
+                "predicted, fb (models/)",
+                t.t_s.iter().copied().zip(pk.iter().copied()).collect(),
+            )
+            .color("#9467bd")
+            .width(1.8),
+        );
+        if let Some(t2) = t2 {
+            let top = measured
+                .iter()
+                .chain(&pk)
+                .copied()
+                .fold(0.0f64, f64::max);
+            chart = chart.series(
+                Series::line("T2", vec![(t2, 0.0), (t2, top)])
+                    .color("#999999")
+                    .dashed(),
+            );
+        }
+        let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let landing = |v: &[f64]| {
+            t2.and_then(|t2| {
+                ftfof_core::objectives::landing_body_acceleration(v, &t.t_s, t2).ok()
+            })
+        };
+        rows.push(vec![
+            t.id.clone(),
+            fmt_sig(max(measured), 4),
+            fmt_sig(max(&pk), 4),
+            landing(measured).map(|v| fmt_sig(v, 4)).unwrap_or_else(|| "–".into()),
+            landing(&pk).map(|v| fmt_sig(v, 4)).unwrap_or_else(|| "–".into()),
+        ]);
+        s.push_str(&chart_or_na(
+            line_chart(&chart),
+            &format!("Body acceleration of {}.", t.id),
+        ));
+    }
+    s.push_str("</div>\n");
+    if !rows.is_empty() {
+        s.push_str(&html_table(
+            &[
+                "trajectory",
+                "f_b1 measured (m/s²)",
+                "f_b1 predicted (m/s²)",
+                "f_b2 measured (m/s²)",
+                "f_b2 predicted (m/s²)",
             ],
             &rows,
         ));
@@ -1632,6 +1744,7 @@ fn comparison(run: &Run<'_>) -> String {
             f(get("max_body_jitter_mps2"), 1),
             f(paper_of(&name, "max_body_jitter_mps2"), 1),
             f(get("max_detachment_jitter_mps2"), 1),
+            f(get("max_landing_jitter_mps2"), 1),
             pct(get("fd_change_vs_polynomial_pct")),
             pct(get("jitter_change_vs_polynomial_pct")),
             pct(get("detachment_jitter_change_vs_polynomial_pct")),
@@ -1654,6 +1767,7 @@ fn comparison(run: &Run<'_>) -> String {
         "max jitter (m/s²)",
         "paper (m/s²)",
         "jitter in detachment (m/s²)",
+        "jitter in landing window, t ≥ T2 (m/s²)",
         "F_d change vs polynomial (%)",
         "jitter change vs polynomial (%)",
         "detachment jitter change vs polynomial (%)",
@@ -1661,6 +1775,13 @@ fn comparison(run: &Run<'_>) -> String {
         "profile constraints",
         "platform flags",
     ];
+    // Tables written before the landing-window column (issue 17) have none: drop it.
+    if rows.iter().all(|r| r["max_landing_jitter_mps2"].is_null()) {
+        header.remove(8);
+        for r in &mut table {
+            r.remove(8);
+        }
+    }
     if paper.is_none() {
         // No paper figures for this profile: drop the empty "paper" columns.
         for c in [6, 4, 2] {
