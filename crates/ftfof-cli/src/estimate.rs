@@ -205,7 +205,7 @@ fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f6
     };
     // Every ensemble member runs its own forward pass on every individual.
     let k = cfg.ensemble.max(1) as u64;
-    let forces = SurrogateForces::ensemble(
+    let mut forces = SurrogateForces::ensemble(
         (0..k)
             .map(|m| surrogate("detachment", 2 * m + 1))
             .collect::<Result<_>>()?,
@@ -216,6 +216,17 @@ fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f6
         RUN_THREADS,
     )
     .map_err(|e| miette!("{e}"))?;
+    // The body model's forward pass too when the profile's objectives need it.
+    if crate::train::needs_body_model(profile) {
+        forces = forces
+            .with_body(
+                (0..k)
+                    .map(|m| surrogate("body", 2 * k + m + 1))
+                    .collect::<Result<_>>()?,
+                steps,
+            )
+            .map_err(|e| miette!("{e}"))?;
+    }
     let problem = FtfofProblem::new(profile, &forces).map_err(|e| miette!("{e}"))?;
     let nv = problem.n_var();
     let x =
@@ -259,14 +270,20 @@ pub fn estimate(cfg: &RunConfig, profile: &Profile) -> Result<Estimate> {
     let epoch_dilate = per_series_dilate * cfg.sample_n as f64;
     // The DILATE pair has `ensemble` members per target, the MSE pair one; models are trained
     // one after the other.
-    let dilate_models = 2 * cfg.ensemble.max(1);
+    let targets = if crate::train::needs_body_model(profile) {
+        3
+    } else {
+        2
+    };
+    let dilate_models = targets * cfg.ensemble.max(1);
     let mse_models = if cfg.mse_comparison { 2 } else { 0 };
     let models = dilate_models + mse_models;
     let train_s =
         cfg.epochs as f64 * (dilate_models as f64 * epoch_dilate + mse_models as f64 * epoch_mse);
 
     // NSGA-II: the initial population and one offspring population per generation.
-    let per_row = 2.0 * cfg.ensemble.max(1) as f64 * gru_step_flops(cfg.hidden) * steps as f64;
+    let per_row =
+        targets as f64 * cfg.ensemble.max(1) as f64 * gru_step_flops(cfg.hidden) * steps as f64;
     let rows = cfg
         .population
         .min(((CAL_FLOPS / per_row) as usize).clamp(1, CAL_ROWS))

@@ -383,7 +383,7 @@ impl Context {
             trial.fb_mps2.as_deref(),
             &mut obj,
         )
-            .map_err(|e| miette!("measured objectives of {}: {e}", trial.id))?;
+        .map_err(|e| miette!("measured objectives of {}: {e}", trial.id))?;
         Ok(Measured {
             detached: true,
             max_detachment_force_n: Some(trial.features.max_fd_n),

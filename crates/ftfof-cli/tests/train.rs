@@ -141,7 +141,12 @@ fn the_body_model_learns_from_the_trials_with_an_imu_and_is_asked_for_only_by_f_
         so.contains("body: skipped 2 of ") && so.contains(" trial(s) without an imu.csv"),
         "{so}"
     );
-    for f in ["fd.safetensors", "fp.safetensors", "fb.safetensors", "fb.json"] {
+    for f in [
+        "fd.safetensors",
+        "fp.safetensors",
+        "fb.safetensors",
+        "fb.json",
+    ] {
         assert!(p.join("all").join(f).exists(), "{f}");
     }
     let sidecar: serde_json::Value =
@@ -154,8 +159,18 @@ fn the_body_model_learns_from_the_trials_with_an_imu_and_is_asked_for_only_by_f_
     let opt = |profile: &str, out: &str| {
         ftfof(
             &[
-                "optimize", "--profile", profile, "--models", "pair", "--pop", "8", "--gens",
-                "2", "--quiet", "--out", out,
+                "optimize",
+                "--profile",
+                profile,
+                "--models",
+                "pair",
+                "--pop",
+                "8",
+                "--gens",
+                "2",
+                "--quiet",
+                "--out",
+                out,
             ],
             p,
         )
@@ -163,15 +178,15 @@ fn the_body_model_learns_from_the_trials_with_an_imu_and_is_asked_for_only_by_f_
     ok(opt("mst-m3f", "o1"));
     // ... f_b1 asks for it, with the fix.
     let text = String::from_utf8(ftfof(&["profile", "show", "mst-m3f"], p).stdout).unwrap();
-    let fb = text.replace(
-        "priority = [\"f_s1\", ",
-        "priority = [\"f_s1\", \"f_b1\", ",
-    );
+    let fb = text.replace("priority = [\"f_s1\", ", "priority = [\"f_s1\", \"f_b1\", ");
     assert_ne!(fb, text);
     std::fs::write(p.join("fb.toml"), fb).unwrap();
     let o = opt("fb.toml", "o2");
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("f_b1") && err.contains("--target all"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("f_b1") && err.contains("--target all"),
+        "{err}"
+    );
     // A data set without any IMU: an error for the body model only.
     for t in &dirs[2..] {
         std::fs::remove_file(t.join("imu.csv")).unwrap();

@@ -189,17 +189,17 @@ pub fn max_body_acceleration(body_mps2: &[f64]) -> Result<f64, CoreError> {
 /// adhesion segment, in which the foot comes down and touches the plate; the last sample's
 /// envelope also covers the dwell after T3). `t` are the series' instants (s) and `t2_s` the
 /// swing segment's end T2 (s). A window with no sample is an error.
-pub fn landing_body_acceleration(body_mps2: &[f64], t: &[f64], t2_s: f64) -> Result<f64, CoreError> {
+pub fn landing_body_acceleration(
+    body_mps2: &[f64],
+    t: &[f64],
+    t2_s: f64,
+) -> Result<f64, CoreError> {
     check_series("body acceleration |a_body|", body_mps2, 1)?;
     finite_parameter("swing end T2", t2_s)?;
     if t.len() != body_mps2.len() {
         return Err(CoreError::BadSeries {
             what: "body acceleration |a_body|",
-            why: format!(
-                "{} values for {} instants",
-                body_mps2.len(),
-                t.len()
-            ),
+            why: format!("{} values for {} instants", body_mps2.len(), t.len()),
         });
     }
     body_mps2
@@ -436,7 +436,10 @@ mod tests {
             assert!(o.needs_body() && o.needs_forces());
             assert!(!Objective::PAPER.contains(&o));
         }
-        assert_eq!(Objective::from_code("f_b1"), Some(Objective::MaxBodyAcceleration));
+        assert_eq!(
+            Objective::from_code("f_b1"),
+            Some(Objective::MaxBodyAcceleration)
+        );
         assert!(Objective::PAPER.iter().all(|o| !o.needs_body()));
     }
 

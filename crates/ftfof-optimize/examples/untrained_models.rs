@@ -1,6 +1,7 @@
-//! Writes two untrained (seeded, PyTorch-initialised) GRU models of the paper's size (H = 64,
-//! n = 100) as `DIR/fd.safetensors` and `DIR/fp.safetensors`, for timing `ftfof optimize`
-//! without a trained pair: `cargo run --release -p ftfof-optimize --example untrained_models DIR`.
+//! Writes three untrained (seeded, PyTorch-initialised) GRU models of the paper's size (H = 64,
+//! n = 100) as `DIR/fd.safetensors`, `DIR/fp.safetensors` and `DIR/fb.safetensors` (the body
+//! model, loaded only for a profile with f_b1 or f_b2), for timing `ftfof optimize`
+//! without trained models: `cargo run --release -p ftfof-optimize --example untrained_models DIR`.
 //! Their predictions are meaningless; only their cost is that of real models.
 
 use ftfof_model::Gru;
@@ -15,19 +16,23 @@ fn main() {
             .unwrap_or_else(|| "untrained-models".into()),
     );
     std::fs::create_dir_all(&dir).expect("create the output folder");
-    for (name, seed, target) in [("fd", 1, "detachment"), ("fp", 2, "prepressure")] {
+    for (name, seed, target, mean, std) in [
+        ("fd", 1, "detachment", 3.0, 2.0),
+        ("fp", 2, "prepressure", 3.0, 2.0),
+        ("fb", 3, "body", 40.0, 20.0),
+    ] {
         let norm = Normalisation {
             input_mean: vec![0.06, 0.025, 0.0, 0.0, 0.5],
             input_std: vec![0.04, 0.02, 0.2, 0.2, 0.29],
-            output_mean: 3.0,
-            output_std: 2.0,
+            output_mean: mean,
+            output_std: std,
         };
         let manifest = ModelManifest::for_trajectory_features(target, 64, 100, norm, LossKind::Mse);
         let gru = Gru::init(5, 64, seed).expect("init");
         save_model(&dir.join(format!("{name}.safetensors")), &gru, &manifest).expect("save");
     }
     println!(
-        "wrote {}/fd.safetensors and fp.safetensors (untrained, for timing only)",
+        "wrote {}/fd.safetensors, fp.safetensors and fb.safetensors (untrained, for timing only)",
         dir.display()
     );
 }

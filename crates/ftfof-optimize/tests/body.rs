@@ -81,17 +81,26 @@ fn f_b1_and_f_b2_are_the_whole_series_and_landing_window_maxima() {
             .map(|(v, _)| *v)
             .fold(f64::MIN, f64::max);
         assert!((ev.f.get(r, 1) - whole).abs() <= 1e-12 * whole, "row {r}");
-        assert!((ev.f.get(r, 2) - landing).abs() <= 1e-12 * landing, "row {r}");
+        assert!(
+            (ev.f.get(r, 2) - landing).abs() <= 1e-12 * landing,
+            "row {r}"
+        );
         // The swing's lift is faster than the landing: the window leaves the swing out.
         landing_differs |= landing < whole;
     }
-    assert!(landing_differs, "no row whose landing maximum is below the whole-trial one");
+    assert!(
+        landing_differs,
+        "no row whose landing maximum is below the whole-trial one"
+    );
 }
 
 #[test]
 fn a_body_objective_without_a_body_model_names_what_is_missing() {
     let mut p = builtin("mst-m3f").unwrap();
-    p.objectives = vec![Objective::MaxDetachmentForce, Objective::MaxBodyAcceleration];
+    p.objectives = vec![
+        Objective::MaxDetachmentForce,
+        Objective::MaxBodyAcceleration,
+    ];
     let toy = Toy { body: false };
     let problem = FtfofProblem::new(&p, &toy).unwrap();
     let mut ev = Evaluation::for_problem(&problem, 2);
@@ -173,9 +182,6 @@ fn the_body_model_predicts_what_it_predicts_alone_and_is_checked_like_the_others
     .with_body(vec![random_surrogate(3, "body", 50)], 100)
     .unwrap_err();
     assert!(e.to_string().contains("trained on 50 time steps"), "{e}");
-    let e = plain
-        .with_body(Vec::new(), 100)
-        .unwrap_err()
-        .to_string();
+    let e = plain.with_body(Vec::new(), 100).unwrap_err().to_string();
     assert!(e.contains("as many body-acceleration as F_d models"), "{e}");
 }

@@ -94,7 +94,10 @@ fn write_import_rederive_round_trip() {
         assert!(imported.features.max_fd_n > 0.5 && imported.features.max_fp_n > 4.0);
         // The body envelope's maximum is the whole recording's max |a| (incl. the dwell), and
         // its maximum before the detachment window's end never exceeds the recording's there.
-        let fb = imported.fb_mps2.as_ref().expect("virtual recordings have an IMU");
+        let fb = imported
+            .fb_mps2
+            .as_ref()
+            .expect("virtual recordings have an IMU");
         assert_eq!(fb.len(), p.samples);
         let max_fb = fb.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(Some(max_fb), imported.features.max_abs_accel_mps2);

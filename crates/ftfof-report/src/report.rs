@@ -1133,7 +1133,11 @@ fn body_acceleration(run: &Run<'_>, sub: &Dataset) -> String {
         .series(
             Series::line(
                 "measured (platform IMU, envelope)",
-                t.t_s.iter().copied().zip(measured.iter().copied()).collect(),
+                t.t_s
+                    .iter()
+                    .copied()
+                    .zip(measured.iter().copied())
+                    .collect(),
             )
             .color("#222222")
             .width(2.2),
@@ -1147,11 +1151,7 @@ fn body_acceleration(run: &Run<'_>, sub: &Dataset) -> String {
             .width(1.8),
         );
         if let Some(t2) = t2 {
-            let top = measured
-                .iter()
-                .chain(&pk)
-                .copied()
-                .fold(0.0f64, f64::max);
+            let top = measured.iter().chain(&pk).copied().fold(0.0f64, f64::max);
             chart = chart.series(
                 Series::line("T2", vec![(t2, 0.0), (t2, top)])
                     .color("#999999")
@@ -1160,16 +1160,18 @@ fn body_acceleration(run: &Run<'_>, sub: &Dataset) -> String {
         }
         let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let landing = |v: &[f64]| {
-            t2.and_then(|t2| {
-                ftfof_core::objectives::landing_body_acceleration(v, &t.t_s, t2).ok()
-            })
+            t2.and_then(|t2| ftfof_core::objectives::landing_body_acceleration(v, &t.t_s, t2).ok())
         };
         rows.push(vec![
             t.id.clone(),
             fmt_sig(max(measured), 4),
             fmt_sig(max(&pk), 4),
-            landing(measured).map(|v| fmt_sig(v, 4)).unwrap_or_else(|| "–".into()),
-            landing(&pk).map(|v| fmt_sig(v, 4)).unwrap_or_else(|| "–".into()),
+            landing(measured)
+                .map(|v| fmt_sig(v, 4))
+                .unwrap_or_else(|| "–".into()),
+            landing(&pk)
+                .map(|v| fmt_sig(v, 4))
+                .unwrap_or_else(|| "–".into()),
         ]);
         s.push_str(&chart_or_na(
             line_chart(&chart),
