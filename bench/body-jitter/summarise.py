@@ -97,6 +97,27 @@ def main():
         print(f"| {robot} | {seed} | {yn(j)} | {yn(d)} | {t.get('fb_run_s', '–')} | {t.get('paper_optimize_compare_s', '–')} |")
     all_ok = bool(verdict) and all(j and d for j, d in verdict.values())
     print(f"\nRule met in every seed of every robot: **{'yes' if all_ok else 'no'}**.")
+    print("\n## Cost of the body model in the (b) runs\n")
+    print("Stage wall times from each run's manifest.json (s); the fb share of training is its "
+          "epochs over all epochs (the three models train on the same trials, one after the other, "
+          "so an epoch costs the same). (a) = `ftfof optimize` + `ftfof compare` with the paper's set "
+          "on the same models (times.txt).\n")
+    print("| run | train (s) | epochs F_d / F_p / fb | fb share of training (s) | optimize with fb (s) | (a) optimize + compare (s) | whole (b) run (s) | (a)-equivalent run (s) | ratio |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for robot, seed in keys:
+        d = os.path.join(out, f"{robot}-s{seed}-fb")
+        try:
+            m = json.load(open(os.path.join(d, "manifest.json")))
+            st = {s["name"]: s.get("wall_time_s") or 0.0 for s in m["stages"]}
+            ep = [json.load(open(os.path.join(d, "models", f"{t}.train.json")))["epochs"] for t in ["fd", "fp", "fb"]]
+        except (OSError, ValueError, KeyError):
+            continue
+        fb_s = st.get("train", 0.0) * ep[2] / sum(ep)
+        whole = sum(st.values())
+        a_opt = float(times.get(f"{robot}-s{seed}", {}).get("paper_optimize_compare_s", "nan"))
+        a_run = whole - fb_s - st.get("optimize", 0.0) - st.get("compare", 0.0) + a_opt
+        print(f"| {robot}-s{seed} | {st.get('train', 0):.0f} | {ep[0]} / {ep[1]} / {ep[2]} | {fb_s:.0f} | "
+              f"{st.get('optimize', 0):.0f} | {a_opt:.0f} | {whole:.0f} | {a_run:.0f} | {whole / a_run:.2f} |")
 
 
 if __name__ == "__main__":
