@@ -10,7 +10,7 @@ The decision rule of the issue: (b) must beat the polynomial in whole-trial body
 seed, and cost no more than 10 % of the F_d reduction: (b)'s reduction of max F_d against the
 polynomial must be at least 90 % of (a)'s, in every seed.
 
-Usage: python3 bench/body-jitter/summarise.py OUT_DIR > bench/body-jitter/RESULTS.md
+Usage: python3 bench/body-jitter/summarise.py OUT_DIR... > bench/body-jitter/RESULTS.md
 """
 import json
 import os
@@ -33,7 +33,29 @@ def f(v, d=2):
 
 
 def main():
-    out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "results")
+    dirs = sys.argv[1:] or [os.path.join(os.path.dirname(__file__), "results")]
+    print("# Issue 17: the body-jitter objective f_b1, evidence\n")
+    print("Regenerate: `bench/body-jitter/evidence.sh OUT [STUDY]` for each study, then "
+          "`python3 bench/body-jitter/summarise.py OUT... > bench/body-jitter/RESULTS.md`. "
+          "(a) = the paper's objective set, (b) = the paper's set with f_b1 right after f_s1; "
+          "both picks and the polynomial measured by `ftfof compare` on the virtual platform "
+          "(the profiles' surfaces: painted for MST-M3F, glass for MST-Q; the run's seed; the "
+          "baselines' lift height is each pick's apex, so the polynomial differs between (a) and (b)). "
+          "Jitter = max |a_body| of the IMU (m/s²): whole trial, detachment window "
+          "[0, t_switch + 50 ms], landing window (grid instants t ≥ T2). "
+          "ΔF_d = change of max F_d against the polynomial (%). – = not measured (the pad did "
+          "not detach, or the run is missing).\n")
+    for out in dirs:
+        study(out)
+
+
+def study(out):
+    first = ""
+    try:
+        first = open(os.path.join(out, "study.toml")).readline().lstrip("# ").strip()
+    except OSError:
+        pass
+    print(f"## {os.path.basename(os.path.normpath(out))}: {first}\n")
     names = sorted(os.listdir(out))
     keys = sorted({m.group(1, 2) for n in names if (m := re.match(r"(mst-[a-z0-9]+)-s(\d+)-fb$", n))},
                   key=lambda k: (k[0], int(k[1])))
@@ -43,15 +65,6 @@ def main():
         for line in open(tp):
             parts = line.split()
             times[parts[0]] = dict(p.split("=") for p in parts[1:])
-    print("# Issue 17: the body-jitter objective f_b1, evidence\n")
-    print("Regenerate: `bench/body-jitter/evidence.sh OUT [STUDY]` then "
-          "`python3 bench/body-jitter/summarise.py OUT > bench/body-jitter/RESULTS.md`. "
-          "(a) = the paper's objective set, (b) = the paper's set with f_b1 right after f_s1; "
-          "both picks and the polynomial measured by `ftfof compare` on the virtual platform "
-          "(the profiles' surfaces: painted for MST-M3F, glass for MST-Q; the run's seed). "
-          "Jitter = max |a_body| of the IMU (m/s²): whole trial, detachment window "
-          "[0, t_switch + 50 ms], landing window (grid instants t ≥ T2). "
-          "ΔF_d = change of max F_d against the polynomial (%).\n")
     print("| robot | seed | set | max F_d (N) | ΔF_d vs poly (%) | jitter whole (m/s²) | poly whole | "
           "jitter detachment | poly detachment | jitter landing | max F_p (N) | pick beats poly (whole)? |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -88,7 +101,7 @@ def main():
                 # Reductions are negative changes; (b) may give up at most 10 % of (a)'s.
                 ok_fd = (-db) >= 0.9 * (-da) if da < 0 else db <= da
         verdict[(robot, seed)] = (ok_j, ok_fd)
-    print("\n## The decision rule per seed\n")
+    print("\n### The decision rule per seed\n")
     print("| robot | seed | (b) beats the polynomial in whole-trial jitter | (b) keeps ≥ 90 % of (a)'s F_d reduction | fb run (s) | (a) optimize + compare (s) |")
     print("|---|---|---|---|---|---|")
     yn = lambda v: "–" if v is None else ("yes" if v else "no")
@@ -96,8 +109,8 @@ def main():
         t = times.get(f"{robot}-s{seed}", {})
         print(f"| {robot} | {seed} | {yn(j)} | {yn(d)} | {t.get('fb_run_s', '–')} | {t.get('paper_optimize_compare_s', '–')} |")
     all_ok = bool(verdict) and all(j and d for j, d in verdict.values())
-    print(f"\nRule met in every seed of every robot: **{'yes' if all_ok else 'no'}**.")
-    print("\n## Cost of the body model in the (b) runs\n")
+    print(f"\nRule met in every seed of every robot of this study: **{'yes' if all_ok else 'no'}**.")
+    print("\n### Cost of the body model in the (b) runs\n")
     print("Stage wall times from each run's manifest.json (s); the fb share of training is its "
           "epochs over all epochs (the three models train on the same trials, one after the other, "
           "so an epoch costs the same). (a) = `ftfof optimize` + `ftfof compare` with the paper's set "
@@ -107,7 +120,8 @@ def main():
     for robot, seed in keys:
         d = os.path.join(out, f"{robot}-s{seed}-fb")
         try:
-            m = json.load(open(os.path.join(d, "manifest.json")))
+            mp = os.path.join(d, "manifest.json")
+            m = json.load(open(mp if os.path.exists(mp) else os.path.join(d, "stages.json")))
             st = {s["name"]: s.get("wall_time_s") or 0.0 for s in m["stages"]}
             ep = [json.load(open(os.path.join(d, "models", f"{t}.train.json")))["epochs"] for t in ["fd", "fp", "fb"]]
         except (OSError, ValueError, KeyError):
