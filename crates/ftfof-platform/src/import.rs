@@ -1065,13 +1065,20 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
 /// interpolated linearly at t_k.
 pub fn body_envelope(imu: &ImuTable, grid: &[f64]) -> Vec<f64> {
     let [ax, ay, az] = &imu.accel_mps2;
-    let mag: Vec<f64> = (0..imu.t_s.len())
+    // Columns of unequal length (refused by `derive`) are cut to the shortest, never indexed
+    // past their end.
+    let len = imu.t_s.len().min(ax.len()).min(ay.len()).min(az.len());
+    let t_s = &imu.t_s[..len];
+    let mag: Vec<f64> = (0..len)
         .map(|i| (ax[i] * ax[i] + ay[i] * ay[i] + az[i] * az[i]).sqrt())
         .collect();
     let n = grid.len();
+    if n == 0 {
+        return Vec::new();
+    }
     let mut out = vec![f64::NEG_INFINITY; n];
     let mut k = 0;
-    for (&t, &m) in imu.t_s.iter().zip(&mag) {
+    for (&t, &m) in t_s.iter().zip(&mag) {
         // Advance to the bin of t: the bins' right edges are the midpoints between grid instants.
         while k + 1 < n && t >= 0.5 * (grid[k] + grid[k + 1]) {
             k += 1;
@@ -1081,10 +1088,10 @@ pub fn body_envelope(imu: &ImuTable, grid: &[f64]) -> Vec<f64> {
     let mut h = 0;
     for (o, &t) in out.iter_mut().zip(grid) {
         if *o == f64::NEG_INFINITY {
-            *o = if imu.t_s.is_empty() {
+            *o = if t_s.is_empty() {
                 0.0
             } else {
-                lerp_at(&imu.t_s, &mag, t, &mut h)
+                lerp_at(t_s, &mag, t, &mut h)
             };
         }
     }
@@ -1385,6 +1392,12 @@ mod tests {
             t_s: vec![0.0, 0.04],
             accel_mps2: [vec![0.0; 2], vec![0.0; 2], vec![2.0, 6.0]],
         };
+        assert!(body_envelope(&slow, &[]).is_empty());
+        let ragged = ImuTable {
+            t_s: vec![0.0, 0.02, 0.04],
+            accel_mps2: [vec![0.0; 3], vec![0.0; 3], vec![2.0]],
+        };
+        assert_eq!(body_envelope(&ragged, &grid), vec![2.0; 5]);
         let env = body_envelope(&slow, &grid);
         for (e, want) in env.iter().zip([2.0, 3.0, 4.0, 5.0, 6.0]) {
             assert!((e - want).abs() < 1e-12, "{env:?}");
