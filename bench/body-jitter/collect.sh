@@ -14,6 +14,6 @@ for d in "$src"/mst-*-s*-fb "$src"/mst-*-s*-paper; do
   mkdir -p "$dest/$n/compare" "$dest/$n/models"
   cp "$d/compare/table.json" "$dest/$n/compare/"
   # The stage wall times only (the manifest's file hashes are large).
-  [ -f "$d/manifest.json" ] && python3 -c "import json,sys;m=json.load(open(sys.argv[1]));json.dump({'stages':[{'name':s['name'],'status':s['status'],'wall_time_s':s.get('wall_time_s')} for s in m['stages']]},open(sys.argv[2],'w'),indent=1)" "$d/manifest.json" "$dest/$n/stages.json"
-  for t in "$d"/models/*.train.json; do [ -f "$t" ] && cp "$t" "$dest/$n/models/"; done
+  if [ -f "$d/manifest.json" ]; then python3 -c "import json,sys;m=json.load(open(sys.argv[1]));json.dump({'stages':[{'name':s['name'],'status':s['status'],'wall_time_s':s.get('wall_time_s')} for s in m['stages']]},open(sys.argv[2],'w'),indent=1)" "$d/manifest.json" "$dest/$n/stages.json"; fi
+  for t in "$d"/models/*.train.json; do if [ -f "$t" ]; then cp "$t" "$dest/$n/models/"; fi; done
 done

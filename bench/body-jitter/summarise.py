@@ -109,7 +109,9 @@ def study(out):
         t = times.get(f"{robot}-s{seed}", {})
         print(f"| {robot} | {seed} | {yn(j)} | {yn(d)} | {t.get('fb_run_s', '–')} | {t.get('paper_optimize_compare_s', '–')} |")
     all_ok = bool(verdict) and all(j and d for j, d in verdict.values())
-    print(f"\nRule met in every seed of every robot of this study: **{'yes' if all_ok else 'no'}**.")
+    missing = [r for r in ("mst-m3f", "mst-q") if not any(k[0] == r for k in keys)]
+    print(f"\nRule met in every seed measured in this study: **{'yes' if all_ok else 'no'}**"
+          + (f" (not run: {', '.join(missing)})." if missing else "."))
     print("\n### Cost of the body model in the (b) runs\n")
     print("Stage wall times from each run's manifest.json (s); the fb share of training is its "
           "epochs over all epochs (the three models train on the same trials, one after the other, "
