@@ -69,6 +69,9 @@ pub struct CompareRow {
     pub max_body_jitter_mps2: Option<f64>,
     /// Max body jitter during detachment only ([0, t_switch + 50 ms]), m/s².
     pub max_detachment_jitter_mps2: Option<f64>,
+    /// Max body jitter in the landing window (model-grid instants t ≥ T2, the measured f_b2),
+    /// m/s².
+    pub max_landing_jitter_mps2: Option<f64>,
     /// Change of max F_d against the polynomial baseline, % (negative = lower; the sign
     /// convention of every file `compare` writes, and the paper's).
     pub fd_change_vs_polynomial_pct: Option<f64>,
@@ -467,6 +470,7 @@ pub fn run_compare(
                 max_prepressure_n: Some(t.features.max_fp_n),
                 max_body_jitter_mps2: t.features.max_abs_accel_mps2,
                 max_detachment_jitter_mps2: t.features.max_abs_accel_detachment_mps2,
+                max_landing_jitter_mps2: t.features.max_abs_accel_landing_mps2,
                 fd_change_vs_polynomial_pct: None,
                 jitter_change_vs_polynomial_pct: None,
                 detachment_jitter_change_vs_polynomial_pct: None,
@@ -522,6 +526,7 @@ pub fn run_compare(
                     max_prepressure_n: None,
                     max_body_jitter_mps2: None,
                     max_detachment_jitter_mps2: None,
+                    max_landing_jitter_mps2: None,
                     fd_change_vs_polynomial_pct: None,
                     jitter_change_vs_polynomial_pct: None,
                     detachment_jitter_change_vs_polynomial_pct: None,
@@ -651,6 +656,7 @@ against the foot's f_c.",
         "fd_change_vs_polynomial_at_apex_pct",
         "jitter_change_vs_polynomial_at_apex_pct",
         "detachment_jitter_change_vs_polynomial_at_apex_pct",
+        "max_landing_jitter_mps2",
     ]
     .map(String::from)
     .to_vec();
@@ -680,6 +686,7 @@ against the foot's f_c.",
                 opt(r.fd_change_vs_polynomial_at_apex_pct),
                 opt(r.jitter_change_vs_polynomial_at_apex_pct),
                 opt(r.detachment_jitter_change_vs_polynomial_at_apex_pct),
+                opt(r.max_landing_jitter_mps2),
             ]
         })
         .collect();
