@@ -216,7 +216,9 @@ fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f6
         RUN_THREADS,
     )
     .map_err(|e| miette!("{e}"))?;
-    let problem = FtfofProblem::new(profile, &forces).map_err(|e| miette!("{e}"))?;
+    let problem = FtfofProblem::new(profile, &forces)
+        .map_err(|e| miette!("{e}"))?
+        .with_threads(RUN_THREADS);
     let nv = problem.n_var();
     let x =
         Matrix::new(rows, nv, (0..rows * nv).map(unit).collect()).map_err(|e| miette!("{e}"))?;

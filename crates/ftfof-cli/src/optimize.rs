@@ -45,7 +45,8 @@ pub struct OptimizeArgs {
     /// Seed (default: the profile's).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Threads for the model forward pass.
+    /// Threads for the model forward pass and for decoding, sampling and constraining the
+    /// rows (the results do not depend on it).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// Start from the rows of a climbable set (trajectories.csv of `ftfof sample`).
@@ -405,7 +406,9 @@ pub fn optimize(a: OptimizeArgs) -> Result<()> {
         a.threads,
     )?;
     let forces = &loaded.forces;
-    let mut problem = FtfofProblem::new(&profile, forces).map_err(|e| miette!("{e}"))?;
+    let mut problem = FtfofProblem::new(&profile, forces)
+        .map_err(|e| miette!("{e}"))?
+        .with_threads(a.threads);
     if let Some(c) = &loaded.curves {
         problem = problem
             .with_training_curves(c)

@@ -389,7 +389,7 @@ impl SerialChain {
 
     /// Joint frames along the chain: writes per joint its world axis to `buf[i]` and its
     /// origin to `buf[n + i]`, and returns the foot point.
-    fn frames_into(&self, q: &[f64], buf: &mut Vec<Vector3<f64>>) -> Vector3<f64> {
+    pub(crate) fn frames_into(&self, q: &[f64], buf: &mut Vec<Vector3<f64>>) -> Vector3<f64> {
         let n = self.joints.len();
         buf.clear();
         buf.resize(2 * n, Vector3::zeros());

@@ -14,13 +14,16 @@
 //! * [`to_joint_space`]: a sampled foot trajectory mapped to joint positions, rates and
 //!   accelerations, checked against the limits;
 //! * [`limit_peaks`]: the worst joint position and rate along a sampled foot curve by IK
-//!   continuation, fast enough for a curve constraint of the optimiser.
+//!   continuation, fast enough for a curve constraint of the optimiser, and
+//!   [`limit_peaks_closed_form`], the same figures by the closed-form IK of a yaw–pitch–pitch
+//!   leg ([`YawPitchPitch`], the illustrative MST-M3F leg's structure), several times faster.
 //!
 //! Units: SI and radians; positions in m, rates in rad/s or m/s.
 
 #![deny(missing_docs)]
 
 pub mod chain;
+pub mod closed_form;
 pub mod error;
 pub mod illustrative;
 pub mod joint_space;
@@ -34,13 +37,14 @@ pub mod workspace;
 pub use nalgebra;
 
 pub use chain::{DhRow, Frame, JointOverride, LinkRow, SerialChain};
+pub use closed_form::{Branch, ClosedFormSample, YawPitchPitch};
 pub use error::KinError;
 pub use joint_space::{
     CartesianSample, JointSample, JointSpaceError, JointTrajectory, LimitKind, LimitViolation,
     to_joint_space,
 };
 pub use model::{FootKinematics, IkOptions, IkSolution, Joint, JointKind, LegModel, solve_ik};
-pub use tracking::{LimitPeaks, TrackScratch, limit_peaks};
+pub use tracking::{LimitPeaks, TrackScratch, limit_peaks, limit_peaks_closed_form};
 #[cfg(feature = "urdf")]
 pub use urdf::UrdfChainSpec;
 pub use workspace::{Attained, FootLimitsReport, LimitOptions, TrajectoryFrame, foot_limits};

@@ -19,8 +19,9 @@
 //!
 //! [`to_joint_space`]: crate::to_joint_space
 
+use crate::closed_form::YawPitchPitch;
 use crate::error::{KinError, fmt_vec};
-use crate::model::LegModel;
+use crate::model::{Joint, LegModel};
 use crate::workspace::TrajectoryFrame;
 use nalgebra::{Matrix3, Vector3};
 
@@ -65,22 +66,35 @@ pub struct TrackScratch {
     /// Positions and rates at the previous two samples, per joint: [q(k−2), q(k−1)].
     window_q: Vec<[f64; 2]>,
     window_qd: Vec<[f64; 2]>,
+    /// Per joint: the highest and lowest position and rate so far (with the parabolic peaks).
+    extremes: Vec<[f64; 4]>,
     dq: Vec<f64>,
+}
+
+/// Largest and smallest values of the parabola through (−1, y0), (0, y1), (1, y2) on [−1, 1]
+/// (its vertex when that is inside; never inside the samples' own range otherwise).
+#[inline]
+fn window_extremes(y0: f64, y1: f64, y2: f64) -> (f64, f64) {
+    let a = 0.5 * (y0 + y2) - y1;
+    let b = 0.5 * (y2 - y0);
+    let hi = y0.max(y1).max(y2);
+    let lo = y0.min(y1).min(y2);
+    // Vertex at x* = −b / (2a), value y1 − b² / (4a): a maximum when a < 0, a minimum when
+    // a > 0 (one test of the curvature serves both sides).
+    if a < 0.0 && b.abs() <= -2.0 * a {
+        ((y1 - b * b / (4.0 * a)).max(hi), lo)
+    } else if a > 0.0 && b.abs() <= 2.0 * a {
+        (hi, (y1 - b * b / (4.0 * a)).min(lo))
+    } else {
+        (hi, lo)
+    }
 }
 
 /// Largest value of the parabola through (−1, y0), (0, y1), (1, y2) on [−1, 1], or the largest
 /// sample when the parabola has no maximum inside.
-#[inline]
+#[cfg(test)]
 fn window_peak(y0: f64, y1: f64, y2: f64) -> f64 {
-    let a = 0.5 * (y0 + y2) - y1;
-    let b = 0.5 * (y2 - y0);
-    let sampled = y0.max(y1).max(y2);
-    if a < 0.0 && b.abs() <= -2.0 * a {
-        // Vertex at x* = −b / (2a), value y1 − b² / (4a); never below the samples.
-        (y1 - b * b / (4.0 * a)).max(sampled)
-    } else {
-        sampled
-    }
+    window_extremes(y0, y1, y2).0
 }
 
 /// J⁺ e for a 3 × n Jacobian given as columns: Jᵀ (J Jᵀ)⁻¹ e (n ≥ 3, the export's formula) or
@@ -136,6 +150,8 @@ where
     s.window_q.resize(n, [0.0; 2]);
     s.window_qd.clear();
     s.window_qd.resize(n, [0.0; 2]);
+    s.extremes.clear();
+    s.extremes.resize(n, EMPTY_EXTREMES);
     s.dq.clear();
     s.dq.resize(n, 0.0);
     let mut peaks = LimitPeaks {
@@ -207,35 +223,136 @@ where
                 seeds: 1,
             });
         }
-        for (i, j) in joints.iter().enumerate() {
-            let (q, r) = (s.q[i], s.qd[2][i]);
-            let range = j.upper - j.lower;
-            let [q0, q1] = s.window_q[i];
-            let [r0, r1] = s.window_qd[i];
-            let (q_hi, q_lo, r_hi, r_lo) = if k >= 2 {
-                (
-                    window_peak(q0, q1, q),
-                    -window_peak(-q0, -q1, -q),
-                    window_peak(r0, r1, r),
-                    -window_peak(-r0, -r1, -r),
-                )
-            } else {
-                (q, q, r, r)
-            };
-            let excess = (q_hi - j.upper).max(j.lower - q_lo) / range;
-            if excess > peaks.position {
-                peaks.position = excess;
-                peaks.position_joint = i;
-            }
-            let ratio = r_hi.abs().max(r_lo.abs()) / j.max_rate;
-            if ratio > peaks.rate_ratio {
-                peaks.rate_ratio = ratio;
-                peaks.rate_joint = i;
-            }
-            s.window_q[i] = [q1, q];
-            s.window_qd[i] = [r1, r];
+        accumulate(
+            k,
+            &s.q,
+            &s.qd[2],
+            &mut s.window_q,
+            &mut s.window_qd,
+            &mut s.extremes,
+        );
+    }
+    finish(&mut peaks, joints, &s.extremes);
+    if !peaks.position.is_finite() {
+        return Err(KinError::InvalidChain(
+            "joint-limit tracking needs at least one sample".into(),
+        ));
+    }
+    Ok(peaks)
+}
+
+/// Extremes before the first sample.
+const EMPTY_EXTREMES: [f64; 4] = [
+    f64::NEG_INFINITY,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    f64::INFINITY,
+];
+
+/// Folds sample `k` (positions `q_now`, rates `qd_now`) into the per-joint extremes: the
+/// sample itself and, from the third sample on, the parabolic peaks through it and the two
+/// before (kept in the windows). The limits are applied once at the end ([`finish`]):
+/// x ↦ (x − upper)/range is monotone, so the worst excess is that of the extreme.
+fn accumulate(
+    k: usize,
+    q_now: &[f64],
+    qd_now: &[f64],
+    window_q: &mut [[f64; 2]],
+    window_qd: &mut [[f64; 2]],
+    extremes: &mut [[f64; 4]],
+) {
+    for i in 0..extremes.len() {
+        let (q, r) = (q_now[i], qd_now[i]);
+        let [q0, q1] = window_q[i];
+        let [r0, r1] = window_qd[i];
+        let ((q_hi, q_lo), (r_hi, r_lo)) = if k >= 2 {
+            (window_extremes(q0, q1, q), window_extremes(r0, r1, r))
+        } else {
+            ((q, q), (r, r))
+        };
+        let e = &mut extremes[i];
+        e[0] = e[0].max(q_hi);
+        e[1] = e[1].min(q_lo);
+        e[2] = e[2].max(r_hi);
+        e[3] = e[3].min(r_lo);
+        window_q[i] = [q1, q];
+        window_qd[i] = [r1, r];
+    }
+}
+
+/// The worst figures from the per-joint extremes (ties go to the first joint).
+fn finish(peaks: &mut LimitPeaks, joints: &[Joint], extremes: &[[f64; 4]]) {
+    for (i, (j, e)) in joints.iter().zip(extremes).enumerate() {
+        let excess = (e[0] - j.upper).max(j.lower - e[1]) / (j.upper - j.lower);
+        if excess > peaks.position {
+            peaks.position = excess;
+            peaks.position_joint = i;
+        }
+        // max(|hi|, |lo|) over time = max(hi, −lo) for hi ≥ lo.
+        let ratio = e[2].max(-e[3]) / j.max_rate;
+        if ratio > peaks.rate_ratio {
+            peaks.rate_ratio = ratio;
+            peaks.rate_joint = i;
         }
     }
+}
+
+/// [`limit_peaks`] for a yaw–pitch–pitch leg by its closed-form IK ([`YawPitchPitch`]): the
+/// same figures (the branch of `first_seed`, unwrapped from it sample by sample, as the
+/// continuation follows it) without Newton iterations; `iterations` is 0.
+///
+/// Fails when `first_seed` lies on a branch boundary (knee straight or folded, foot on the yaw
+/// axis' offset circle), when a sample is out of the branch's reach, or on a singular sample.
+pub fn limit_peaks_closed_form<I>(
+    ik: &YawPitchPitch,
+    frame: &TrajectoryFrame,
+    first_seed: &[f64],
+    samples: I,
+    scratch: &mut TrackScratch,
+) -> Result<LimitPeaks, KinError>
+where
+    I: IntoIterator<Item = (f64, [f64; 3], [f64; 3])>,
+{
+    let joints = ik.joints();
+    let branch = ik.branch_of(first_seed).ok_or_else(|| {
+        KinError::InvalidChain(format!(
+            "the stance configuration [{}] lies on a boundary between IK branches",
+            fmt_vec(first_seed)
+        ))
+    })?;
+    let s = scratch;
+    s.window_q.clear();
+    s.window_q.resize(3, [0.0; 2]);
+    s.window_qd.clear();
+    s.window_qd.resize(3, [0.0; 2]);
+    s.extremes.clear();
+    s.extremes.resize(3, EMPTY_EXTREMES);
+    let mut peaks = LimitPeaks {
+        position: f64::NEG_INFINITY,
+        position_joint: 0,
+        rate_ratio: 0.0,
+        rate_joint: 0,
+        iterations: 0,
+    };
+    let mut near = [first_seed[0], first_seed[1], first_seed[2]];
+    for (k, (_, p, v)) in samples.into_iter().enumerate() {
+        let sol = ik.solve(
+            frame.to_base(Vector3::from(p)),
+            Vector3::from(v),
+            branch,
+            &near,
+        )?;
+        near = sol.q;
+        accumulate(
+            k,
+            &sol.q,
+            &sol.qd,
+            &mut s.window_q,
+            &mut s.window_qd,
+            &mut s.extremes,
+        );
+    }
+    finish(&mut peaks, joints, &s.extremes);
     if !peaks.position.is_finite() {
         return Err(KinError::InvalidChain(
             "joint-limit tracking needs at least one sample".into(),
@@ -356,6 +473,54 @@ mod tests {
                 && coarse.rate_ratio - fine.rate_ratio < 1e-4,
             "fine {fine:?}, coarse {coarse:?}, sampled {sampled}"
         );
+    }
+
+    #[test]
+    fn the_closed_form_gives_the_continuations_peaks() {
+        let (chain, frame, stance) = leg();
+        let ik = YawPitchPitch::of(&chain).expect("the illustrative leg is yaw-pitch-pitch");
+        let mut s = TrackScratch::default();
+        for (dur, n) in [(1.0, 400), (0.3, 400), (0.5, 51), (0.25, 101)] {
+            let a = limit_peaks(&chain, &frame, &stance, arc(dur, n), &mut s).unwrap();
+            let b = limit_peaks_closed_form(&ik, &frame, &stance, arc(dur, n), &mut s).unwrap();
+            // The continuation stops at a 1e-9 m residual (~1e-8 rad); its rates use the
+            // Jacobian before the last Newton step (~1e-6 of the rate on a 10 ms grid).
+            assert!((a.position - b.position).abs() < 1e-7, "{a:?} vs {b:?}");
+            assert!((a.rate_ratio - b.rate_ratio).abs() < 1e-5, "{a:?} vs {b:?}");
+            assert_eq!(
+                (a.position_joint, a.rate_joint),
+                (b.position_joint, b.rate_joint)
+            );
+            assert_eq!(b.iterations, 0);
+        }
+        let far = vec![
+            (0.0, [0.0, 0.0, 0.0], [0.0; 3]),
+            (0.01, [0.0, 0.0, 0.5], [0.0; 3]),
+        ];
+        let e = limit_peaks_closed_form(&ik, &frame, &stance, far, &mut s);
+        assert!(matches!(e, Err(KinError::Unreachable { .. })), "{e:?}");
+    }
+
+    #[test]
+    fn the_closed_form_matches_the_export_at_the_same_instants() {
+        let (chain, frame, stance) = leg();
+        let ik = YawPitchPitch::of(&chain).unwrap();
+        let jt = exported(0.3, 400);
+        for (smp, (_, p, v)) in jt.samples.iter().zip(arc(0.3, 400)) {
+            let b = ik.branch_of(&stance).unwrap();
+            let q = [smp.positions[0], smp.positions[1], smp.positions[2]];
+            let sol = ik
+                .solve(frame.to_base(Vector3::from(p)), Vector3::from(v), b, &q)
+                .unwrap();
+            for i in 0..3 {
+                // The export's IK converges to 1e-11 m; its rates are J⁺v at its q.
+                assert!((sol.q[i] - q[i]).abs() < 1e-8, "{sol:?} vs {smp:?}");
+                assert!(
+                    (sol.qd[i] - smp.velocities[i]).abs() < 1e-7 * smp.velocities[i].abs().max(1.0),
+                    "{sol:?} vs {smp:?}"
+                );
+            }
+        }
     }
 
     #[test]

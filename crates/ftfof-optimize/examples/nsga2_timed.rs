@@ -63,7 +63,9 @@ fn main() {
     let fd = Surrogate::load(&models.join("fd.safetensors")).expect("load fd");
     let fp = Surrogate::load(&models.join("fp.safetensors")).expect("load fp");
     let forces = SurrogateForces::new(fd, fp, profile.samples, threads).expect("model pair");
-    let problem = FtfofProblem::new(&profile, &forces).expect("problem");
+    let problem = FtfofProblem::new(&profile, &forces)
+        .expect("problem")
+        .with_threads(threads);
     let timed = Timed {
         inner: &problem,
         eval_s: Mutex::new(0.0),

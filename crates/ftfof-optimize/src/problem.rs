@@ -25,15 +25,13 @@ pub struct DecodedRow {
 
 #[derive(Default)]
 struct Scratch {
-    env: Vec<f64>,
+    workers: Vec<RowScratch>,
     samples: Vec<Samples>,
     trajectories: Vec<Option<BezierTrajectory>>,
-    values: ConstraintValues,
     forces: ForceSeries,
     objective_row: Vec<f64>,
     mean: Vec<f64>,
     spread: Vec<f64>,
-    xz: Vec<[f64; 2]>,
     distances: Vec<f64>,
 }
 
@@ -59,6 +57,7 @@ pub struct FtfofProblem<'a> {
     n_eq: usize,
     curves: Option<&'a TrainingCurves>,
     failures: Option<&'a TrainingCurves>,
+    threads: usize,
     scratch: Mutex<Scratch>,
     first_error: Mutex<Option<String>>,
 }
@@ -81,9 +80,18 @@ impl<'a> FtfofProblem<'a> {
             n_eq: profile.constraints.equality_names().len(),
             curves: None,
             failures: None,
+            threads: 1,
             scratch: Mutex::new(Scratch::default()),
             first_error: Mutex::new(None),
         })
+    }
+
+    /// Threads for the per-row part of [`evaluate`](Problem::evaluate) (decode, sample, curve
+    /// constraints, distance guards); default 1. The results do not depend on it: each row is
+    /// computed alone and written back in row order. The force model has its own setting.
+    pub fn with_threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
     }
 
     /// Adds the curves the models were trained on: [`data_distance`](Self::data_distance)
@@ -256,6 +264,105 @@ impl<'a> FtfofProblem<'a> {
     }
 }
 
+/// Rows per thread below which the row loop of [`FtfofProblem::evaluate`] stays on one thread
+/// (a thread costs ~20 µs to start; a row ~5–25 µs).
+const MIN_ROWS_PER_THREAD: usize = 16;
+
+/// Scratch of one worker of the row loop.
+#[derive(Default)]
+struct RowScratch {
+    env: Vec<f64>,
+    values: ConstraintValues,
+    xz: Vec<[f64; 2]>,
+}
+
+/// What the row loop found for one row.
+struct RowResult {
+    /// The trajectory, when the row could be decoded, sampled and constrained.
+    trajectory: Option<BezierTrajectory>,
+    /// (g, h) with the guards' columns after the profile's, when the row is scorable.
+    values: Option<(Vec<f64>, Vec<f64>)>,
+    /// RMS distance to the nearest training curve (NaN without one).
+    distance: f64,
+    /// Why the row could not be scored, if it could not.
+    error: Option<String>,
+}
+
+impl FtfofProblem<'_> {
+    /// Decodes, samples and constrains one optimiser row (into `samples`), with the guards'
+    /// constraint values and the distance to the data.
+    fn constrain_row(&self, row: &[f64], samples: &mut Samples, w: &mut RowScratch) -> RowResult {
+        let p = self.profile;
+        let max_distance = p
+            .uncertainty
+            .max_data_distance_m
+            .filter(|_| self.data_guard_active());
+        let failures = self.failures.filter(|_| self.failure_guard_active());
+        let extra = usize::from(max_distance.is_some()) + usize::from(failures.is_some());
+        let dist_obj = self.distance_objective_active();
+        let mut result = RowResult {
+            trajectory: None,
+            values: None,
+            distance: f64::NAN,
+            error: None,
+        };
+        let u = self.unit_vector(row);
+        let tr = match p.policy.decode_with(&u, &mut w.env, None) {
+            Ok(dv) => match p.trajectory(&dv) {
+                Ok(tr) => tr,
+                Err(e) => {
+                    result.error = Some(format!("trajectory of a row: {e}"));
+                    return result;
+                }
+            },
+            Err(e) => {
+                result.error = Some(format!("decoding a row: {e}"));
+                return result;
+            }
+        };
+        let r = tr
+            .sample_into(p.samples, samples)
+            .map_err(|e| format!("sampling a row: {e}"))
+            .and_then(|()| {
+                p.constraints
+                    .evaluate_into(&tr, samples, &mut w.values)
+                    .map_err(|e| format!("constraints of a row: {e}"))
+            });
+        if let Err(e) = r {
+            result.error = Some(e);
+            return result;
+        }
+        // The guards' constraint values, in column order after the profile's.
+        let mut guards = [f64::NAN; 2];
+        let mut n_guards = 0;
+        if extra > 0 || dist_obj {
+            w.xz.clear();
+            w.xz.extend(samples.position.iter().map(|q| [q.x, q.z]));
+            let d_valid = self.curves.and_then(|c| c.nearest(&w.xz).ok());
+            if let Some(d) = d_valid {
+                result.distance = d.rms_m;
+            }
+            if let (Some(max), Some(d)) = (max_distance, d_valid) {
+                guards[n_guards] = d.rms_m - max;
+                n_guards += 1;
+            }
+            if let (Some(failures), Some(d)) = (failures, d_valid)
+                && let Ok(f) = failures.nearest(&w.xz)
+            {
+                guards[n_guards] = d.rms_m - f.rms_m;
+                n_guards += 1;
+            }
+        }
+        if n_guards == extra && (!dist_obj || result.distance.is_finite()) {
+            let mut g = w.values.g.clone();
+            g.extend_from_slice(&guards[..extra]);
+            result.values = Some((g, w.values.h.clone()));
+            result.trajectory = Some(tr);
+        }
+        result
+    }
+}
+
 impl Problem for FtfofProblem<'_> {
     fn n_var(&self) -> usize {
         self.free.len()
@@ -296,81 +403,65 @@ impl Problem for FtfofProblem<'_> {
         s.objective_row.resize(p.objectives.len(), 0.0);
         s.mean.resize(p.objectives.len(), 0.0);
         s.spread.resize(p.objectives.len(), 0.0);
-        // The guards' inputs when they are active (both need the training curves).
-        let max_distance = p
-            .uncertainty
-            .max_data_distance_m
-            .filter(|_| self.data_guard_active());
-        let failures = self.failures.filter(|_| self.failure_guard_active());
-        let extra = usize::from(max_distance.is_some()) + usize::from(failures.is_some());
-        let dist_obj = self.distance_objective_active();
         let n_prof = p.objectives.len();
-        s.distances.clear();
-        for i in 0..rows {
-            let u = self.unit_vector(x.row(i));
-            let decoded = match p.policy.decode_with(&u, &mut s.env, None) {
-                Ok(dv) => match p.trajectory(&dv) {
-                    Ok(tr) => Some(tr),
-                    Err(e) => {
-                        self.note_error(format_args!("trajectory of a row: {e}"));
-                        None
-                    }
-                },
-                Err(e) => {
-                    self.note_error(format_args!("decoding a row: {e}"));
-                    None
-                }
-            };
-            let ok = decoded.as_ref().is_some_and(|tr| {
-                let r = tr
-                    .sample_into(p.samples, &mut s.samples[i])
-                    .map_err(|e| format!("sampling a row: {e}"))
-                    .and_then(|()| {
-                        p.constraints
-                            .evaluate_into(tr, &s.samples[i], &mut s.values)
-                            .map_err(|e| format!("constraints of a row: {e}"))
-                    });
-                match r {
-                    Ok(()) => true,
-                    Err(e) => {
-                        self.note_error(e);
-                        false
-                    }
-                }
-            });
-            // The guards' constraint values, in column order after the profile's.
-            let mut guards = [f64::NAN; 2];
-            let mut n_guards = 0;
-            let mut distance = f64::NAN;
-            if ok && (extra > 0 || dist_obj) {
-                s.xz.clear();
-                s.xz.extend(s.samples[i].position.iter().map(|q| [q.x, q.z]));
-                let d_valid = self.curves.and_then(|c| c.nearest(&s.xz).ok());
-                if let Some(d) = d_valid {
-                    distance = d.rms_m;
-                }
-                if let (Some(max), Some(d)) = (max_distance, d_valid) {
-                    guards[n_guards] = d.rms_m - max;
-                    n_guards += 1;
-                }
-                if let (Some(failures), Some(d)) = (failures, d_valid)
-                    && let Ok(f) = failures.nearest(&s.xz)
-                {
-                    guards[n_guards] = d.rms_m - f.rms_m;
-                    n_guards += 1;
-                }
+        let dist_obj = self.distance_objective_active();
+        // Decode, sample and constrain every row: independent per row, so the rows are split
+        // into contiguous chunks, one per thread, each with its own scratch; the results are
+        // written back in row order, so they do not depend on the thread count.
+        let threads = if rows >= 2 * MIN_ROWS_PER_THREAD {
+            self.threads.clamp(1, rows / MIN_ROWS_PER_THREAD)
+        } else {
+            1
+        };
+        let chunk = rows.div_ceil(threads).max(1);
+        s.workers.resize_with(threads, RowScratch::default);
+        let mut results: Vec<RowResult> = Vec::with_capacity(rows);
+        let (workers, samples) = (&mut s.workers, &mut s.samples);
+        if threads == 1 {
+            for (i, smp) in samples.iter_mut().enumerate() {
+                results.push(self.constrain_row(x.row(i), smp, &mut workers[0]));
             }
-            s.distances.push(distance);
-            if ok && n_guards == extra && (!dist_obj || distance.is_finite()) {
-                out.g.row_mut(i)[..self.n_ieq].copy_from_slice(&s.values.g);
-                out.g.row_mut(i)[self.n_ieq..].copy_from_slice(&guards[..extra]);
-                out.h.row_mut(i).copy_from_slice(&s.values.h);
-                s.trajectories.push(decoded);
-            } else {
-                out.g.row_mut(i).fill(f64::NAN);
-                out.h.row_mut(i).fill(f64::NAN);
-                out.f.row_mut(i).fill(f64::NAN);
-                s.trajectories.push(None);
+        } else {
+            let parts = std::thread::scope(|scope| {
+                let handles: Vec<_> = samples
+                    .chunks_mut(chunk)
+                    .zip(workers.iter_mut())
+                    .enumerate()
+                    .map(|(c, (smp, w))| {
+                        scope.spawn(move || {
+                            smp.iter_mut()
+                                .enumerate()
+                                .map(|(j, smp)| self.constrain_row(x.row(c * chunk + j), smp, w))
+                                .collect::<Vec<RowResult>>()
+                        })
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join())
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .map_err(|_| "a worker thread of the FTFOF problem panicked")?;
+            results.extend(parts.into_iter().flatten());
+        }
+        s.distances.clear();
+        for (i, r) in results.into_iter().enumerate() {
+            if let Some(e) = r.error {
+                self.note_error(e);
+            }
+            s.distances.push(r.distance);
+            match r.values {
+                Some((g, h)) => {
+                    out.g.row_mut(i).copy_from_slice(&g);
+                    out.h.row_mut(i).copy_from_slice(&h);
+                    s.trajectories.push(r.trajectory);
+                }
+                None => {
+                    out.g.row_mut(i).fill(f64::NAN);
+                    out.h.row_mut(i).fill(f64::NAN);
+                    out.f.row_mut(i).fill(f64::NAN);
+                    s.trajectories.push(None);
+                }
             }
         }
         let good: Vec<usize> = (0..rows).filter(|i| s.trajectories[*i].is_some()).collect();

@@ -85,6 +85,43 @@ fn objectives_and_constraints_match_independent_computation() {
     }
 }
 
+/// Bit patterns of a matrix (NaN-aware equality).
+fn bits(m: &Matrix) -> Vec<u64> {
+    m.as_slice().iter().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn the_row_loop_gives_the_same_bits_on_any_thread_count() {
+    let p = builtin("mst-m3f").unwrap();
+    // Rows that fail to decode or break constraints as well as good ones (the unit cube's
+    // corners and a golden-ratio spread), more than enough for several chunks per thread.
+    let mut rows = golden_rows(150);
+    rows.push(vec![0.0; 12]);
+    rows.push(vec![1.0; 12]);
+    let x = Matrix::from_rows(&rows).unwrap();
+    let run = |threads: usize| {
+        let problem = FtfofProblem::new(&p, &ToyForces)
+            .unwrap()
+            .with_threads(threads);
+        let mut ev = Evaluation::for_problem(&problem, rows.len());
+        problem.evaluate(&x, &mut ev).unwrap();
+        // A second call on the same problem reuses the scratch: still the same.
+        let mut again = Evaluation::for_problem(&problem, rows.len());
+        problem.evaluate(&x, &mut again).unwrap();
+        assert_eq!(bits(&ev.f), bits(&again.f));
+        (bits(&ev.f), bits(&ev.g), bits(&ev.h), problem.first_error())
+    };
+    let one = run(1);
+    // Some rows are infeasible through the joint limits, so the check runs on every thread.
+    assert!(
+        one.1.iter().any(|b| f64::from_bits(*b) > 0.0),
+        "no violated constraint"
+    );
+    for threads in [2, 3, 8] {
+        assert_eq!(run(threads), one, "{threads} threads");
+    }
+}
+
 #[test]
 fn mstq_optimises_only_its_free_variables() {
     let q = builtin("mst-q").unwrap();

@@ -4,7 +4,8 @@
 use ftfof_core::objectives::bending;
 use ftfof_core::{BezierTrajectory, ControlPoints, CoreError, Samples};
 use ftfof_kin::{
-    Joint, KinError, LegModel, LimitPeaks, SerialChain, TrackScratch, TrajectoryFrame, limit_peaks,
+    Joint, KinError, LegModel, LimitPeaks, SerialChain, TrackScratch, TrajectoryFrame,
+    YawPitchPitch, limit_peaks, limit_peaks_closed_form,
 };
 use serde::Serialize;
 use std::cell::RefCell;
@@ -81,13 +82,19 @@ pub const JOINT_TRACK_FAILED_G: f64 = 10.0;
 ///   [`JOINT_RATE_MARGIN`].
 ///
 /// q follows the curve by IK continuation from the stance configuration (the export's first
-/// seed) and q̇ = J⁺ v with the analytic foot velocity, the export's formula; peaks between
+/// seed) — for a yaw–pitch–pitch leg such as the illustrative MST-M3F one, by the closed-form
+/// IK on the stance's branch instead, which gives the same values without iterations — and
+/// q̇ = J⁺ v with the analytic foot velocity, the export's formula; peaks between
 /// the grid's samples come from parabolic interpolation (see [`ftfof_kin::tracking`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointLimitCheck {
     chain: SerialChain,
     frame: TrajectoryFrame,
     seed: Vec<f64>,
+    /// The closed-form IK when the leg is a yaw–pitch–pitch chain and the stance lies inside a
+    /// branch: the same figures as the continuation (tested to 1e-7) at a fraction of the
+    /// cost, which keeps the constraint within the issue's ~10 % of an NSGA-II run.
+    closed_form: Option<YawPitchPitch>,
 }
 
 thread_local! {
@@ -98,16 +105,25 @@ thread_local! {
 impl JointLimitCheck {
     /// The check of a resolved leg (chain, frame, stance configuration as the first seed).
     pub fn new(leg: &crate::ProfileLeg) -> Self {
+        let closed_form =
+            YawPitchPitch::of(&leg.chain).filter(|ik| ik.branch_of(&leg.stance_joints).is_some());
         JointLimitCheck {
             chain: leg.chain.clone(),
             frame: leg.frame,
             seed: leg.stance_joints.clone(),
+            closed_form,
         }
     }
 
     /// The joints checked, base to foot.
     pub fn joints(&self) -> &[Joint] {
         self.chain.joints()
+    }
+
+    /// Whether the check uses the closed-form IK of a yaw–pitch–pitch leg (otherwise the
+    /// general IK continuation).
+    pub fn closed_form(&self) -> bool {
+        self.closed_form.is_some()
     }
 
     /// The raw worst figures along the samples (without margins).
@@ -120,7 +136,10 @@ impl JointLimitCheck {
                 .zip(&samples.position)
                 .zip(&samples.velocity)
                 .map(|((t, p), v)| (*t, [p.x, p.y, p.z], [v.x, v.y, v.z]));
-            limit_peaks(&self.chain, &self.frame, &self.seed, it, &mut s)
+            match &self.closed_form {
+                Some(ik) => limit_peaks_closed_form(ik, &self.frame, &self.seed, it, &mut s),
+                None => limit_peaks(&self.chain, &self.frame, &self.seed, it, &mut s),
+            }
         })
     }
 
