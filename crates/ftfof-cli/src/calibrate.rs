@@ -6,8 +6,8 @@ use crate::commands::load_profile;
 use crate::output::{num, write_atomic, write_csv, write_json};
 use clap::Args;
 use ftfof_platform::calibrate::{
-    CalTrial, Calibration, FreeKey, Options, SummaryTarget, Tolerance, Weights, base_params,
-    calibrate as fit, fitted_table,
+    CalTrial, Calibration, Control, EvalCache, FreeKey, Options, SummaryTarget, Tolerance, Weights,
+    base_params, calibrate_with as fit_with, fingerprint, fitted_table, folds, split,
 };
 use ftfof_platform::{FlagPolicy, ImportOptions, import_dataset, read_recording};
 use miette::{IntoDiagnostic, Result, WrapErr, miette};
@@ -53,6 +53,14 @@ pub struct CalibrateArgs {
     /// Fraction of the trials held out of the fit and used to check it (0 = none).
     #[arg(long, default_value_t = 0.0)]
     pub holdout: f64,
+    /// k-fold cross-validation after the fit: K more fits, each with one of K seeded folds of
+    /// the trials held out; the held-out errors per fold are printed and go to fit.json (`folds`).
+    #[arg(long)]
+    pub folds: Option<usize>,
+    /// Resume an interrupted fit from OUT/checkpoint.json (written on Ctrl-C): its loss
+    /// evaluations are replayed, so the result is the uninterrupted fit's.
+    #[arg(long)]
+    pub resume: bool,
     /// Weight of the F_d window in the loss.
     #[arg(long, default_value_t = 1.0)]
     pub weight_fd: f64,
@@ -260,8 +268,22 @@ struct FitFile<'a> {
     elapsed_s: f64,
     noise_handling: &'static str,
     identifiability_rule: String,
+    /// k-fold cross-validation (`--folds`), per fold.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    folds: Vec<FoldResult>,
     #[serde(flatten)]
     fit: &'a Calibration,
+}
+
+/// One fold of `--folds`: its held-out trials and what the fit without them predicts there.
+#[derive(Serialize)]
+struct FoldResult {
+    fold: usize,
+    held_out: Vec<String>,
+    values: Vec<f64>,
+    fit_loss: f64,
+    holdout_loss: Option<f64>,
+    holdout_errors: Option<ftfof_platform::calibrate::SummaryErrors>,
 }
 
 /// `ftfof calibrate`.
@@ -281,6 +303,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         .collect::<Result<_>>()?;
     if a.out.is_dir()
         && !a.force
+        && !a.resume
         && std::fs::read_dir(&a.out)
             .into_diagnostic()?
             .next()
@@ -345,18 +368,107 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         opts.starts,
         opts.max_evals_per_start
     );
+    if let Some(k) = a.folds {
+        folds(trials.len(), k, a.seed).map_err(|e| miette!("--folds: {e}"))?;
+    }
+    // The checkpoint: every loss evaluation of the fit, keyed by its point (see
+    // `ftfof_platform::calibrate::Control`); written on Ctrl-C, replayed by --resume.
+    let checkpoint = a.out.join("checkpoint.json");
+    let holdout_idx = split(trials.len(), opts.holdout, opts.seed).1;
+    let expected = fingerprint(&base, &trials, &targets, &opts, &holdout_idx);
+    let mut cache = if a.resume {
+        let text = std::fs::read_to_string(&checkpoint)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("--resume: cannot read {}", checkpoint.display()))?;
+        let mut c: EvalCache = serde_json::from_str(&text)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("--resume: {} is not a checkpoint", checkpoint.display()))?;
+        if c.fingerprint != expected {
+            return Err(miette!(
+                help = "resume with the same data, profile, keys, bounds, weights, seed, starts, --max-evals and --holdout, or start afresh with --force",
+                "--resume: {} was written for other inputs or settings",
+                checkpoint.display()
+            ));
+        }
+        crate::say!(
+            "resuming: {} loss evaluation(s) from {}",
+            c.len(),
+            checkpoint.display()
+        );
+        c.fingerprint = expected;
+        c
+    } else {
+        EvalCache::default()
+    };
     let pb = crate::progress::bar(
         (opts.max_evals_per_start * (opts.starts + 1)) as u64,
         "calibrate",
         a.quiet || crate::output::is_quiet(),
     );
-    let cal = fit(&base, &trials, &targets, &opts, &mut |p| {
-        pb.set_position(p.evals as u64);
-        pb.set_prefix(format!("loss {:.5} start {}", p.best_loss, p.start));
-        !crate::interrupt::requested()
-    })
+    let cal = fit_with(
+        &base,
+        &trials,
+        &targets,
+        &opts,
+        Control {
+            holdout: None,
+            cache: Some(&mut cache),
+        },
+        &mut |p| {
+            pb.set_length(p.max_evals as u64);
+            pb.set_position(p.evals as u64);
+            pb.set_prefix(format!("loss {:.5} start {}", p.best_loss, p.start));
+            !crate::interrupt::requested()
+        },
+    )
     .map_err(|e| miette!("{e}"))?;
     pb.finish_and_clear();
+    let mut fold_results = Vec::new();
+    if let (Some(k), false) = (a.folds, cal.interrupted) {
+        for (f, held) in folds(trials.len(), k, a.seed)
+            .map_err(|e| miette!("--folds: {e}"))?
+            .into_iter()
+            .enumerate()
+        {
+            if crate::interrupt::requested() {
+                break;
+            }
+            crate::say!("fold {}/{k}: {} trial(s) held out", f + 1, held.len());
+            let c = fit_with(
+                &base,
+                &trials,
+                &targets,
+                &opts,
+                Control {
+                    holdout: Some(held.clone()),
+                    cache: None,
+                },
+                &mut |_| !crate::interrupt::requested(),
+            )
+            .map_err(|e| miette!("fold {}: {e}", f + 1))?;
+            if c.interrupted {
+                break;
+            }
+            if let (Some(l), Some(e)) = (c.holdout_loss, &c.holdout_errors) {
+                crate::say!(
+                    "fold {}: fit loss {:.5}, held-out loss {:.5}; held-out max F_d error {:.1} % mean, {:.1} % worst",
+                    f + 1,
+                    c.fit_loss,
+                    l,
+                    100.0 * e.max_fd_rel,
+                    100.0 * e.max_fd_rel_worst
+                );
+            }
+            fold_results.push(FoldResult {
+                fold: f + 1,
+                held_out: held.iter().map(|&i| trials[i].id.clone()).collect(),
+                values: c.values.clone(),
+                fit_loss: c.fit_loss,
+                holdout_loss: c.holdout_loss,
+                holdout_errors: c.holdout_errors,
+            });
+        }
+    }
     let elapsed = started.elapsed().as_secs_f64();
 
     std::fs::create_dir_all(&a.out)
@@ -381,10 +493,15 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
             holdout_fraction: a.holdout,
             elapsed_s: elapsed,
             noise_handling: "noise-free platform (no sensor noise, bias, drift or heterogeneity field; delay estimated per trial) against the recorded series",
+            folds: fold_results,
             identifiability_rule: format!(
-                "not identifiable: |correlation| > {} with another key, or loading > 0.3 on an eigen-direction of J'J with eigenvalue < {} of the largest; standard errors from sigma^2 (J'J)^-1 with sigma^2 inflated by (1 + rho)/(1 - rho) for the lag-1 autocorrelation rho of the residuals",
+                "not identifiable: |correlation| > {} with another key, or loading > 0.3 on a flat direction: an eigen-direction of J'J with eigenvalue < {} of the largest, or a weak one (eigenvalue < {} of the largest, or the weakest) along which the profile loss (the other directions re-fitted) rises by less than {} sigma^2 over a step of {} of the bounds; J by central differences with step {} in the unit cube; standard errors from sigma^2 (J'J)^-1 with sigma^2 inflated by (1 + rho)/(1 - rho) for the lag-1 autocorrelation rho of the residuals",
                 ftfof_platform::calibrate::CORRELATION_LIMIT,
-                ftfof_platform::calibrate::FLAT_EIGEN_RATIO
+                ftfof_platform::calibrate::FLAT_EIGEN_RATIO,
+                ftfof_platform::calibrate::PROFILE_SUSPECT_RATIO,
+                ftfof_platform::calibrate::PROFILE_CHI2,
+                ftfof_platform::calibrate::PROFILE_STEP,
+                ftfof_platform::calibrate::JACOBIAN_STEP
             ),
             fit: &cal,
         },
@@ -464,10 +581,17 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         a.out.display()
     );
     if cal.interrupted {
+        write_json(&checkpoint, &cache)?;
         return Err(miette!(
-            "interrupted: {} holds the best point found so far (fit.json says \"interrupted\": true); rerun to fit to the end",
-            a.out.display()
+            "interrupted: {} holds the best point found so far (fit.json says \"interrupted\": true); rerun with --resume to fit to the end from {}",
+            a.out.display(),
+            checkpoint.display()
         ));
+    }
+    if checkpoint.exists() {
+        std::fs::remove_file(&checkpoint)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("cannot remove {}", checkpoint.display()))?;
     }
     Ok(())
 }

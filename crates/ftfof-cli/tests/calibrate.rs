@@ -308,6 +308,86 @@ fn calibrate_end_to_end_and_bad_inputs() {
     );
 }
 
+/// `--folds K`: K more fits, each with one fold held out, reported per fold; `--resume` without
+/// a checkpoint, or with one of other settings, is refused.
+#[test]
+fn folds_and_resume() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    setup(p);
+    let args = [
+        "calibrate",
+        "--data",
+        "data",
+        "--free",
+        "foot.a0_m",
+        "--starts",
+        "1",
+        "--max-evals",
+        "40",
+        "--seed",
+        "2",
+        "--folds",
+        "4",
+        "--out",
+        "cal",
+    ];
+    let so = ok(&args, p);
+    for f in 1..=4 {
+        assert!(
+            so.contains(&format!("fold {f}/4: 2 trial(s) held out")),
+            "{so}"
+        );
+    }
+    let fit: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("cal/fit.json")).unwrap()).unwrap();
+    let folds = fit["folds"].as_array().unwrap();
+    assert_eq!(folds.len(), 4);
+    let mut held: Vec<String> = folds
+        .iter()
+        .flat_map(|f| f["held_out"].as_array().unwrap().clone())
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    held.sort();
+    held.dedup();
+    assert_eq!(held.len(), 8, "every trial held out exactly once: {held:?}");
+    for f in folds {
+        assert_eq!(f["holdout_errors"]["trials"], 2, "{f}");
+        assert!(f["holdout_loss"].as_f64().unwrap() > 0.0, "{f}");
+    }
+    // A completed fit leaves no checkpoint.
+    assert!(!p.join("cal/checkpoint.json").exists());
+    let mut resume = args.to_vec();
+    resume.push("--resume");
+    let e = fails(&resume, p);
+    assert!(e.contains("checkpoint.json"), "{e}");
+    std::fs::write(
+        p.join("cal/checkpoint.json"),
+        r#"{"fingerprint": "0000000000000000", "evals": []}"#,
+    )
+    .unwrap();
+    let e = fails(&resume, p);
+    assert!(e.contains("other inputs or settings"), "{e}");
+    let e = fails(
+        &[
+            "calibrate",
+            "--data",
+            "data",
+            "--free",
+            "foot.a0_m",
+            "--folds",
+            "9",
+            "--out",
+            "x",
+        ],
+        p,
+    );
+    assert!(
+        e.contains("--folds") && e.contains("9 folds of 8 trials"),
+        "{e}"
+    );
+}
+
 /// `ftfof compare --platform-file` measures on the fitted table, not on the profile's own.
 #[test]
 fn compare_runs_on_the_platform_file() {

@@ -110,6 +110,54 @@ fn optimize_resume_and_select() {
 }
 
 #[test]
+fn outputs_are_byte_identical_for_any_thread_count() {
+    // Population 40: the problem's row loop splits it (≥ 16 rows per thread) and the GRU
+    // forward runs on the threads too; MST-M3F has the joint_limits constraint.
+    let d = tempfile::tempdir().unwrap();
+    write_untrained_model(&d.path().join("fd.safetensors"), 1, "detachment", 100);
+    write_untrained_model(&d.path().join("fp.safetensors"), 2, "prepressure", 100);
+    let files = ["pareto.csv", "history.csv", "selected.json"];
+    let mut outputs: Vec<Vec<String>> = Vec::new();
+    for threads in ["1", "2", "3"] {
+        let out = format!("t{threads}");
+        let o = ftfof(
+            &[
+                "optimize",
+                "--fd",
+                "fd.safetensors",
+                "--fp",
+                "fp.safetensors",
+                "--pop",
+                "40",
+                "--generations",
+                "4",
+                "--seed",
+                "6",
+                "--threads",
+                threads,
+                "--out",
+                &out,
+                "--quiet",
+            ],
+            d.path(),
+        );
+        assert!(o.status.success(), "{}", text(&o).1);
+        outputs.push(
+            files
+                .iter()
+                .map(|f| std::fs::read_to_string(d.path().join(&out).join(f)).unwrap())
+                .collect(),
+        );
+    }
+    assert!(outputs[0][0].lines().count() > 1, "an empty front");
+    for (t, o) in outputs.iter().enumerate().skip(1) {
+        for (f, (a, b)) in files.iter().zip(outputs[0].iter().zip(o)) {
+            assert!(a == b, "{f} differs between 1 and {} threads", t + 1);
+        }
+    }
+}
+
+#[test]
 fn bad_models_are_refused_with_the_reason() {
     let d = tempfile::tempdir().unwrap();
     write_untrained_model(&d.path().join("fd.safetensors"), 1, "detachment", 50);

@@ -22,14 +22,24 @@
 //!   switch and plate events), and the body acceleration where the recording has an IMU.
 //!   scale_s is the RMS of the recorded series over the fit trials, so the weights are
 //!   dimensionless.
-//! * **Optimiser.** Seeded multi-start Nelder–Mead in the unit cube (projection onto the box),
-//!   then a polish from the best point.
-//! * **Uncertainty.** Central-difference Jacobian of the weighted residuals at the optimum,
-//!   cov = σ²(JᵀJ)⁻¹ with σ² = SSR/(N − p) (by eigen-decomposition, so a singular JᵀJ gives a
-//!   flat direction rather than a failure); σ² is inflated by (1 + ρ)/(1 − ρ) for the lag-1
-//!   autocorrelation ρ of the residuals. A key is *not identifiable* when it loads on an
-//!   eigen-direction whose eigenvalue is below 1e-6 of the largest (a flat direction), or its
-//!   |correlation| with another key exceeds 0.95.
+//! * **Optimiser.** Seeded multi-start Nelder–Mead in the unit cube (projection onto the box):
+//!   the first start at the preset, the others at the best points of a Latin hypercube of
+//!   [`LHS_POINTS_PER_KEY`]·p points evaluated first, then a polish from the best point. Every
+//!   evaluation can be served from an [`EvalCache`] (the checkpoint of an interrupted fit), so a
+//!   resumed fit retraces the interrupted one exactly.
+//! * **Uncertainty.** Central-difference Jacobian of the weighted residuals at the optimum (step
+//!   [`JACOBIAN_STEP`]), cov = σ²(JᵀJ)⁻¹ with σ² = SSR/(N − p) (by eigen-decomposition, so a
+//!   singular JᵀJ gives a flat direction rather than a failure); σ² is inflated by
+//!   (1 + ρ)/(1 − ρ) for the lag-1 autocorrelation ρ of the residuals.
+//! * **Identifiability.** A key is *not identifiable* when it loads (> 0.3) on a flat
+//!   direction, or its |correlation| with another key exceeds [`CORRELATION_LIMIT`]. A direction
+//!   is flat when its eigenvalue of JᵀJ is below [`FLAT_EIGEN_RATIO`] of the largest, or when the
+//!   [`ProfileCheck`] along it (every direction below [`PROFILE_SUSPECT_RATIO`] of the largest,
+//!   and always the weakest) finds the loss rising by less than χ²·σ² over a step of a tenth of
+//!   the bounds with the other directions re-fitted. The Jacobian alone was not enough: event
+//!   instants on the 1 kHz grid make the residuals jump, and a pair that enters only as a
+//!   product (G0·φ_min) came out with correlation −0.89 to −0.91 instead of −1, while the
+//!   profile's loss stays within 1e-5 of the optimum.
 
 use crate::error::PlatformError;
 use crate::import::{FD_WINDOW_AFTER_SWITCH_S, curve_of};
@@ -51,6 +61,21 @@ pub const MAX_DELAY_S: f64 = 0.060;
 pub const CORRELATION_LIMIT: f64 = 0.95;
 /// Eigenvalue ratio (smallest / largest of JᵀJ in the unit cube) below which a direction is flat.
 pub const FLAT_EIGEN_RATIO: f64 = 1e-6;
+/// Eigenvalue ratio (of JᵀJ in the unit cube) below which a direction also gets the profile
+/// check; the weakest direction always gets it.
+pub const PROFILE_SUSPECT_RATIO: f64 = 1e-2;
+/// Step of the profile check along a weak direction: the most loaded key moves by this much of
+/// its unit-cube range (a tenth of its bounds).
+pub const PROFILE_STEP: f64 = 0.1;
+/// The profile check's threshold on the rise of the loss, in units of σ²: χ²(1 dof) at 95 %.
+/// Below it, the data cannot pin the direction down to within [`PROFILE_STEP`] of the range.
+pub const PROFILE_CHI2: f64 = 3.84;
+/// Finite-difference step of the Jacobian in the unit cube. Not smaller: the snap and the
+/// photo-switch instants fall on the 1 kHz grid, so the residuals are piecewise smooth in the
+/// parameters with small jumps where an event crosses a sample; a step of 1e-3 caught single
+/// jumps (a G0–φ_min pair that enters only as a product came out with correlation −0.91 instead
+/// of −1), 1e-2 averages them over a tenfold larger smooth change.
+pub const JACOBIAN_STEP: f64 = 1e-2;
 
 /// What can go wrong calibrating.
 #[derive(Debug, Error)]
@@ -858,6 +883,27 @@ pub struct KeyFit {
     pub why_not: Option<String>,
 }
 
+/// A profile-likelihood check along a weak eigen-direction of JᵀJ: the point moves from the
+/// optimum along the direction by [`PROFILE_STEP`] (of the most loaded key's range), the other,
+/// well-determined directions are re-fitted by Gauss–Newton steps, and the rise of the loss is
+/// compared with χ²·σ². A direction whose loss rises less than that, on either side, is flat:
+/// the data cannot tell the combination of keys along it apart within a tenth of the bounds.
+/// Unlike the local Jacobian this looks at the loss itself over a finite step, so jumps of
+/// the residuals at sample-grid events do not fake curvature.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProfileCheck {
+    /// The direction in the unit cube (unit vector, keys in order).
+    pub direction: Vec<f64>,
+    /// Its eigenvalue of JᵀJ.
+    pub eigenvalue: f64,
+    /// Rise of the loss (Σr²) at the step on the + and − side (None where the box left no room).
+    pub rise: [Option<f64>; 2],
+    /// χ²·σ²: a rise below it is within what the noise explains.
+    pub threshold: f64,
+    /// Whether the direction is flat.
+    pub flat: bool,
+}
+
 /// Per trial and series: the residual figures.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SeriesResidual {
@@ -935,6 +981,8 @@ pub struct Calibration {
     pub correlation: Vec<Vec<f64>>,
     /// Eigenvalues of JᵀJ in the unit cube, ascending.
     pub eigenvalues: Vec<f64>,
+    /// Profile checks along the weak eigen-directions (see [`ProfileCheck`]).
+    pub profile_checks: Vec<ProfileCheck>,
     /// Loss at the start (preset) on the fit trials.
     pub start_loss: f64,
     /// Loss at the optimum on the fit trials.
@@ -1212,17 +1260,9 @@ impl Problem<'_> {
         out
     }
 
-    /// Weighted residual vector on `idx` (None if a simulation failed), with the per-trial
-    /// simulations. `delays` None: each trial's delay is estimated against this simulation
-    /// (during the search, so that the alignment follows the parameters).
-    fn residuals(
-        &self,
-        sims: &[Option<Simmed>],
-        idx: &[usize],
-        delays: Option<&[f64]>,
-        sc: &[f64; 3],
-    ) -> Option<Vec<f64>> {
-        // Counts first, so that each series' weight is spread over its samples.
+    /// Per-series factors √(w_s / count_s) / scale_s on `idx`: each series' weight is spread
+    /// over its samples, and the series are made dimensionless by their scales.
+    fn factors(&self, idx: &[usize], sc: &[f64; 3]) -> [f64; 3] {
         let mut counts = [0usize; 3];
         for &k in idx {
             let t = &self.trials[k];
@@ -1234,40 +1274,113 @@ impl Problem<'_> {
             }
         }
         let w = [self.weights.fd, self.weights.fp, self.weights.imu];
-        let f: [f64; 3] = std::array::from_fn(|s| {
+        std::array::from_fn(|s| {
             if counts[s] == 0 {
                 0.0
             } else {
                 (w[s] / counts[s] as f64).sqrt() / sc[s]
             }
-        });
-        let mut r = Vec::with_capacity(counts.iter().sum());
+        })
+    }
+
+    /// Weighted residual vector on `idx` (None if a simulation failed), with the per-trial
+    /// simulations. `delays` None: each trial's delay is estimated against this simulation
+    /// (during the search, so that the alignment follows the parameters).
+    fn residuals(
+        &self,
+        sims: &[Option<Simmed>],
+        idx: &[usize],
+        delays: Option<&[f64]>,
+        sc: &[f64; 3],
+    ) -> Option<Vec<f64>> {
+        let f = self.factors(idx, sc);
+        let mut r = Vec::new();
         for (j, &k) in idx.iter().enumerate() {
             let t = &self.trials[k];
             let sim = sims[j].as_ref()?;
-            let n = t.fz_n.len();
-            let d = match delays {
-                Some(d) => d[k],
-                None => estimate_delay(t, sim),
-            } / t.dt_s;
-            let (fd_end, fp_start) = windows(t, n);
-            for i in 0..fd_end {
-                r.push(f[0] * (delayed(&sim.fz, d, i) - t.fz_n[i]));
-            }
-            for i in fp_start..n {
-                r.push(f[1] * (delayed(&sim.fz, d, i) - t.fz_n[i]));
-            }
-            if let Some(az) = &t.az_mps2 {
-                for (i, a) in az.iter().enumerate() {
-                    let s = sim.az.get(i).copied().unwrap_or(0.0);
-                    r.push(f[2] * (s - a));
-                }
-            }
+            let d = delays.map_or_else(|| estimate_delay(t, sim), |d| d[k]);
+            trial_residuals(t, sim, d, &f, &mut |v| r.push(v));
         }
         if r.iter().all(|v| v.is_finite()) {
             Some(r)
         } else {
             None
+        }
+    }
+
+    /// Σr² of the recorded trials `idx` (the loss without the targets): each trial simulated,
+    /// aligned and summed in a worker, the per-trial sums added in trial order (so the value
+    /// does not depend on the thread count). None if a simulation failed or is not finite.
+    fn trial_loss(
+        &self,
+        u: &[f64],
+        idx: &[usize],
+        delays: Option<&[f64]>,
+        sc: &[f64; 3],
+    ) -> Option<f64> {
+        if idx.is_empty() {
+            return Some(0.0);
+        }
+        let f = self.factors(idx, sc);
+        let one = |k: usize| -> Option<f64> {
+            let t = &self.trials[k];
+            let sim = run_trial(&self.params(k, u), t)?;
+            let d = delays.map_or_else(|| estimate_delay(t, &sim), |d| d[k]);
+            let mut ssr = 0.0;
+            trial_residuals(t, &sim, d, &f, &mut |v| ssr += v * v);
+            ssr.is_finite().then_some(ssr)
+        };
+        let threads = self.threads.max(1).min(idx.len());
+        let chunk = idx.len().div_ceil(threads);
+        let mut parts: Vec<Option<f64>> = vec![None; idx.len()];
+        std::thread::scope(|s| {
+            for (c, slots) in parts.chunks_mut(chunk).enumerate() {
+                let one = &one;
+                s.spawn(move || {
+                    for (j, slot) in slots.iter_mut().enumerate() {
+                        *slot = one(idx[c * chunk + j]);
+                    }
+                });
+            }
+        });
+        parts.into_iter().sum()
+    }
+
+    /// The loss Σr² of the fit: recorded trials `idx`, then the summary targets.
+    fn loss(&self, u: &[f64], idx: &[usize], delays: Option<&[f64]>, sc: &[f64; 3]) -> f64 {
+        let trials = self.trial_loss(u, idx, delays, sc);
+        let targets = self
+            .target_residuals(u)
+            .map(|r| r.iter().map(|v| v * v).sum::<f64>());
+        match (trials, targets) {
+            (Some(a), Some(b)) if (a + b).is_finite() => a + b,
+            _ => f64::INFINITY,
+        }
+    }
+}
+
+/// The weighted residuals of one trial against its simulation delayed by `delay_s`, in series
+/// order (F_d window, F_p window, IMU), passed to `out`.
+fn trial_residuals(
+    t: &CalTrial,
+    sim: &Simmed,
+    delay_s: f64,
+    f: &[f64; 3],
+    out: &mut dyn FnMut(f64),
+) {
+    let n = t.fz_n.len();
+    let d = delay_s / t.dt_s;
+    let (fd_end, fp_start) = windows(t, n);
+    for i in 0..fd_end {
+        out(f[0] * (delayed(&sim.fz, d, i) - t.fz_n[i]));
+    }
+    for i in fp_start..n {
+        out(f[1] * (delayed(&sim.fz, d, i) - t.fz_n[i]));
+    }
+    if let Some(az) = &t.az_mps2 {
+        for (i, a) in az.iter().enumerate() {
+            let s = sim.az.get(i).copied().unwrap_or(0.0);
+            out(f[2] * (s - a));
         }
     }
 }
@@ -1363,6 +1476,105 @@ fn nelder_mead(
     simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
     let (x, v) = simplex.swap_remove(0);
     (x, v, evals)
+}
+
+/// The profile check of eigen-direction `e` (see [`ProfileCheck`]): `residuals` at fixed
+/// delays, the optimum `u0` with its Σr² `ssr0`, the Jacobian columns `jac` and the
+/// eigen-decomposition of JᵀJ.
+#[allow(clippy::too_many_arguments)]
+fn profile_check(
+    residuals: &dyn Fn(&[f64]) -> Option<Vec<f64>>,
+    u0: &[f64],
+    ssr0: f64,
+    jac: &[Vec<f64>],
+    eig: &[f64],
+    vecs: &[Vec<f64>],
+    e: usize,
+    threshold: f64,
+) -> ProfileCheck {
+    let p = u0.len();
+    let v = &vecs[e];
+    let lmax = eig.iter().copied().fold(0.0, f64::max);
+    let lead = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let step = PROFILE_STEP / lead.max(1e-12);
+    // J·v_k for the well-determined directions, re-fitted at the displaced point.
+    let others: Vec<(usize, Vec<f64>)> = (0..p)
+        .filter(|&k| k != e && eig[k] > PROFILE_SUSPECT_RATIO * lmax)
+        .map(|k| {
+            let n = jac.first().map_or(0, Vec::len);
+            let jv = (0..n)
+                .map(|i| (0..p).map(|j| vecs[k][j] * jac[j][i]).sum())
+                .collect();
+            (k, jv)
+        })
+        .collect();
+    let ssr = |u: &[f64]| -> (f64, Option<Vec<f64>>) {
+        match residuals(u) {
+            Some(r) => (r.iter().map(|x| x * x).sum(), Some(r)),
+            None => (f64::INFINITY, None),
+        }
+    };
+    let mut rise = [None, None];
+    for (side, sign) in [1.0f64, -1.0].into_iter().enumerate() {
+        // The largest t ≤ step that stays in the box.
+        let mut t = step;
+        for j in 0..p {
+            let d = sign * v[j];
+            if d > 0.0 {
+                t = t.min((1.0 - u0[j]) / d);
+            } else if d < 0.0 {
+                t = t.min(-u0[j] / d);
+            }
+        }
+        if t < 0.25 * step {
+            continue;
+        }
+        let u: Vec<f64> = (0..p).map(|j| u0[j] + sign * t * v[j]).collect();
+        let (mut best, r) = ssr(&u);
+        if !others.is_empty() {
+            // Re-fit the other directions (the profile): a Gauss–Newton guess with the
+            // optimum's Jacobian, then Nelder–Mead in their coordinates, which is not misled
+            // by a Jacobian that event jumps made noisy. Along a curved valley the straight
+            // step leaves the valley floor; this brings it back.
+            let m = others.len();
+            let guess: Vec<f64> = match r.as_ref() {
+                Some(rv) => others
+                    .iter()
+                    .map(|(k, jv)| -jv.iter().zip(rv).map(|(a, b)| a * b).sum::<f64>() / eig[*k])
+                    .collect(),
+                None => vec![0.0; m],
+            };
+            // Coordinates c ∈ [−W, W] mapped to Nelder–Mead's unit cube.
+            const W: f64 = 0.5;
+            let at = |x: &[f64]| -> Vec<f64> {
+                let mut w = u.clone();
+                for ((_, _), (xi, (k, _))) in others.iter().zip(x.iter().zip(&others)) {
+                    let c = (xi - 0.5) * 2.0 * W;
+                    for j in 0..p {
+                        w[j] += c * vecs[*k][j];
+                    }
+                }
+                w.iter().map(|x| x.clamp(0.0, 1.0)).collect()
+            };
+            let x0: Vec<f64> = guess
+                .iter()
+                .map(|c| (0.5 + c / (2.0 * W)).clamp(0.0, 1.0))
+                .collect();
+            let mut g = |x: &[f64]| ssr(&at(x)).0;
+            let budget = (30 * m).max(20);
+            let (_, val, _) = nelder_mead(&mut g, &x0, 0.02, budget, &mut || false);
+            best = best.min(val);
+        }
+        rise[side] = Some(best - ssr0);
+    }
+    let flat = rise.iter().flatten().any(|d| *d < threshold);
+    ProfileCheck {
+        direction: v.clone(),
+        eigenvalue: eig[e],
+        rise,
+        threshold,
+        flat,
+    }
 }
 
 /// Symmetric eigen-decomposition (cyclic Jacobi): eigenvalues and eigenvectors as columns.
@@ -1523,14 +1735,177 @@ pub fn check_free(base: &PlatformParams, free: &[FreeKey]) -> Result<Vec<f64>, C
 
 /// Fits the free keys of `base` to recorded `trials` and summary `targets` (either may be
 /// empty, not both). `progress` is called after every loss evaluation; returning `false` stops
-/// the fit (Ctrl-C), which then reports the best point so far.
-// The covariance and correlation loops index matrices by key pairs (j, k).
-#[allow(clippy::needless_range_loop)]
+/// the fit (Ctrl-C), which then reports the best point so far. The held-out trials are the
+/// seeded split of `opts.holdout` ([`split`]); [`calibrate_with`] takes them explicitly (k-fold)
+/// and resumes from a checkpoint.
 pub fn calibrate(
     base: &PlatformParams,
     trials: &[CalTrial],
     targets: &[SummaryTarget],
     opts: &Options,
+    progress: &mut dyn FnMut(Progress) -> bool,
+) -> Result<Calibration, CalibrationError> {
+    calibrate_with(base, trials, targets, opts, Control::default(), progress)
+}
+
+/// What [`calibrate_with`] takes beyond [`Options`] (kept apart so that `Options` stays as it
+/// was for callers that build it field by field).
+#[derive(Debug, Default)]
+pub struct Control<'a> {
+    /// Indices of the held-out trials, instead of the seeded split of `opts.holdout` (e.g. one
+    /// fold of [`folds`]).
+    pub holdout: Option<Vec<usize>>,
+    /// Loss evaluations of an earlier, interrupted run of the same problem: served from here
+    /// instead of simulated, so a resumed fit retraces the interrupted one and then goes on
+    /// (its result is the uninterrupted run's, bit for bit). New evaluations are added to it;
+    /// save it (e.g. as JSON) when the fit is interrupted.
+    pub cache: Option<&'a mut EvalCache>,
+}
+
+/// Loss evaluations of a fit, keyed by the exact unit-cube point: the checkpoint of a fit.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct EvalCache {
+    /// [`fingerprint`] of the problem the losses belong to; a cache of another problem is
+    /// ignored (and replaced).
+    pub fingerprint: String,
+    /// (unit-cube point, loss) in evaluation order; None = the platform could not simulate.
+    pub evals: Vec<(Vec<f64>, Option<f64>)>,
+    #[serde(skip)]
+    index: std::collections::HashMap<Vec<u64>, f64>,
+}
+
+impl EvalCache {
+    fn key(u: &[f64]) -> Vec<u64> {
+        u.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// Builds the look-up index (after deserialising).
+    fn reindex(&mut self) {
+        self.index = self
+            .evals
+            .iter()
+            .map(|(u, l)| (Self::key(u), l.unwrap_or(f64::INFINITY)))
+            .collect();
+    }
+
+    fn get(&self, u: &[f64]) -> Option<f64> {
+        self.index.get(&Self::key(u)).copied()
+    }
+
+    fn insert(&mut self, u: &[f64], loss: f64) {
+        if self.index.insert(Self::key(u), loss).is_none() {
+            self.evals
+                .push((u.to_vec(), loss.is_finite().then_some(loss)));
+        }
+    }
+
+    /// Evaluations held.
+    pub fn len(&self) -> usize {
+        self.evals.len()
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.evals.is_empty()
+    }
+}
+
+/// A 64-bit FNV-1a hash, hex: stable across runs and platforms (unlike `DefaultHasher`).
+fn fnv(bytes: impl IntoIterator<Item = u8>) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Fingerprint of a calibration problem: everything the loss of a unit-cube point depends on
+/// (base parameters, trials and their series, targets, keys and bounds, weights, seed, starts,
+/// budget, held-out set), not the thread count. Two runs with the same fingerprint evaluate the
+/// same losses, which is what makes a checkpoint reusable.
+pub fn fingerprint(
+    base: &PlatformParams,
+    trials: &[CalTrial],
+    targets: &[SummaryTarget],
+    opts: &Options,
+    holdout: &[usize],
+) -> String {
+    let mut text = format!(
+        "{base:?}|{:?}|{:?}|{}|{}|{}|{:?}|",
+        opts.free, opts.weights, opts.seed, opts.starts, opts.max_evals_per_start, holdout
+    );
+    for t in trials {
+        text.push_str(&format!(
+            "{}|{}|{}|{}|{}|{}|",
+            t.id, t.dt_s, t.t_switch_s, t.t_plate_ready_s, t.preload_n, t.dwell_s
+        ));
+        let series = t.fz_n.iter().chain(t.az_mps2.iter().flatten());
+        text.push_str(&fnv(series.flat_map(|v| v.to_bits().to_le_bytes())));
+    }
+    for t in targets {
+        text.push_str(&format!("{}|{}|{:?}|", t.source, t.trajectory, t.figures()));
+    }
+    fnv(text.into_bytes())
+}
+
+/// Deterministic k-fold split: `k` disjoint, sorted index sets covering 0..n (sizes differ by at
+/// most one), from a seeded shuffle. Fewer than 2 folds, or more folds than trials, is an error.
+pub fn folds(n: usize, k: usize, seed: u64) -> Result<Vec<Vec<usize>>, CalibrationError> {
+    if k < 2 || k > n {
+        return Err(CalibrationError::TooFewTrials(format!(
+            "{k} folds of {n} trials: k-fold needs 2 ≤ k ≤ the number of trials"
+        )));
+    }
+    let mut idx: Vec<usize> = (0..n).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6b66_6f6c_6473_2121);
+    for i in (1..n).rev() {
+        let j = rng.random_range(0..=i);
+        idx.swap(i, j);
+    }
+    let mut out: Vec<Vec<usize>> = (0..k)
+        .map(|f| idx.iter().skip(f).step_by(k).copied().collect())
+        .collect();
+    for f in &mut out {
+        f.sort_unstable();
+    }
+    Ok(out)
+}
+
+/// Points of the global phase per free key (a Latin hypercube of `LHS_POINTS_PER_KEY · p`
+/// points, evaluated before the Nelder–Mead starts, which then begin at the best of them).
+pub const LHS_POINTS_PER_KEY: usize = 8;
+
+/// A seeded Latin hypercube of `n` points in [0, 1]^p: every key's range cut into `n` strata,
+/// one point per stratum, strata paired at random.
+fn latin_hypercube(n: usize, p: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
+    let mut cols: Vec<Vec<usize>> = Vec::with_capacity(p);
+    for _ in 0..p {
+        let mut perm: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            let j = rng.random_range(0..=i);
+            perm.swap(i, j);
+        }
+        cols.push(perm);
+    }
+    (0..n)
+        .map(|i| {
+            (0..p)
+                .map(|j| (cols[j][i] as f64 + rng.random::<f64>()) / n as f64)
+                .collect()
+        })
+        .collect()
+}
+
+/// [`calibrate`] with explicit held-out trials and a checkpoint (see [`Control`]).
+// The covariance and correlation loops index matrices by key pairs (j, k).
+#[allow(clippy::needless_range_loop)]
+pub fn calibrate_with(
+    base: &PlatformParams,
+    trials: &[CalTrial],
+    targets: &[SummaryTarget],
+    opts: &Options,
+    control: Control<'_>,
     progress: &mut dyn FnMut(Progress) -> bool,
 ) -> Result<Calibration, CalibrationError> {
     if opts.free.is_empty() {
@@ -1540,12 +1915,41 @@ pub fn calibrate(
     }
     let start_values = check_free(base, &opts.free)?;
     let p = opts.free.len();
-    let (fit_idx, hold_idx) = split(trials.len(), opts.holdout, opts.seed);
+    let (fit_idx, hold_idx) = match control.holdout {
+        None => split(trials.len(), opts.holdout, opts.seed),
+        Some(mut h) => {
+            h.sort_unstable();
+            h.dedup();
+            if let Some(&bad) = h.iter().find(|&&k| k >= trials.len()) {
+                return Err(CalibrationError::TooFewTrials(format!(
+                    "held-out trial index {bad} is out of range ({} trials)",
+                    trials.len()
+                )));
+            }
+            let fit = (0..trials.len())
+                .filter(|k| h.binary_search(k).is_err())
+                .collect();
+            (fit, h)
+        }
+    };
     if fit_idx.is_empty() && targets.is_empty() {
         return Err(CalibrationError::TooFewTrials(
             "no trials to fit (every trial held out or none given) and no summary targets".into(),
         ));
     }
+    let mut own_cache = EvalCache::default();
+    let cache = match control.cache {
+        Some(c) => c,
+        None => &mut own_cache,
+    };
+    let fp = fingerprint(base, trials, targets, opts, &hold_idx);
+    if cache.fingerprint != fp {
+        *cache = EvalCache {
+            fingerprint: fp,
+            ..EvalCache::default()
+        };
+    }
+    cache.reindex();
     let problem = Problem {
         trials,
         targets,
@@ -1584,45 +1988,70 @@ pub fn calibrate(
         delays[k] = estimate_delay(&trials[k], s);
     }
 
-    let max_evals = opts.max_evals_per_start * (opts.starts.max(1) + 1);
+    let starts = opts.starts.max(1);
+    // The global phase only when there is more than one start to place.
+    let n_lhs = if starts > 1 {
+        LHS_POINTS_PER_KEY * p
+    } else {
+        0
+    };
+    let max_evals = n_lhs + opts.max_evals_per_start * (starts + 1);
     let mut evals_total = 0usize;
     let mut best_loss = f64::INFINITY;
     // Shared between the loss closure (which sets it) and the optimiser's stop test.
     let interrupted = std::cell::Cell::new(false);
-    let mut current_start: usize;
-    let loss_of = |u: &[f64], delays: Option<&[f64]>| -> f64 {
-        match problem.fit_residuals(u, &fit_idx, delays, &sc) {
-            Some(r) => r.iter().map(|v| v * v).sum(),
-            None => f64::INFINITY,
+    let current_start = std::cell::Cell::new(0usize);
+    let cache = std::cell::RefCell::new(cache);
+    // Every search evaluation: from the checkpoint when it holds the point, else simulated.
+    let mut search = |u: &[f64]| -> f64 {
+        let cached = cache.borrow().get(u);
+        let v = match cached {
+            Some(v) => v,
+            None => {
+                let v = problem.loss(u, &fit_idx, None, &sc);
+                cache.borrow_mut().insert(u, v);
+                v
+            }
+        };
+        evals_total += 1;
+        best_loss = best_loss.min(v);
+        if !progress(Progress {
+            evals: evals_total,
+            max_evals,
+            best_loss,
+            start: current_start.get(),
+        }) {
+            interrupted.set(true);
         }
+        v
     };
-    let start_loss = loss_of(&u0, None);
+    let start_loss = search(&u0);
 
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let mut best: (Vec<f64>, f64) = (u0.clone(), start_loss);
-    for s in 0..opts.starts.max(1) {
+    // Global phase: a Latin hypercube over the box; the starts after the preset begin at its
+    // best points (a start in the wrong basin of a rugged loss is Nelder–Mead's weak spot:
+    // a uniform random start once left a 5-key fit in a local minimum of a0).
+    let mut lhs: Vec<(Vec<f64>, f64)> = Vec::with_capacity(n_lhs);
+    for u in latin_hypercube(n_lhs, p, &mut rng) {
         if interrupted.get() {
             break;
         }
-        current_start = s;
+        let v = search(&u);
+        lhs.push((u, v));
+    }
+    lhs.sort_by(|a, b| a.1.total_cmp(&b.1));
+    for s in 0..starts {
+        if interrupted.get() {
+            break;
+        }
+        current_start.set(s);
         let x0: Vec<f64> = if s == 0 {
             u0.clone()
+        } else if let Some((u, _)) = lhs.get(s - 1) {
+            u.clone()
         } else {
             (0..p).map(|_| rng.random::<f64>()).collect()
-        };
-        let mut f = |u: &[f64]| {
-            let v = loss_of(u, None);
-            evals_total += 1;
-            best_loss = best_loss.min(v);
-            if !progress(Progress {
-                evals: evals_total,
-                max_evals,
-                best_loss,
-                start: current_start,
-            }) {
-                interrupted.set(true);
-            }
-            v
         };
         // Restart from the result with a fresh, smaller simplex while the budget lasts: a
         // collapsed simplex is Nelder–Mead's usual failure, and a restart costs p + 1 points.
@@ -1630,7 +2059,7 @@ pub fn calibrate(
         let mut step = 0.15;
         while used + 2 * (p + 1) < opts.max_evals_per_start && !interrupted.get() {
             let (xn, vn, e) = nelder_mead(
-                &mut f,
+                &mut search,
                 &x,
                 step,
                 opts.max_evals_per_start - used,
@@ -1650,27 +2079,20 @@ pub fn calibrate(
     }
     // Polish from the best point with a small simplex.
     if !interrupted.get() {
-        current_start = opts.starts.max(1);
-        let mut f = |u: &[f64]| {
-            let v = loss_of(u, None);
-            evals_total += 1;
-            best_loss = best_loss.min(v);
-            if !progress(Progress {
-                evals: evals_total,
-                max_evals,
-                best_loss,
-                start: current_start,
-            }) {
-                interrupted.set(true);
-            }
-            v
-        };
+        current_start.set(starts);
         let x0 = best.0.clone();
-        let (x, v, _) = nelder_mead(&mut f, &x0, 0.03, opts.max_evals_per_start, &mut || {
-            interrupted.get()
-        });
-        best = (x, v);
+        let (x, v, _) = nelder_mead(
+            &mut search,
+            &x0,
+            0.03,
+            opts.max_evals_per_start,
+            &mut || interrupted.get(),
+        );
+        if v <= best.1 {
+            best = (x, v);
+        }
     }
+    drop(search);
     let u_best = best.0.clone();
     // The delays at the optimum, fixed from here on (Jacobian, holdout, figures).
     let sims = problem.simulate_all(&u_best, &all);
@@ -1679,13 +2101,14 @@ pub fn calibrate(
             delays[k] = estimate_delay(&trials[k], s);
         }
     }
+    let loss_of = |u: &[f64], delays: Option<&[f64]>| problem.loss(u, &fit_idx, delays, &sc);
     let fit_loss = loss_of(&u_best, Some(&delays));
 
     // Jacobian in the unit cube (central differences, one-sided at a bound).
     let r0 = problem
         .fit_residuals(&u_best, &fit_idx, Some(&delays), &sc)
         .ok_or_else(|| CalibrationError::TooFewTrials("the optimum cannot be simulated".into()))?;
-    let h = 1e-3;
+    let h = JACOBIAN_STEP;
     let mut jac: Vec<Vec<f64>> = Vec::with_capacity(p);
     for j in 0..p {
         let (lo, hi) = ((u_best[j] - h).max(0.0), (u_best[j] + h).min(1.0));
@@ -1725,10 +2148,31 @@ pub fn calibrate(
     };
     let sigma2 = ssr / dof * (1.0 + rho) / (1.0 - rho);
     // Pseudo-inverse over the non-flat directions; flat ones are reported, not inverted.
-    let flat: Vec<bool> = eig
+    let mut flat: Vec<bool> = eig
         .iter()
         .map(|&l| l.is_nan() || l <= FLAT_EIGEN_RATIO * lmax || lmax <= 0.0)
         .collect();
+    // Profile checks along the weak directions that the eigenvalue rule did not already call
+    // flat: the Jacobian's curvature can be an artefact of event jumps, the loss itself is not.
+    let mut profile_checks = Vec::new();
+    for e in 0..p {
+        let weak = e == 0 || eig[e] <= PROFILE_SUSPECT_RATIO * lmax;
+        if flat[e] || !weak || lmax <= 0.0 {
+            continue;
+        }
+        let check = profile_check(
+            &|u: &[f64]| problem.fit_residuals(u, &fit_idx, Some(&delays), &sc),
+            &u_best,
+            ssr,
+            &jac,
+            &eig,
+            &vecs,
+            e,
+            PROFILE_CHI2 * sigma2,
+        );
+        flat[e] = check.flat;
+        profile_checks.push(check);
+    }
     let mut cov_u = vec![vec![0.0; p]; p];
     for (e, &l) in eig.iter().enumerate() {
         if flat[e] {
@@ -1938,13 +2382,19 @@ pub fn calibrate(
     Ok(Calibration {
         targets: target_fits,
         optimiser: format!(
-            "seeded multi-start Nelder-Mead in the unit cube (log scale for wide bounds): {} start(s), the first at the preset, then a polish; {} evaluations per start at most",
+            "seeded multi-start Nelder-Mead in the unit cube (log scale for wide bounds): {} start(s), the first at the preset, the others at the best points of a {}-point Latin hypercube, then a polish; {} evaluations per start at most",
             opts.starts.max(1),
+            if opts.starts > 1 {
+                LHS_POINTS_PER_KEY * p
+            } else {
+                0
+            },
             opts.max_evals_per_start
         ),
         keys,
         correlation,
         eigenvalues: eig,
+        profile_checks,
         start_loss,
         fit_loss,
         holdout_loss,

@@ -190,9 +190,26 @@ fn recovers_four_keys_from_noisy_recordings() {
     ];
     let cal = calibrate(&base, &trials, &[], &opts(free(&keys)), &mut |_| true).unwrap();
     let want = [68.0, 0.0026, 0.5, 110.0];
+    // The optimiser reached the truth's basin: the fitted loss is not above the loss at the
+    // true parameters (it is below: the noise-free model fits each trial's heterogeneity
+    // field a little by moving G0 and n along their joint direction).
+    let mut o = opts(free(&keys));
+    o.starts = 1;
+    o.max_evals_per_start = 5;
+    let at_truth = calibrate(&truth, &trials, &[], &o, &mut |_| true)
+        .unwrap()
+        .start_loss;
+    assert!(cal.fit_loss <= at_truth, "{} vs {at_truth}", cal.fit_loss);
     for (k, w) in cal.keys.iter().zip(want) {
+        // n is determined mostly jointly with G0 (G0·(1 + (v/v*)^n) at similar peel speeds):
+        // on 8 trials it moves by ~10 % along that direction at a loss below the truth's.
+        let tol = if k.key == "foot.rate_exponent" {
+            0.12
+        } else {
+            0.08
+        };
         assert!(
-            rel(k.fitted, w) < 0.08,
+            rel(k.fitted, w) < tol,
             "{}: fitted {} against the truth {w} (start {})",
             k.key,
             k.fitted,
@@ -238,10 +255,6 @@ fn recovers_four_keys_from_noisy_recordings() {
 }
 
 #[test]
-#[ignore = "fails since the merge with the sampler and platform changes of this session: G0 and \
-            φ_min enter the forces only as G0·φ(a), yet the finite-difference Jacobian at the fit \
-            gives corr −0.91 (it crosses discrete events such as the snap sample), below the 0.95 \
-            rule — the identifiability check needs a sturdier test (issue 15 stays open)"]
 fn two_keys_the_data_cannot_separate_are_named() {
     // With every trial at the same pre-pressure, G0 and φ_min enter only as the product
     // G0·φ(a): many pairs fit equally well.
@@ -251,12 +264,126 @@ fn two_keys_the_data_cannot_separate_are_named() {
     o.starts = 1;
     o.max_evals_per_start = 120;
     let cal = calibrate(&base, &trials, &[], &o, &mut |_| true).unwrap();
+    eprintln!(
+        "corr {:?}, eigenvalues {:?}, checks {:?}",
+        cal.correlation, cal.eigenvalues, cal.profile_checks
+    );
     for k in &cal.keys {
         assert!(!k.identifiable, "{k:?}");
         assert!(k.std_error.is_none());
         let why = k.why_not.as_deref().unwrap();
         assert!(why.contains("correlation") || why.contains("flat"), "{why}");
     }
+    // The profile check is what decides here: the loss along the weak direction stays within
+    // the noise on a step of a tenth of the bounds (an independent look at the loss, not at
+    // the finite-difference Jacobian).
+    let weak = &cal.profile_checks[0];
+    assert!(weak.flat, "{weak:?}");
+    assert!(
+        weak.rise.iter().flatten().any(|r| *r < weak.threshold),
+        "{weak:?}"
+    );
+}
+
+#[test]
+fn two_keys_the_data_separate_are_not_flagged() {
+    // G0 scales the whole peel force, the initial crack a0 shapes its rise and the snap: the
+    // same four trials determine both. The start is the truth with these two keys at their
+    // presets, so that nothing else is misfitted.
+    let trials = recordings(&truth(), 4, 9);
+    let mut base = truth();
+    base.surface.g0_npm = 55.0;
+    base.foot.a0_m = PlatformParams::from_profile(&profile(), "painted")
+        .unwrap()
+        .foot
+        .a0_m;
+    let mut o = opts(free(&["surface.g0_npm", "foot.a0_m"]));
+    o.starts = 1;
+    o.max_evals_per_start = 120;
+    let cal = calibrate(&base, &trials, &[], &o, &mut |_| true).unwrap();
+    eprintln!(
+        "corr {:?}, eigenvalues {:?}, checks {:?}",
+        cal.correlation, cal.eigenvalues, cal.profile_checks
+    );
+    for k in &cal.keys {
+        assert!(k.identifiable, "{k:?}");
+        assert!(k.std_error.is_some_and(|s| s > 0.0), "{k:?}");
+    }
+    // The weakest direction was checked and rose far above the threshold on both sides.
+    let weak = &cal.profile_checks[0];
+    assert!(!weak.flat, "{weak:?}");
+    assert!(
+        weak.rise
+            .iter()
+            .flatten()
+            .all(|r| *r > 10.0 * weak.threshold),
+        "{weak:?}"
+    );
+    for (k, w) in cal.keys.iter().zip([68.0, 0.0026]) {
+        assert!(rel(k.fitted, w) < 0.1, "{k:?}");
+    }
+}
+
+#[test]
+fn folds_cover_the_trials_once_and_the_cache_replays_a_fit() {
+    let f = folds(11, 3, 4).unwrap();
+    let mut all: Vec<usize> = f.iter().flatten().copied().collect();
+    all.sort_unstable();
+    assert_eq!(all, (0..11).collect::<Vec<_>>());
+    assert!(f.iter().all(|x| x.len() == 3 || x.len() == 4), "{f:?}");
+    assert_eq!(f, folds(11, 3, 4).unwrap());
+    assert!(folds(3, 4, 1).is_err() && folds(5, 1, 1).is_err());
+
+    // An interrupted fit's evaluations, replayed, give the uninterrupted result bit for bit.
+    let trials = recordings(&truth(), 3, 9);
+    let base = PlatformParams::from_profile(&profile(), "painted").unwrap();
+    let mut o = opts(free(&["surface.g0_npm", "foot.a0_m"]));
+    o.max_evals_per_start = 40;
+    let full = calibrate(&base, &trials, &[], &o, &mut |_| true).unwrap();
+    let mut cache = EvalCache::default();
+    let stopped = calibrate_with(
+        &base,
+        &trials,
+        &[],
+        &o,
+        Control {
+            holdout: None,
+            cache: Some(&mut cache),
+        },
+        &mut |p| p.evals < 25,
+    )
+    .unwrap();
+    assert!(stopped.interrupted);
+    assert_eq!(cache.len(), 25);
+    // Through JSON, as the CLI stores it.
+    let mut cache: EvalCache =
+        serde_json::from_str(&serde_json::to_string(&cache).unwrap()).unwrap();
+    let mut simulated = 0usize;
+    let resumed = calibrate_with(
+        &base,
+        &trials,
+        &[],
+        &o,
+        Control {
+            holdout: None,
+            cache: Some(&mut cache),
+        },
+        &mut |_| {
+            simulated += 1;
+            true
+        },
+    )
+    .unwrap();
+    assert_eq!(resumed.values, full.values);
+    assert_eq!(resumed.fit_loss.to_bits(), full.fit_loss.to_bits());
+    assert_eq!(simulated, full.evals);
+    // A cache of another problem (another seed) is not used.
+    let mut o2 = o.clone();
+    o2.seed = 2;
+    assert_ne!(
+        fingerprint(&base, &trials, &[], &o, &[]),
+        fingerprint(&base, &trials, &[], &o2, &[])
+    );
 }
 
 #[test]
