@@ -184,7 +184,8 @@ impl YawPitchPitch {
             sigma_min: 0.0,
         };
         let h2 = r2 - c * c;
-        if !(h2 >= 0.0) {
+        // NaN (a non-finite target) fails these tests too.
+        if h2.is_nan() || h2 < 0.0 {
             return Err(unreachable(c.abs() - r2.sqrt()));
         }
         let s = f64::from(branch.side) * h2.sqrt();
@@ -197,7 +198,7 @@ impl YawPitchPitch {
         let d2 = dx * dx + dy * dy;
         let (l2, l3) = (self.l2, self.l3);
         let cg = (d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
-        if !(cg.abs() <= 1.0) {
+        if cg.is_nan() || cg.abs() > 1.0 {
             let d = d2.sqrt();
             return Err(unreachable((d - (l2 + l3)).max((l2 - l3).abs() - d)));
         }
@@ -248,6 +249,7 @@ mod tests {
     use crate::chain::{DhRow, LinkRow};
     use crate::illustrative::dh_rows;
 
+    #[allow(clippy::needless_range_loop)] // joint i of three parallel arrays
     fn check_against_fk(chain: &SerialChain, q: [f64; 3], qd: [f64; 3]) {
         let ik = YawPitchPitch::of(chain).expect("a yaw-pitch-pitch chain");
         let k = chain.kinematics(&q).unwrap();

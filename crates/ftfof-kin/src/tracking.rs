@@ -502,6 +502,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::needless_range_loop)] // joint i of three parallel arrays
     fn the_closed_form_matches_the_export_at_the_same_instants() {
         let (chain, frame, stance) = leg();
         let ik = YawPitchPitch::of(&chain).unwrap();

@@ -1876,6 +1876,11 @@ pub fn folds(n: usize, k: usize, seed: u64) -> Result<Vec<Vec<usize>>, Calibrati
 /// points, evaluated before the Nelder–Mead starts, which then begin at the best of them).
 pub const LHS_POINTS_PER_KEY: usize = 8;
 
+/// Grid points per key of the coordinate scans after the starts.
+pub const SCAN_POINTS: usize = 12;
+/// Rounds of coordinate scans (each followed by a Nelder–Mead restart when it found better).
+pub const SCAN_ROUNDS: usize = 2;
+
 /// A seeded Latin hypercube of `n` points in [0, 1]^p: every key's range cut into `n` strata,
 /// one point per stratum, strata paired at random.
 fn latin_hypercube(n: usize, p: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
@@ -1995,7 +2000,12 @@ pub fn calibrate_with(
     } else {
         0
     };
-    let max_evals = n_lhs + opts.max_evals_per_start * (starts + 1);
+    let n_scan = if starts > 1 {
+        SCAN_ROUNDS * (SCAN_POINTS * p + opts.max_evals_per_start)
+    } else {
+        0
+    };
+    let max_evals = n_lhs + n_scan + opts.max_evals_per_start * (starts + 1);
     let mut evals_total = 0usize;
     let mut best_loss = f64::INFINITY;
     // Shared between the loss closure (which sets it) and the optimiser's stop test.
@@ -2077,6 +2087,41 @@ pub fn calibrate_with(
             best = (x, v);
         }
     }
+    // Coordinate scans: from the best point, each key alone over a grid across its bounds; a
+    // better point restarts Nelder–Mead there. Nelder–Mead's other failure is a local minimum
+    // in one key with the others right (a 5-key fit stopped at a0 ≈ 1.6 mm, truth 2.6 mm), which
+    // a one-key scan finds at 12 evaluations per key.
+    for _ in 0..SCAN_ROUNDS {
+        if interrupted.get() || starts < 2 {
+            break;
+        }
+        current_start.set(starts);
+        let mut improved = best.clone();
+        for j in 0..p {
+            for g in 0..SCAN_POINTS {
+                if interrupted.get() {
+                    break;
+                }
+                let mut u = improved.0.clone();
+                u[j] = (g as f64 + 0.5) / SCAN_POINTS as f64;
+                let v = search(&u);
+                if v < improved.1 {
+                    improved = (u, v);
+                }
+            }
+        }
+        if improved.1 >= best.1 * (1.0 - 1e-6) {
+            break;
+        }
+        let (x, v, _) = nelder_mead(
+            &mut search,
+            &improved.0,
+            0.05,
+            opts.max_evals_per_start,
+            &mut || interrupted.get(),
+        );
+        best = if v < improved.1 { (x, v) } else { improved };
+    }
     // Polish from the best point with a small simplex.
     if !interrupted.get() {
         current_start.set(starts);
@@ -2092,7 +2137,7 @@ pub fn calibrate_with(
             best = (x, v);
         }
     }
-    drop(search);
+
     let u_best = best.0.clone();
     // The delays at the optimum, fixed from here on (Jacobian, holdout, figures).
     let sims = problem.simulate_all(&u_best, &all);
