@@ -1561,7 +1561,9 @@ fn profile_check(
                 .map(|c| (0.5 + c / (2.0 * W)).clamp(0.0, 1.0))
                 .collect();
             let mut g = |x: &[f64]| ssr(&at(x)).0;
-            let budget = (30 * m).max(20);
+            // A few dozen evaluations: the check needs the loss to well within the threshold,
+            // not the exact profile minimum, and each evaluation simulates every trial.
+            let budget = (12 * m).max(16);
             let (_, val, _) = nelder_mead(&mut g, &x0, 0.02, budget, &mut || false);
             best = best.min(val);
         }
