@@ -179,6 +179,7 @@ fn every_pick_meets_the_same_reference_set_and_its_like_for_like_one() {
             "fd_change_vs_polynomial_at_apex_pct",
             "jitter_change_vs_polynomial_at_apex_pct",
             "detachment_jitter_change_vs_polynomial_at_apex_pct",
+            "max_landing_jitter_mps2",
         ]
     );
     let recs: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();

@@ -872,7 +872,8 @@ fn a_recording_whose_derived_features_overflow_is_refused() {
         p,
         &[
             "overflow/sample-00000/meta.json",
-            "derived feature max_abs_accel_mps2 is inf: the values of imu.csv are too large",
+            // The body-acceleration envelope on the model grid (issue 17) is derived first.
+            "derived body acceleration on the model grid is not finite at step 0 (t = 0 s): the values of imu.csv are too large",
         ],
         &["overflow/derived"],
     );
