@@ -232,13 +232,7 @@ where
             &mut s.extremes,
         );
     }
-    finish(&mut peaks, joints, &s.extremes);
-    if !peaks.position.is_finite() {
-        return Err(KinError::InvalidChain(
-            "joint-limit tracking needs at least one sample".into(),
-        ));
-    }
-    Ok(peaks)
+    finish(peaks, joints, &s.extremes)
 }
 
 /// Extremes before the first sample.
@@ -280,8 +274,13 @@ fn accumulate(
     }
 }
 
-/// The worst figures from the per-joint extremes (ties go to the first joint).
-fn finish(peaks: &mut LimitPeaks, joints: &[Joint], extremes: &[[f64; 4]]) {
+/// The worst figures from the per-joint extremes (ties go to the first joint); an error when no
+/// sample was tracked (the extremes are still their empty values).
+fn finish(
+    mut peaks: LimitPeaks,
+    joints: &[Joint],
+    extremes: &[[f64; 4]],
+) -> Result<LimitPeaks, KinError> {
     for (i, (j, e)) in joints.iter().zip(extremes).enumerate() {
         let excess = (e[0] - j.upper).max(j.lower - e[1]) / (j.upper - j.lower);
         if excess > peaks.position {
@@ -295,6 +294,12 @@ fn finish(peaks: &mut LimitPeaks, joints: &[Joint], extremes: &[[f64; 4]]) {
             peaks.rate_joint = i;
         }
     }
+    if !peaks.position.is_finite() {
+        return Err(KinError::InvalidChain(
+            "joint-limit tracking needs at least one sample".into(),
+        ));
+    }
+    Ok(peaks)
 }
 
 /// [`limit_peaks`] for a yaw–pitch–pitch leg by its closed-form IK ([`YawPitchPitch`]): the
@@ -327,7 +332,7 @@ where
     s.window_qd.resize(3, [0.0; 2]);
     s.extremes.clear();
     s.extremes.resize(3, EMPTY_EXTREMES);
-    let mut peaks = LimitPeaks {
+    let peaks = LimitPeaks {
         position: f64::NEG_INFINITY,
         position_joint: 0,
         rate_ratio: 0.0,
@@ -352,13 +357,7 @@ where
             &mut s.extremes,
         );
     }
-    finish(&mut peaks, joints, &s.extremes);
-    if !peaks.position.is_finite() {
-        return Err(KinError::InvalidChain(
-            "joint-limit tracking needs at least one sample".into(),
-        ));
-    }
-    Ok(peaks)
+    finish(peaks, joints, &s.extremes)
 }
 
 #[cfg(test)]
