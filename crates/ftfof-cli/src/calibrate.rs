@@ -2,14 +2,15 @@
 //! (real or virtual). The work is `ftfof_platform::calibrate`; this is flags, reading the data
 //! sets, progress, Ctrl-C and the output folder.
 
-use crate::commands::load_profile;
-use crate::output::{num, write_atomic, write_csv, write_json};
 use clap::Args;
 use ftfof_platform::calibrate::{
     CalTrial, Calibration, Control, EvalCache, FreeKey, Options, SummaryTarget, Tolerance, Weights,
     base_params, calibrate_with as fit_with, fingerprint, fitted_table, folds, split,
 };
 use ftfof_platform::{FlagPolicy, ImportOptions, import_dataset, read_recording};
+use ftfof_study::StudyEvents;
+use ftfof_study::load_profile;
+use ftfof_study::output::{num, write_atomic, write_csv, write_json};
 use miette::{IntoDiagnostic, Result, WrapErr, miette};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -127,13 +128,10 @@ fn read_trials(
         let s = surface
             .get_or_insert_with(|| rec.meta.plate.surface_id.clone())
             .clone();
-        out.push(
-            CalTrial::from_recording(&rec, d.clone(), &profile.name, &s)
-                .map_err(|e| miette!("{e}"))?,
-        );
+        out.push(CalTrial::from_recording(&rec, d.clone(), &profile.name, &s).into_diagnostic()?);
     }
     if !report.excluded_flagged.is_empty() {
-        crate::say!(
+        println!(
             "{}: {} trial(s) left out by the flag policy (no complete detachment, …)",
             dir.display(),
             report.excluded_flagged.len()
@@ -272,8 +270,7 @@ fn target_curve(
                 profile.name
             )
         })?;
-        let tr =
-            ftfof_platform::reference::paper_optimum(profile, mm).map_err(|e| miette!("{e}"))?;
+        let tr = ftfof_platform::reference::paper_optimum(profile, mm).into_diagnostic()?;
         return Ok(Box::new(tr));
     }
     if let Some((kind, lift)) = spec.split_once('@') {
@@ -310,7 +307,7 @@ fn target_curve(
             tpath.display()
         ));
     }
-    Ok(Box::new(crate::compare::read_trajectory(&tpath)?))
+    Ok(Box::new(ftfof_study::compare::read_trajectory(&tpath)?))
 }
 
 #[derive(Serialize)]
@@ -393,7 +390,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
                 .join(", ")
         ));
     }
-    let base = base_params(&profile, &surface).map_err(|e| miette!("{e}"))?;
+    let base = base_params(&profile, &surface).into_diagnostic()?;
     ftfof_platform::calibrate::check_free(&base, &free).map_err(|e| miette!("--free: {e}"))?;
     let threads = a.threads.unwrap_or_else(|| {
         std::thread::available_parallelism()
@@ -414,7 +411,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         holdout: a.holdout,
         threads,
     };
-    crate::say!(
+    println!(
         "calibrating {} key(s) on {} trial(s) and {} target row(s) ({}, surface {}), {} start(s) x {} evaluations at most",
         opts.free.len(),
         trials.len(),
@@ -446,7 +443,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
                 checkpoint.display()
             ));
         }
-        crate::say!(
+        println!(
             "resuming: {} loss evaluation(s) from {}",
             c.len(),
             checkpoint.display()
@@ -456,10 +453,10 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     } else {
         EvalCache::default()
     };
-    let pb = crate::progress::bar(
-        (opts.max_evals_per_start * (opts.starts + 1)) as u64,
+    let (events, cancel) = crate::terminal::with_bars(a.quiet);
+    let pb = events.progress(
         "calibrate",
-        a.quiet || crate::output::is_quiet(),
+        (opts.max_evals_per_start * (opts.starts + 1)) as u64,
     );
     let cal = fit_with(
         &base,
@@ -474,11 +471,11 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
             pb.set_length(p.max_evals as u64);
             pb.set_position(p.evals as u64);
             pb.set_prefix(format!("loss {:.5} start {}", p.best_loss, p.start));
-            !crate::interrupt::requested()
+            !cancel.is_cancelled()
         },
     )
-    .map_err(|e| miette!("{e}"))?;
-    pb.finish_and_clear();
+    .into_diagnostic()?;
+    pb.finish();
     let mut fold_results = Vec::new();
     if let (Some(k), false) = (a.folds, cal.interrupted) {
         for (f, held) in folds(trials.len(), k, a.seed)
@@ -486,10 +483,10 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
             .into_iter()
             .enumerate()
         {
-            if crate::interrupt::requested() {
+            if cancel.is_cancelled() {
                 break;
             }
-            crate::say!("fold {}/{k}: {} trial(s) held out", f + 1, held.len());
+            println!("fold {}/{k}: {} trial(s) held out", f + 1, held.len());
             let c = fit_with(
                 &base,
                 &trials,
@@ -499,14 +496,14 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
                     holdout: Some(held.clone()),
                     cache: None,
                 },
-                &mut |_| !crate::interrupt::requested(),
+                &mut |_| !cancel.is_cancelled(),
             )
             .map_err(|e| miette!("fold {}: {e}", f + 1))?;
             if c.interrupted {
                 break;
             }
             if let (Some(l), Some(e)) = (c.holdout_loss, &c.holdout_errors) {
-                crate::say!(
+                println!(
                     "fold {}: fit loss {:.5}, held-out loss {:.5}; held-out max F_d error {:.1} % mean, {:.1} % worst",
                     f + 1,
                     c.fit_loss,
@@ -568,11 +565,11 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         html(&cal, &profile.name, &surface).as_bytes(),
     )?;
 
-    crate::say!(
+    println!(
         "key                              start        fitted       std.error    identifiable"
     );
     for k in &cal.keys {
-        crate::say!(
+        println!(
             "{:<32} {:<12.6} {:<12.6} {:<12} {}",
             k.key,
             k.start,
@@ -587,7 +584,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
             }
         );
     }
-    crate::say!(
+    println!(
         "loss {:.5} -> {:.5} on {} fit trial(s); max F_d error {:.1} % mean, {:.1} % worst",
         cal.start_loss,
         cal.fit_loss,
@@ -596,7 +593,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         100.0 * cal.fit_errors.max_fd_rel_worst
     );
     if let (Some(l), Some(e)) = (cal.holdout_loss, &cal.holdout_errors) {
-        crate::say!(
+        println!(
             "held out: loss {:.5} on {} trial(s); max F_d error {:.1} % mean, {:.1} % worst",
             l,
             e.trials,
@@ -605,10 +602,10 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         );
     }
     if let Some(w) = &cal.holdout_warning {
-        crate::say!("WARNING: {w}");
+        println!("WARNING: {w}");
     }
     for t in &cal.targets {
-        crate::say!(
+        println!(
             "target {} {} {}: {} ± {} -> simulated {}{}",
             t.source,
             t.trajectory,
@@ -626,11 +623,11 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         );
     }
     if cal.keys.iter().any(|k| !k.identifiable) {
-        crate::say!(
+        println!(
             "WARNING: some keys are not identifiable from these data; their fitted values are one of many equally good ones"
         );
     }
-    crate::say!(
+    println!(
         "{} evaluations in {:.1} s; wrote {}",
         cal.evals,
         elapsed,
@@ -863,51 +860,4 @@ fn html(cal: &Calibration, profile: &str, surface: &str) -> String {
     }
     s.push_str("</body></html>\n");
     s
-}
-
-/// Replaces the profile's `[platform]` table by the one in platform file `f` (a fitted table
-/// of `ftfof calibrate`), checked for `surface`; every stage that runs the platform in a study
-/// (acquire, compare, refine) applies the same file.
-pub fn apply_platform_file(p: &mut ftfof_profile::Profile, f: &Path, surface: &str) -> Result<()> {
-    let table = read_platform_file(f)?;
-    let has_custom = table
-        .get("surface")
-        .and_then(|s| s.as_table())
-        .is_some_and(|s| s.contains_key("custom"));
-    if has_custom && !surface.eq_ignore_ascii_case("custom") {
-        crate::say!(
-            "note: {} has a [platform.surface.custom] table, which only --surface custom uses (this run: --surface {})",
-            f.display(),
-            surface
-        );
-    }
-    p.platform = Some(table);
-    // Check the table now, so an error names the file.
-    ftfof_platform::PlatformParams::from_profile(p, surface)
-        .map_err(|e| miette!("{}: {e}", f.display()))?;
-    Ok(())
-}
-
-/// Reads a `--platform-file` (or a study's `[acquire] platform_file`): a TOML file with a
-/// `[platform]` table (as `ftfof calibrate` writes it) or the table's keys at the top level.
-pub fn read_platform_file(path: &Path) -> Result<toml::Table> {
-    let text = ftfof_core::limits::read_capped_to_string(
-        path,
-        ftfof_core::limits::MAX_TEXT_BYTES,
-        "a platform TOML file",
-    )
-    .into_diagnostic()
-    .wrap_err_with(|| format!("cannot read the platform file {}", path.display()))?;
-    let mut t: toml::Table = toml::from_str(&text)
-        .map_err(|e| miette!("{}: not a valid TOML file: {e}", path.display()))?;
-    Ok(match t.remove("platform") {
-        Some(toml::Value::Table(p)) if t.is_empty() => p,
-        Some(_) => {
-            return Err(miette!(
-                "{}: `platform` must be the only top-level table (a [platform] table as `ftfof calibrate` writes it)",
-                path.display()
-            ));
-        }
-        None => t,
-    })
 }

@@ -1,72 +1,27 @@
 //! The subcommands.
 
-use crate::diagnostics::ProfileDiagnostic;
-use crate::output::{num, write_csv, write_json};
 use clap::Args;
-use ftfof_core::limits::{MAX_TEXT_BYTES, read_capped_to_string};
 use ftfof_core::objectives::{adhesion_path_length, bending, mean_lift_height};
 use ftfof_core::{
     Baseline, BaselineKind, BezierTrajectory, DECISION_VARIABLE_NAMES, DecisionVector, FootCurve,
     N_DECISION, Samples,
 };
 use ftfof_profile::{
-    BUILTIN_PROFILES, ClimbableSet, ConstraintValues, Profile, ProfileOrigin, VariableKind,
-    builtin_text, random_feasible_bezier, sample_climbable,
+    BUILTIN_PROFILES, ConstraintValues, Profile, ProfileOrigin, builtin_text,
+    random_feasible_bezier,
 };
-use miette::{IntoDiagnostic, Result, WrapErr, miette};
+use ftfof_study::output::{num, write_csv, write_json};
+use ftfof_study::profile::{describe_profile, mm, paper_optimum, report_reference};
+use ftfof_study::{Ctx, load_profile};
+use miette::{IntoDiagnostic, Result, miette};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-
-/// The paper's published optima (mm), for the built-in profiles.
-pub(crate) fn paper_optimum(profile: &Profile) -> Option<[f64; N_DECISION]> {
-    match &profile.origin {
-        ProfileOrigin::Builtin(n) if n == "mst-m3f" => Some([
-            2.3, 18.3, 31.4, 108.8, 123.7, 124.5, 23.6, 25.5, 29.0, 48.6, 30.5, 11.1,
-        ]),
-        ProfileOrigin::Builtin(n) if n == "mst-q" => Some([
-            0.0, 0.0, 0.0, 65.0, 65.0, 65.0, 10.0, 15.0, 19.0, 15.0, 1.0, -38.34,
-        ]),
-        _ => None,
-    }
-}
-
-/// Loads a profile given as a built-in name or a file path.
-pub fn load_profile(arg: &str) -> Result<Profile> {
-    let path = Path::new(arg);
-    if path.exists() || arg.ends_with(".toml") || arg.contains(std::path::MAIN_SEPARATOR) {
-        let text = read_capped_to_string(path, MAX_TEXT_BYTES, "a profile TOML file")
-            .into_diagnostic()
-            .wrap_err_with(|| format!("cannot read profile file {}", path.display()))?;
-        return Profile::from_toml(&text, ProfileOrigin::File(path.display().to_string()))
-            .map_err(|e| ProfileDiagnostic::new(e, &path.display().to_string(), &text).into());
-    }
-    match builtin_text(arg) {
-        Some(text) => Profile::from_toml(
-            text,
-            ProfileOrigin::Builtin(arg.to_ascii_lowercase().replace('_', "-")),
-        )
-        .map_err(|e| ProfileDiagnostic::new(e, &format!("built-in {arg}"), text).into()),
-        None => {
-            let names: Vec<&str> = BUILTIN_PROFILES.iter().map(|(n, _)| *n).collect();
-            Err(miette!(
-                help = "pass a built-in name or the path of a .toml profile (see `ftfof profile show mst-m3f`)",
-                "no built-in profile `{arg}` and no such file; built-in profiles: {}",
-                names.join(", ")
-            ))
-        }
-    }
-}
-
-fn mm(v: f64) -> String {
-    format!("{:.3}", v * 1e3)
-}
 
 /// `ftfof profile list`.
 pub fn profile_list() -> Result<()> {
     for (name, text) in BUILTIN_PROFILES {
-        let p = Profile::from_toml(text, ProfileOrigin::Builtin(name.into()))
-            .map_err(|e| miette!("{e}"))?;
-        crate::say!("{name:10} {}", p.description);
+        let p = Profile::from_toml(text, ProfileOrigin::Builtin(name.into())).into_diagnostic()?;
+        println!("{name:10} {}", p.description);
     }
     Ok(())
 }
@@ -84,132 +39,16 @@ pub fn profile_show(name: &str) -> Result<()> {
     Ok(())
 }
 
-pub(crate) fn print_profile(p: &Profile) {
-    let origin = match &p.origin {
-        ProfileOrigin::Builtin(n) => format!("built-in {n}"),
-        ProfileOrigin::File(f) => f.clone(),
-    };
-    crate::say!("profile {} ({origin})", p.name);
-    crate::say!(
-        "  start P0 = ({}, {}, {}) mm, landing P15 = ({}, {}, {}) mm",
-        mm(p.start.x),
-        mm(p.start.y),
-        mm(p.start.z),
-        mm(p.landing.x),
-        mm(p.landing.y),
-        mm(p.landing.z)
-    );
-    let [d1, d2, d3] = p.durations.as_array();
-    crate::say!(
-        "  duration T = {} s (detachment {d1:.4} s, swing {d2:.4} s, adhesion {d3:.4} s), {} samples",
-        p.durations.total(),
-        p.samples
-    );
-    let source = match p.limits.source {
-        ftfof_profile::schema::LimitsSource::Given => "given in the profile",
-        ftfof_profile::schema::LimitsSource::Leg => "from the leg model",
-    };
-    crate::say!(
-        "  P_pl = ({}, {}) mm, V_pl = ({}, {}) m/s ({source})",
-        mm(p.limits.position_m[0]),
-        mm(p.limits.position_m[1]),
-        p.limits.velocity_mps[0],
-        p.limits.velocity_mps[1]
-    );
-    let f = &p.foot;
-    crate::say!(
-        "  foot: l_f = {} mm, f_c = {} mm, h_s = {} mm, m_d = (l_d {} mm, h_d {} mm)",
-        mm(f.pad_length_m),
-        mm(f.min_bend_radius_m),
-        mm(f.droop_height_m),
-        mm(f.detachment_length_m),
-        mm(f.detachment_height_m)
-    );
-    if let Some(leg) = &p.leg {
-        use ftfof_kin::LegModel;
-        crate::say!(
-            "  leg ({}): {}",
-            leg.label,
-            leg.chain.joint_names().join(", ")
-        );
-        for j in leg.chain.joints() {
-            crate::say!(
-                "    {:12} q in [{:+.3}, {:+.3}] rad, |q_dot| <= {:.3} rad/s",
-                j.name,
-                j.lower,
-                j.upper,
-                j.max_rate
-            );
-        }
-    }
-    crate::say!(
-        "  decision variables in decode order ({} free):",
-        p.free_variables().len()
-    );
-    for v in p.policy.decode_order() {
-        let how = match &v.kind {
-            VariableKind::Interval { lower, upper } => {
-                format!("[{}, {}]", lower.source(), upper.source())
-            }
-            VariableKind::Fixed(e) => format!("= {}", e.source()),
-        };
-        crate::say!("    {:5} {how:60} {}", v.name(), v.rule);
-    }
-    let c = &p.constraints;
-    let mut names = c.inequality_names();
-    names.extend(
-        c.equality_names()
-            .into_iter()
-            .map(|n| format!("{n} (f_s6 = 0)")),
-    );
-    crate::say!("  curve constraints: {}", names.join(", "));
-    crate::say!(
-        "  objectives (priority order): {}",
-        p.objectives
-            .iter()
-            .map(|o| o.code())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    crate::say!(
-        "  optimal pre-pressure a = {} N, f_s7 threshold m = {}",
-        p.optimal_prepressure_n,
-        p.jitter_threshold_sigma
-    );
-    crate::say!(
-        "  RHS alpha = {}, beta = {}; NSGA-II population {} x {} generations, seed {}",
-        p.rhs_alpha,
-        p.rhs_beta,
-        p.optimizer.population,
-        p.optimizer.generations,
-        p.optimizer.seed
-    );
-}
-
 /// `ftfof profile check P`.
 pub fn profile_check(arg: &str) -> Result<()> {
     let p = load_profile(arg)?;
-    print_profile(&p);
+    let (events, cancel) = crate::terminal::plain();
+    let ctx = Ctx::new(&events, &cancel);
+    describe_profile(&ctx, &p);
     if let Some(opt) = paper_optimum(&p) {
-        report_reference(&p, &opt)?;
+        report_reference(&ctx, &p, &opt)?;
     }
-    crate::say!("ok: the profile is valid and its constraint set is feasible");
-    Ok(())
-}
-
-pub(crate) fn report_reference(p: &Profile, opt_mm: &[f64; N_DECISION]) -> Result<()> {
-    let dv = DecisionVector::from_mm(*opt_mm);
-    let rules = p.policy.encode(&dv, 1e-12);
-    let tr = p.trajectory(&dv).map_err(|e| miette!("{e}"))?;
-    let (_, cv) = p.check(&tr).map_err(|e| miette!("{e}"))?;
-    let s = tr.sample(20_001).map_err(|e| miette!("{e}"))?;
-    crate::say!(
-        "  paper's published optimum: rules {}, curve constraints {}, max z = {} mm, max x = {} mm (20001 samples)",
-        if rules.is_ok() { "met" } else { "BROKEN" },
-        if cv.is_feasible() { "met" } else { "BROKEN" },
-        mm(s.max_z()),
-        mm(s.max_x())
-    );
+    println!("ok: the profile is valid and its constraint set is feasible");
     Ok(())
 }
 
@@ -233,121 +72,23 @@ pub struct SampleArgs {
     pub max_draws: Option<usize>,
 }
 
-#[derive(Serialize)]
-struct SampleReport<'a> {
-    profile: &'a str,
-    profile_origin: &'a ProfileOrigin,
-    seed: u64,
-    requested: usize,
-    kept: usize,
-    draws: usize,
-    rejected: usize,
-    rejection_rate: f64,
-    rejections_by_rule: Vec<RuleCount<'a>>,
-    note: &'static str,
-}
-
-#[derive(Serialize)]
-struct RuleCount<'a> {
-    rule: &'a str,
-    draws_violating: usize,
-}
-
-fn set_rows(p: &Profile, set: &ClimbableSet) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut header: Vec<String> = vec!["id".into(), "draw".into(), "profile".into(), "seed".into()];
-    header.extend(DECISION_VARIABLE_NAMES.iter().map(|n| format!("{n}_m")));
-    header.extend(DECISION_VARIABLE_NAMES.iter().map(|n| format!("u_{n}")));
-    for i in 0..16 {
-        for a in ["x", "y", "z"] {
-            header.push(format!("P{i}{a}_m"));
-        }
-    }
-    header.extend(["d1_s", "d2_s", "d3_s"].map(String::from));
-    let [d1, d2, d3] = p.durations.as_array();
-    let rows = set
-        .trajectories
-        .iter()
-        .map(|t| {
-            let mut r = vec![
-                t.id.to_string(),
-                t.draw.to_string(),
-                set.profile.clone(),
-                set.seed.to_string(),
-            ];
-            r.extend(t.decision.0.iter().map(|v| num(*v)));
-            r.extend(t.unit.iter().map(|v| num(*v)));
-            for c in &t.control_points.0 {
-                r.extend([num(c.x), num(c.y), num(c.z)]);
-            }
-            r.extend([num(d1), num(d2), num(d3)]);
-            r
-        })
-        .collect();
-    (header, rows)
-}
-
-fn write_climbable(p: &Profile, set: &ClimbableSet, requested: usize, dir: &Path) -> Result<()> {
-    let (header, rows) = set_rows(p, set);
-    write_csv(&dir.join("trajectories.csv"), &header, &rows)?;
-    let report = SampleReport {
-        profile: &p.name,
-        profile_origin: &p.origin,
-        seed: set.seed,
-        requested,
-        kept: set.trajectories.len(),
-        draws: set.draws,
-        rejected: set.rejected,
-        rejection_rate: set.rejection_rate(),
-        rejections_by_rule: set
-            .rejections_by_rule
-            .iter()
-            .map(|(r, c)| RuleCount {
-                rule: r,
-                draws_violating: *c,
-            })
-            .collect(),
-        note: "a rejected draw can violate several rules, so the per-rule counts may add up to more than `rejected`",
-    };
-    write_json(&dir.join("sample_report.json"), &report)
-}
-
-fn print_set_summary(set: &ClimbableSet) {
-    crate::say!(
-        "kept {} climbable trajectories from {} draws ({} rejected, {:.1} %)",
-        set.trajectories.len(),
-        set.draws,
-        set.rejected,
-        100.0 * set.rejection_rate()
-    );
-    for (rule, count) in &set.rejections_by_rule {
-        crate::say!("  {rule:32} violated by {count} draws");
-    }
-}
-
-fn draw_set(p: &Profile, n: usize, seed: u64, max_draws: Option<usize>) -> Result<ClimbableSet> {
-    if n == 0 {
-        return Err(miette!("--n must be at least 1"));
-    }
-    let budget = max_draws.unwrap_or(n.saturating_mul(1000));
-    sample_climbable(p, n, seed, budget).map_err(|e| {
-        miette!(
-            help = "raise --max-draws, or relax the profile's constraints",
-            "{e}"
-        )
-    })
-}
-
 /// `ftfof sample`.
 pub fn sample(a: SampleArgs) -> Result<()> {
     let p = load_profile(&a.profile)?;
-    let set = draw_set(&p, a.n, a.seed, a.max_draws)?;
     let dir = a
         .out
         .unwrap_or_else(|| crate::default_out("sample", &p.name, a.seed));
-    write_climbable(&p, &set, a.n, &dir)?;
-    print_set_summary(&set);
-    crate::say!("wrote {}", dir.join("trajectories.csv").display());
-    Ok(())
+    let (events, cancel) = crate::terminal::plain();
+    ftfof_study::sample::sample(
+        &Ctx::new(&events, &cancel),
+        &p,
+        &ftfof_study::sample::SampleSettings {
+            n: a.n,
+            seed: a.seed,
+            max_draws: a.max_draws,
+        },
+        &dir,
+    )
 }
 
 /// Arguments of `ftfof evaluate`.
@@ -456,7 +197,7 @@ fn print_constraints(p: &Profile, cv: &ConstraintValues) {
         } else {
             ("ok", format!("{v:+.6e}"))
         };
-        crate::say!("  {name:32} {shown:>14}  {status}");
+        println!("  {name:32} {shown:>14}  {status}");
     }
 }
 
@@ -475,42 +216,42 @@ pub fn evaluate(a: EvaluateArgs) -> Result<bool> {
         (None, Some(u)) => p
             .policy
             .decode(&parse_vector(u, "--unit")?)
-            .map_err(|e| miette!("{e}"))?,
+            .into_diagnostic()?,
         _ => return Err(miette!("give --decision (optionally with --mm) or --unit")),
     };
-    let tr: BezierTrajectory = p.trajectory(&dv).map_err(|e| miette!("{e}"))?;
-    crate::say!("profile {}", p.name);
+    let tr: BezierTrajectory = p.trajectory(&dv).into_diagnostic()?;
+    println!("profile {}", p.name);
     match p.policy.encode(&dv, 1e-9) {
-        Ok(u) => crate::say!(
+        Ok(u) => println!(
             "bound, order and shape rules: met (unit-cube coordinates {})",
             u.iter()
                 .map(|x| format!("{x:.4}"))
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
-        Err(e) => crate::say!("bound, order and shape rules: BROKEN: {e}"),
+        Err(e) => println!("bound, order and shape rules: BROKEN: {e}"),
     }
-    crate::say!("control points (mm):");
+    println!("control points (mm):");
     for (i, c) in tr.control_points().0.iter().enumerate() {
-        crate::say!("  P{i:<2} ({:>9}, {:>9}, {:>9})", mm(c.x), mm(c.y), mm(c.z));
+        println!("  P{i:<2} ({:>9}, {:>9}, {:>9})", mm(c.x), mm(c.y), mm(c.z));
     }
-    let (s, cv) = p.check(&tr).map_err(|e| miette!("{e}"))?;
-    let fine = tr.sample(20_001).map_err(|e| miette!("{e}"))?;
-    crate::say!(
+    let (s, cv) = p.check(&tr).into_diagnostic()?;
+    let fine = tr.sample(20_001).into_diagnostic()?;
+    println!(
         "curve: max x = {} mm, max z = {} mm, min z = {} mm (on 20001 samples)",
         mm(fine.max_x()),
         mm(fine.max_z()),
         mm(fine.min_z())
     );
-    crate::say!("curve constraints on {} samples:", p.samples);
+    println!("curve constraints on {} samples:", p.samples);
     print_constraints(&p, &cv);
-    crate::say!(
+    println!(
         "trajectory objectives: f_s4 = {:.6} m, f_s5 = {:.6} m, f_s6 = {:.6} rad (whole curve)",
-        mean_lift_height(&s).map_err(|e| miette!("{e}"))?,
+        mean_lift_height(&s).into_diagnostic()?,
         adhesion_path_length(&tr),
-        bending(&s.position).map_err(|e| miette!("{e}"))?
+        bending(&s.position).into_diagnostic()?
     );
-    crate::say!(
+    println!(
         "{}",
         if cv.is_feasible() {
             "feasible"
@@ -520,9 +261,9 @@ pub fn evaluate(a: EvaluateArgs) -> Result<bool> {
     );
     if let Some(out) = a.out {
         let n = a.samples.unwrap_or(p.samples);
-        let s = tr.sample(n).map_err(|e| miette!("{e}"))?;
+        let s = tr.sample(n).into_diagnostic()?;
         write_samples(&out, &s)?;
-        crate::say!("wrote {}", out.display());
+        println!("wrote {}", out.display());
     }
     Ok(cv.is_feasible())
 }
@@ -567,7 +308,7 @@ fn summarise(
     let mut cv = ConstraintValues::default();
     p.constraints
         .evaluate_samples_into(s, cps, &mut cv)
-        .map_err(|e| miette!("{e}"))?;
+        .into_diagnostic()?;
     let violated = p.constraints.violated(&cv);
     Ok(BaselineSummary {
         name: name.into(),
@@ -575,8 +316,8 @@ fn summarise(
         max_z_m: s.max_z(),
         max_abs_vx_mps: s.velocity.iter().map(|v| v.x.abs()).fold(0.0, f64::max),
         max_abs_vz_mps: s.velocity.iter().map(|v| v.z.abs()).fold(0.0, f64::max),
-        f_s4_m: mean_lift_height(s).map_err(|e| miette!("{e}"))?,
-        f_s6_rad: bending(&s.position).map_err(|e| miette!("{e}"))?,
+        f_s4_m: mean_lift_height(s).into_diagnostic()?,
+        f_s6_rad: bending(&s.position).into_diagnostic()?,
         feasible: cv.is_feasible(),
         violated,
     })
@@ -593,9 +334,9 @@ fn run_baselines(
     }
     let mut rows = Vec::new();
     for kind in BaselineKind::ALL {
-        let b = Baseline::new(kind, p.start, p.landing, lift, p.durations.total())
-            .map_err(|e| miette!("{e}"))?;
-        let s = b.sample(p.samples).map_err(|e| miette!("{e}"))?;
+        let b =
+            Baseline::new(kind, p.start, p.landing, lift, p.durations.total()).into_diagnostic()?;
+        let s = b.sample(p.samples).into_diagnostic()?;
         if let Some(dir) = out {
             write_samples(&dir.join(format!("{}.csv", kind.name())), &s)?;
         }
@@ -603,8 +344,8 @@ fn run_baselines(
     }
     match random_feasible_bezier(p, seed) {
         Ok(t) => {
-            let tr = p.trajectory(&t.decision).map_err(|e| miette!("{e}"))?;
-            let s = tr.sample(p.samples).map_err(|e| miette!("{e}"))?;
+            let tr = p.trajectory(&t.decision).into_diagnostic()?;
+            let s = tr.sample(p.samples).into_diagnostic()?;
             if let Some(dir) = out {
                 write_samples(&dir.join("random-bezier.csv"), &s)?;
             }
@@ -616,7 +357,7 @@ fn run_baselines(
                 Some(tr.control_points()),
             )?);
         }
-        Err(e) => crate::say!("random-bezier: none found ({e})"),
+        Err(e) => println!("random-bezier: none found ({e})"),
     }
     if let Some(dir) = out {
         write_json(&dir.join("baselines.json"), &rows)?;
@@ -625,19 +366,15 @@ fn run_baselines(
 }
 
 fn print_baselines(p: &Profile, rows: &[BaselineSummary]) {
-    crate::say!(
+    println!(
         "baselines on {} (T = {} s, {} samples):",
         p.name,
         p.durations.total(),
         p.samples
     );
-    crate::say!(
+    println!(
         "  {:20} {:>9} {:>9} {:>9} {:>9}  profile constraints",
-        "trajectory",
-        "max z mm",
-        "|vx| m/s",
-        "|vz| m/s",
-        "f_s6 all"
+        "trajectory", "max z mm", "|vx| m/s", "|vz| m/s", "f_s6 all"
     );
     for r in rows {
         let status = if r.feasible {
@@ -645,7 +382,7 @@ fn print_baselines(p: &Profile, rows: &[BaselineSummary]) {
         } else {
             format!("violated: {}", r.violated.join(", "))
         };
-        crate::say!(
+        println!(
             "  {:20} {:>9} {:>9.3} {:>9.3} {:>9.4}  {status}",
             r.name,
             mm(r.max_z_m),
@@ -663,7 +400,7 @@ pub fn baselines(a: BaselinesArgs) -> Result<()> {
     let rows = run_baselines(&p, lift, a.seed, a.out.as_deref())?;
     print_baselines(&p, &rows);
     if let Some(dir) = a.out {
-        crate::say!("wrote {}", dir.display());
+        println!("wrote {}", dir.display());
     }
     Ok(())
 }

@@ -1,21 +1,18 @@
-//! `ftfof`: the command-line front end of the FTFOF pipeline. This crate is the only one that
-//! knows about flags, terminals and diagnostics; the work is done by the library crates.
+//! `ftfof`: the command-line front end of the FTFOF pipeline. This crate owns the flags, the
+//! terminal (progress bars, `--quiet`, `--json`), signals and the rendering of errors; the study
+//! and its stages are `ftfof-study`, the work below it the library crates.
 
 mod acquire;
 mod calibrate;
 mod commands;
 mod compare;
-mod diagnostics;
-mod estimate;
 mod interrupt;
 mod kinematics;
-mod lock;
 mod optimize;
-mod output;
-mod pipeline;
-mod progress;
 mod refine;
 mod report;
+mod run;
+mod terminal;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -35,7 +32,7 @@ enum Command {
     #[command(
         after_help = "Exit status: 0 when every stage is done (or not applicable); 1 when a stage failed (the manifest records it as \"failed\" with its error and report.html says so at the top), when the run was interrupted, or on any other error; 3 when every stage is done but the pick gave no valid measurement on the platform (did not detach completely, photo switch not fired, or foot low when the plate arrived): the run ends with a warning naming the cause, the manifest lists it under \"warnings\" and report.html says it at the top."
     )]
-    Run(pipeline::RunArgs),
+    Run(run::RunArgs),
     /// Draw the climbable trajectory set of a profile.
     Sample(commands::SampleArgs),
     /// Check one trajectory (a decision vector) against a profile and sample it.
@@ -121,12 +118,12 @@ fn main() -> miette::Result<()> {
     })?;
     let cli = Cli::parse();
     match cli.command {
-        Command::Run(a) => match pipeline::run(a)? {
-            pipeline::RunOutcome::Done => Ok(()),
-            pipeline::RunOutcome::PickInvalid => {
+        Command::Run(a) => match run::run(a)? {
+            ftfof_study::RunOutcome::Done => Ok(()),
+            ftfof_study::RunOutcome::PickInvalid => {
                 use std::io::Write;
                 let _ = std::io::stdout().flush();
-                std::process::exit(pipeline::EXIT_PICK_INVALID)
+                std::process::exit(ftfof_study::EXIT_PICK_INVALID)
             }
         },
         Command::Sample(a) => commands::sample(a),

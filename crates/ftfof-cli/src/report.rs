@@ -1,8 +1,8 @@
 //! `ftfof report`: the run folder's self-contained `report.html` (inline SVG, no network).
 
-use crate::output::write_atomic;
 use clap::Args;
-use miette::{Result, miette};
+use ftfof_study::Ctx;
+use miette::Result;
 use std::path::PathBuf;
 
 /// Arguments of `ftfof report`.
@@ -19,17 +19,7 @@ pub struct ReportArgs {
 
 /// `ftfof report`.
 pub fn report(a: ReportArgs) -> Result<()> {
-    let page = ftfof_report::build_report(&a.run).map_err(|e| {
-        miette!(
-            help = "a run folder is what `ftfof run` writes; its manifest.json is required, every other part is optional",
-            "cannot build the report of {}: {e}",
-            a.run.display()
-        )
-    })?;
-    let out = a
-        .out
-        .unwrap_or_else(|| ftfof_report::default_report_path(&a.run));
-    write_atomic(&out, page.as_bytes())?;
-    crate::say!("wrote {} ({} KB)", out.display(), page.len().div_ceil(1024));
+    let (events, cancel) = crate::terminal::plain();
+    ftfof_study::report::report(&Ctx::new(&events, &cancel), &a.run, a.out.as_deref())?;
     Ok(())
 }

@@ -225,3 +225,50 @@ pub fn igd(front: &Matrix, reference_front: &Matrix) -> Result<f64> {
         .sum();
     Ok(total / reference_front.rows() as f64)
 }
+
+/// The normalisation of a front for [`normalised_hypervolume`]: per objective the minimum and
+/// the range (max − min), the range 1 where the front is flat in that objective.
+pub fn normalisation_bounds(front: &Matrix) -> (Vec<f64>, Vec<f64>) {
+    let m = front.cols();
+    let lo: Vec<f64> = (0..m)
+        .map(|k| front.column(k).into_iter().fold(f64::INFINITY, f64::min))
+        .collect();
+    let range: Vec<f64> = (0..m)
+        .map(|k| {
+            let hi = front
+                .column(k)
+                .into_iter()
+                .fold(f64::NEG_INFINITY, f64::max);
+            let r = hi - lo[k];
+            if r > 1e-12 * lo[k].abs().max(1.0) {
+                r
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    (lo, range)
+}
+
+/// Hypervolume of `rows` after normalising each objective as `(f − lo) / range` (bounds from
+/// [`normalisation_bounds`], typically of a final or reference front), with reference point 1.1
+/// on every axis; rows beyond the reference (or not finite) do not count, and no row left gives
+/// 0. This makes fronts of different generations or rounds comparable on one scale. `None` if
+/// the hypervolume cannot be computed (rows of the wrong width).
+pub fn normalised_hypervolume(rows: &[Vec<f64>], lo: &[f64], range: &[f64]) -> Option<f64> {
+    let m = lo.len();
+    let norm: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| {
+            (0..m)
+                .map(|k| (r[k] - lo[k]) / range[k])
+                .collect::<Vec<f64>>()
+        })
+        .filter(|r| r.iter().all(|v| v.is_finite() && *v < 1.1))
+        .collect();
+    if norm.is_empty() {
+        return Some(0.0);
+    }
+    let mat = Matrix::from_rows(&norm).ok()?;
+    hypervolume(&mat, &vec![1.1; m]).ok()
+}

@@ -53,7 +53,7 @@ pub mod rhs;
 mod starcoord;
 
 pub use error::{MooError, Result};
-pub use indicators::{hypervolume, igd};
+pub use indicators::{hypervolume, igd, normalisation_bounds, normalised_hypervolume};
 pub use matrix::Matrix;
 pub use nds::{Dominance, crowding_distance, dominance, non_dominated_sort, ranks};
 pub use nsga2::{

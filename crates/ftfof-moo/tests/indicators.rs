@@ -161,3 +161,28 @@ fn indicators_reject_bad_input() {
     assert!(igd(&Matrix::zeros(0, 2), &f).is_err());
     assert!(hypervolume_monte_carlo(&f, &[2.0, 3.0], 0, 1).is_err());
 }
+
+#[test]
+fn normalised_hypervolume_of_a_two_point_front_by_hand() {
+    use ftfof_moo::{normalisation_bounds, normalised_hypervolume};
+    // Front (1, 4) and (3, 2): lo = (1, 2), range = (2, 2), normalised (0, 1) and (1, 0). With
+    // reference 1.1 the union of [0, 1.1] x [1, 1.1] and [1, 1.1] x [0, 1.1] has area
+    // 1.1·0.1 + 0.1·1.1 − 0.1·0.1 = 0.21.
+    let f = Matrix::from_rows(&[vec![1.0, 4.0], vec![3.0, 2.0]]).unwrap();
+    let (lo, range) = normalisation_bounds(&f);
+    assert_eq!(
+        (lo.clone(), range.clone()),
+        (vec![1.0, 2.0], vec![2.0, 2.0])
+    );
+    let rows = vec![vec![1.0, 4.0], vec![3.0, 2.0]];
+    let hv = normalised_hypervolume(&rows, &lo, &range).unwrap();
+    assert!((hv - 0.21).abs() < 1e-12, "{hv}");
+    // A row beyond the reference does not count; none left gives 0.
+    assert_eq!(
+        normalised_hypervolume(&[vec![10.0, 10.0]], &lo, &range),
+        Some(0.0)
+    );
+    // A flat objective gets range 1.
+    let flat = Matrix::from_rows(&[vec![1.0, 5.0], vec![2.0, 5.0]]).unwrap();
+    assert_eq!(normalisation_bounds(&flat).1, vec![1.0, 1.0]);
+}

@@ -295,21 +295,31 @@ impl<'a> FtfofProblem<'a> {
 
     /// Decodes an optimiser row.
     pub fn decode_row(&self, row: &[f64]) -> Result<DecodedRow, OptimizeError> {
-        if row.len() != self.free.len() {
-            return Err(OptimizeError::Invalid(format!(
-                "a row has {} values, the problem {} variables",
-                row.len(),
-                self.free.len()
-            )));
-        }
-        let unit = self.unit_vector(row);
-        let (decision, trajectory) = self.profile.decode_trajectory(&unit)?;
-        Ok(DecodedRow {
-            unit,
-            decision,
-            trajectory,
-        })
+        decode_free_row(self.profile, row)
     }
+}
+
+/// Decodes an optimiser row of `profile` (its free variables' unit-cube coordinates, in the
+/// profile's order) into the decision vector and the trajectory; no force model needed.
+pub fn decode_free_row(profile: &Profile, row: &[f64]) -> Result<DecodedRow, OptimizeError> {
+    let free = profile.free_variables();
+    if row.len() != free.len() {
+        return Err(OptimizeError::Invalid(format!(
+            "a row has {} values, the problem {} variables",
+            row.len(),
+            free.len()
+        )));
+    }
+    let mut unit = [0.0; N_DECISION];
+    for (k, &i) in free.iter().enumerate() {
+        unit[i] = row[k];
+    }
+    let (decision, trajectory) = profile.decode_trajectory(&unit)?;
+    Ok(DecodedRow {
+        unit,
+        decision,
+        trajectory,
+    })
 }
 
 /// Rows per thread below which the row loop of [`FtfofProblem::evaluate`] stays on one thread

@@ -1,10 +1,11 @@
 //! Choosing one trajectory from the Pareto front with the redundancy hierarchical strategy.
 
 use crate::error::OptimizeError;
-use crate::problem::FtfofProblem;
+use crate::problem::decode_free_row;
 use ftfof_core::{ControlPoints, DecisionVector, N_DECISION, SegmentDurations};
 use ftfof_moo::Matrix;
 use ftfof_moo::rhs::{RhsOutcome, redundancy_hierarchical_strategy};
+use ftfof_profile::Profile;
 use serde::Serialize;
 
 /// The chosen trajectory and why it was chosen.
@@ -27,9 +28,9 @@ pub struct Selection {
 }
 
 /// Runs the RHS with `alpha`, `beta` on a front (`x`: optimiser rows, `f`: objectives in
-/// priority order) and decodes the chosen row.
+/// priority order) and decodes the chosen row with the profile's decoder.
 pub fn select(
-    problem: &FtfofProblem<'_>,
+    profile: &Profile,
     x: &Matrix,
     f: &Matrix,
     alpha: f64,
@@ -44,7 +45,7 @@ pub fn select(
     }
     let rhs = redundancy_hierarchical_strategy(f, alpha, beta)?;
     let row = rhs.chosen;
-    let d = problem.decode_row(x.row(row))?;
+    let d = decode_free_row(profile, x.row(row))?;
     Ok(Selection {
         row,
         objectives: f.row(row).to_vec(),

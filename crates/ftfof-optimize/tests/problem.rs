@@ -164,7 +164,7 @@ fn nsga2_lowers_the_apex_and_rhs_picks_a_feasible_trajectory() {
         "best f_s1 {best_f1} vs median random {}",
         100.0 * apex[50]
     );
-    let sel = select(&problem, &res.x, &res.f, 0.9, 0.9).unwrap();
+    let sel = select(&p, &res.x, &res.f, 0.9, 0.9).unwrap();
     assert_eq!(sel.objectives, res.f.row(sel.row));
     assert!(!sel.rhs.levels.is_empty() || res.f.rows() == 1);
     // The chosen decision vector meets every rule and constraint of the profile.

@@ -1,4 +1,4 @@
-//! Up-front estimates of an `ftfof run`: before any stage runs, how long acquisition, training
+//! Up-front estimates of a study run (`ftfof run`): before any stage runs, how long acquisition, training
 //! and NSGA-II will take with the resolved settings, and how much memory training needs — so a
 //! study that would take hours, or a data set that cannot fit in memory, is announced (or
 //! refused) at the start, not discovered after sampling and acquisition.
@@ -11,8 +11,8 @@
 //! figure is an upper bound (every epoch run), and the optimiser's own bookkeeping is not
 //! counted.
 
-use crate::pipeline::RunConfig;
-use crate::progress::{available_memory_bytes, human_bytes, human_duration};
+use crate::config::RunConfig;
+use crate::events::{Ctx, Event};
 use ftfof_core::{Baseline, BaselineKind};
 use ftfof_model::features::N_FEATURES;
 use ftfof_model::io::ModelManifest;
@@ -25,10 +25,10 @@ use ftfof_moo::{Evaluation, Matrix, Problem};
 use ftfof_optimize::{FtfofProblem, SurrogateForces};
 use ftfof_platform::{PlatformParams, RobotInfo, TrialSpec, record_trial};
 use ftfof_profile::Profile;
-use miette::{Result, miette};
+use miette::{IntoDiagnostic, Result, miette};
 use std::time::Instant;
 
-/// Threads `ftfof run` gives training and NSGA-II (pipeline.rs passes `threads: 2` to both).
+/// Threads a study run gives training and NSGA-II (run.rs passes `threads: 2` to both).
 const RUN_THREADS: usize = 2;
 
 /// Most series of the synthetic calibration data set (about one 32-series mini-batch after the
@@ -116,7 +116,7 @@ fn unit(i: usize) -> f64 {
 /// Seconds of one virtual-platform trial (simulation and the recording's files) of a
 /// polynomial swing of the profile's duration.
 fn time_trial(cfg: &RunConfig, profile: &Profile) -> Result<f64> {
-    let params = PlatformParams::from_profile(profile, &cfg.surface).map_err(|e| miette!("{e}"))?;
+    let params = PlatformParams::from_profile(profile, &cfg.surface).into_diagnostic()?;
     let b = Baseline::new(
         BaselineKind::Polynomial,
         profile.start,
@@ -124,12 +124,12 @@ fn time_trial(cfg: &RunConfig, profile: &Profile) -> Result<f64> {
         profile.limits.position_m[1],
         profile.durations.total(),
     )
-    .map_err(|e| miette!("{e}"))?;
+    .into_diagnostic()?;
     let spec = TrialSpec::baseline("estimate", b);
     let robot = RobotInfo::from_profile(profile);
     fastest_of(3, || {
-        let rec = record_trial(&spec, &params, &robot, cfg.seed).map_err(|e| miette!("{e}"))?;
-        rec.to_files().map_err(|e| miette!("{e}"))?;
+        let rec = record_trial(&spec, &params, &robot, cfg.seed).into_diagnostic()?;
+        rec.to_files().into_diagnostic()?;
         Ok(())
     })
 }
@@ -162,7 +162,7 @@ fn time_epoch_per_series(cfg: &RunConfig, steps: usize, loss: LossKind) -> Resul
         .map(|i| unit(i) as f32)
         .collect();
     let targets: Vec<f32> = (0..n * steps).map(|i| unit(i + 7) as f32).collect();
-    let data = Dataset::new(inputs, targets, n, steps, N_FEATURES).map_err(|e| miette!("{e}"))?;
+    let data = Dataset::new(inputs, targets, n, steps, N_FEATURES).into_diagnostic()?;
     // The learning rate and clipping of the run do not change an epoch's cost; PyTorch's
     // defaults keep the synthetic fit from diverging (which would end the epoch early and
     // under-estimate it).
@@ -178,7 +178,7 @@ fn time_epoch_per_series(cfg: &RunConfig, steps: usize, loss: LossKind) -> Resul
         threads: RUN_THREADS,
         ..TrainConfig::default()
     };
-    let mut trainer = Trainer::new(&data, config).map_err(|e| miette!("{e}"))?;
+    let mut trainer = Trainer::new(&data, config).into_diagnostic()?;
     let epoch = fastest_of(2, || {
         trainer
             .run_epoch(&mut ())
@@ -193,7 +193,7 @@ fn time_epoch_per_series(cfg: &RunConfig, steps: usize, loss: LossKind) -> Resul
 fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f64> {
     let steps = profile.samples;
     let surrogate = |target: &str, seed: u64| -> Result<Surrogate> {
-        let gru = Gru::init(N_FEATURES, cfg.hidden, seed).map_err(|e| miette!("{e}"))?;
+        let gru = Gru::init(N_FEATURES, cfg.hidden, seed).into_diagnostic()?;
         let manifest = ModelManifest::for_trajectory_features(
             target,
             cfg.hidden,
@@ -201,7 +201,7 @@ fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f6
             Normalisation::identity(N_FEATURES),
             LossKind::Mse,
         );
-        Surrogate::new(&gru, manifest).map_err(|e| miette!("{e}"))
+        Surrogate::new(&gru, manifest).into_diagnostic()
     };
     // Every ensemble member runs its own forward pass on every individual.
     let k = cfg.ensemble.max(1) as u64;
@@ -215,7 +215,7 @@ fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f6
         steps,
         RUN_THREADS,
     )
-    .map_err(|e| miette!("{e}"))?;
+    .into_diagnostic()?;
     // The body model's forward pass too when the profile's objectives need it.
     if crate::train::needs_body_model(profile) {
         forces = forces
@@ -225,14 +225,13 @@ fn time_evaluation(cfg: &RunConfig, profile: &Profile, rows: usize) -> Result<f6
                     .collect::<Result<_>>()?,
                 steps,
             )
-            .map_err(|e| miette!("{e}"))?;
+            .into_diagnostic()?;
     }
     let problem = FtfofProblem::new(profile, &forces)
-        .map_err(|e| miette!("{e}"))?
+        .into_diagnostic()?
         .with_threads(RUN_THREADS);
     let nv = problem.n_var();
-    let x =
-        Matrix::new(rows, nv, (0..rows * nv).map(unit).collect()).map_err(|e| miette!("{e}"))?;
+    let x = Matrix::new(rows, nv, (0..rows * nv).map(unit).collect()).into_diagnostic()?;
     let mut out = Evaluation::for_problem(&problem, rows);
     fastest_of(2, || {
         problem
@@ -355,9 +354,10 @@ pub fn render(cfg: &RunConfig, profile: &Profile, e: &Estimate) -> String {
 }
 
 /// Refuses up front a run whose training would not fit in memory, then announces the estimate
-/// (not under `--quiet`; one `estimate` event under `--json`). Called by `ftfof run` after
-/// its settings are checked and before the first stage.
-pub fn announce(cfg: &RunConfig, profile: &Profile, quiet: bool, json: bool) -> Result<()> {
+/// (a message and one `estimate` event; skipped when no one reads it, see
+/// [`crate::StudyEvents::wants_estimate`]). Called by a study run after its settings are
+/// checked and before the first stage.
+pub fn announce(ctx: &Ctx<'_>, cfg: &RunConfig, profile: &Profile) -> Result<()> {
     // The memory check comes first: calibrating a model too large for memory would itself
     // exhaust it.
     check_memory(
@@ -366,7 +366,7 @@ pub fn announce(cfg: &RunConfig, profile: &Profile, quiet: bool, json: bool) -> 
         train_memory(cfg, profile),
         available_memory_bytes(),
     )?;
-    if quiet && !json {
+    if !ctx.events.wants_estimate() {
         // No one reads the times: skip the calibration.
         return Ok(());
     }
@@ -376,40 +376,66 @@ pub fn announce(cfg: &RunConfig, profile: &Profile, quiet: bool, json: bool) -> 
             // The calibration runs the stages' own code on the profile; when it fails, the
             // stage that needs it reports the problem with its full context, so the estimate is
             // announced as missing rather than stopping the run here.
-            if json {
-                println!(
-                    "{}",
-                    serde_json::json!({"event": "estimate", "error": err.to_string()})
-                );
-            } else {
-                println!("== estimate: not available ({err})");
-            }
+            ctx.events.event(&Event::Estimate(
+                serde_json::json!({"error": err.to_string()}),
+            ));
+            ctx.say(format!("== estimate: not available ({err})"));
             return Ok(());
         }
     };
-    if json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "event": "estimate",
-                "acquire_s": e.acquire_s,
-                "train_s_max": e.train_s,
-                "optimize_s": e.optimize_s,
-                "total_s_max": e.total_s(),
-                "models": e.models,
-                "train_memory_bytes": e.train_memory_bytes,
-                "available_memory_bytes": e.available_memory_bytes,
-            })
+    ctx.events.event(&Event::Estimate(serde_json::json!({
+        "acquire_s": e.acquire_s,
+        "train_s_max": e.train_s,
+        "optimize_s": e.optimize_s,
+        "total_s_max": e.total_s(),
+        "models": e.models,
+        "train_memory_bytes": e.train_memory_bytes,
+        "available_memory_bytes": e.available_memory_bytes,
+    })));
+    let mut text = render(cfg, profile, &e);
+    if e.total_s() > ANNOUNCE_AFTER_S {
+        text.push_str(
+            "\n   (Ctrl-C stops with a checkpoint; rerunning `ftfof run` continues where it stopped)",
         );
-    } else {
-        println!("{}", render(cfg, profile, &e));
-        if e.total_s() > crate::progress::ANNOUNCE_AFTER_S {
-            println!(
-                "   (Ctrl-C stops with a checkpoint; rerunning `ftfof run` continues where it stopped)"
-            );
-        }
     }
+    ctx.say(text);
     Ok(())
+}
+
+/// Runs longer than this are announced with an estimate before (or, when the estimate comes
+/// from timing the first unit of work, right after) they start.
+pub const ANNOUNCE_AFTER_S: f64 = 120.0;
+
+/// "12 min", "3.4 h": a duration for an announcement.
+pub fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// "1.5 GiB": a byte count for a message.
+pub fn human_bytes(b: u64) -> String {
+    let b = b as f64;
+    if b >= (1u64 << 40) as f64 {
+        format!("{:.1} TiB", b / (1u64 << 40) as f64)
+    } else if b >= (1u64 << 30) as f64 {
+        format!("{:.1} GiB", b / (1u64 << 30) as f64)
+    } else {
+        format!("{:.0} MiB", (b / (1u64 << 20) as f64).max(1.0))
+    }
+}
+
+/// The memory the system can still give this process (`MemAvailable` of `/proc/meminfo`), or
+/// `None` where it cannot be read (other systems: no check).
+pub fn available_memory_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 #[cfg(test)]
@@ -444,7 +470,7 @@ mod tests {
 
     #[test]
     fn the_estimate_scales_with_the_settings_and_calibrates_quickly() {
-        let profile = crate::commands::load_profile("mst-m3f").unwrap();
+        let profile = crate::profile::load_profile("mst-m3f").unwrap();
         let cfg = quick_config(&profile);
         let e = estimate(&cfg, &profile).unwrap();
         assert!(
@@ -479,19 +505,19 @@ mod tests {
 
     #[test]
     fn a_failing_calibration_is_announced_and_left_to_the_stage() {
-        let profile = crate::commands::load_profile("mst-m3f").unwrap();
+        let profile = crate::profile::load_profile("mst-m3f").unwrap();
         let cfg = RunConfig {
             surface: "no-such-surface".into(),
             ..quick_config(&profile)
         };
         let e = estimate(&cfg, &profile).unwrap_err();
         assert!(format!("{e}").contains("no-such-surface"), "{e}");
-        assert!(announce(&cfg, &profile, false, false).is_ok());
+        assert!(announce(&Ctx::silent(), &cfg, &profile).is_ok());
     }
 
     #[test]
     fn training_beyond_the_available_memory_is_refused_with_what_to_change() {
-        let profile = crate::commands::load_profile("mst-m3f").unwrap();
+        let profile = crate::profile::load_profile("mst-m3f").unwrap();
         let cfg = quick_config(&profile);
         let need = train_memory(&cfg, &profile);
         assert!(check_memory(&cfg, &profile, need, Some(need)).is_ok());
@@ -501,5 +527,15 @@ mod tests {
         assert!(msg.contains("training on 200 trials × 100 steps"), "{msg}");
         assert!(msg.contains("refusing before the first stage"), "{msg}");
         assert!(msg.contains("[sample] n"), "{msg}");
+    }
+
+    #[test]
+    fn durations_and_sizes_read_naturally() {
+        assert_eq!(human_duration(50.0), "50 s");
+        assert_eq!(human_duration(720.0), "12 min");
+        assert_eq!(human_duration(3.0 * 3600.0), "3.0 h");
+        assert_eq!(human_bytes(3 << 30), "3.0 GiB");
+        assert_eq!(human_bytes(5 << 20), "5 MiB");
+        assert_eq!(human_bytes(2 << 40), "2.0 TiB");
     }
 }

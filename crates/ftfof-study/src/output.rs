@@ -1,57 +1,9 @@
-//! Atomic file output: write to a temporary file in the same directory, then rename, so a
+//! Atomic file output of the run folder's files: write to a temporary file in the same directory, then rename, so a
 //! crash never leaves a half-written file under the final name.
 
 use miette::{Context, IntoDiagnostic, Result};
 use std::io::Write;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
-
-/// When set (`ftfof run --quiet` / `--json`), the stages' human-readable lines are not printed.
-static QUIET: AtomicBool = AtomicBool::new(false);
-
-/// Silences (or restores) the stages' human-readable output.
-pub fn set_quiet(q: bool) {
-    QUIET.store(q, Ordering::Relaxed);
-}
-
-/// Whether human-readable output is silenced.
-pub fn is_quiet() -> bool {
-    QUIET.load(Ordering::Relaxed)
-}
-
-/// Set while `ftfof run` drives the stages, so that a stage's advice names what works for
-/// `run` (which has no `--resume` or `--allow-limit-violations`) rather than for the subcommand.
-static IN_RUN: AtomicBool = AtomicBool::new(false);
-
-/// Marks the stages as driven by `ftfof run`.
-pub fn set_in_run(v: bool) {
-    IN_RUN.store(v, Ordering::Relaxed);
-}
-
-/// Whether the stages are driven by `ftfof run`.
-pub fn in_run() -> bool {
-    IN_RUN.load(Ordering::Relaxed)
-}
-
-/// Advice after an interrupt with a checkpoint: `ftfof run` continues by itself, a subcommand
-/// needs `--resume`.
-pub fn resume_help() -> &'static str {
-    if in_run() {
-        "rerun `ftfof run` with the same options to continue from the checkpoint"
-    } else {
-        "rerun the same command with --resume to continue"
-    }
-}
-
-/// `println!` unless the human-readable output is silenced.
-#[macro_export]
-macro_rules! say {
-    ($($arg:tt)*) => {
-        if !$crate::output::is_quiet() {
-            println!($($arg)*);
-        }
-    };
-}
 
 /// Writes `bytes` to `path` atomically, creating parent directories.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

@@ -1,4 +1,4 @@
-//! One run folder, one process: `ftfof run` and `ftfof refine` hold `RUN/run.lock` while they
+//! One run folder, one process: a study run (`ftfof run`) and a refinement (`ftfof refine`) hold `RUN/run.lock` while they
 //! work on a run folder.
 //!
 //! The lock file is JSON (`{"pid", "host", "started_unix_s", "command"}`), written completely to
@@ -9,6 +9,7 @@
 //! is dropped, which covers normal exit, every error path and a first Ctrl-C (which stops the
 //! stages and returns an error).
 
+use crate::events::Ctx;
 use miette::{Result, miette};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -91,7 +92,7 @@ fn read_lock(path: &Path) -> Option<LockInfo> {
 /// Errors when another live process holds it, naming that process, or when the lock file cannot
 /// be written, naming its path. A stale lock (its process is gone, on this host) is taken over
 /// with a message on stderr.
-pub fn acquire(dir: &Path, command: &str) -> Result<RunLock> {
+pub fn acquire(ctx: &Ctx<'_>, dir: &Path, command: &str) -> Result<RunLock> {
     let path = dir.join(LOCK_FILE);
     let me = LockInfo {
         pid: std::process::id(),
@@ -138,15 +139,15 @@ pub fn acquire(dir: &Path, command: &str) -> Result<RunLock> {
                         other.describe()
                     ));
                 }
-                Ok(other) => eprintln!(
+                Ok(other) => ctx.events.warning(&format!(
                     "note: taking over the stale lock {} of {}, which is no longer running",
                     path.display(),
                     other.describe()
-                ),
-                Err(_) => eprintln!(
+                )),
+                Err(_) => ctx.events.warning(&format!(
                     "note: taking over the unreadable lock file {}",
                     path.display()
-                ),
+                )),
             }
             // Remove the stale lock only if it is still the one judged stale.
             if std::fs::read_to_string(&path).unwrap_or_default() == raw {
@@ -172,11 +173,14 @@ mod tests {
     #[test]
     fn a_held_lock_is_refused_a_dead_one_taken_over_and_dropping_releases() {
         let d = tempfile::tempdir().unwrap();
-        let lock = acquire(d.path(), "run").unwrap();
+        let lock = acquire(&Ctx::silent(), d.path(), "run").unwrap();
         let info = read_lock(&d.path().join(LOCK_FILE)).unwrap();
         assert_eq!(info.pid, std::process::id());
         // Our own live process holds it: a second acquisition is refused, naming the holder.
-        let e = format!("{:?}", acquire(d.path(), "refine").unwrap_err());
+        let e = format!(
+            "{:?}",
+            acquire(&Ctx::silent(), d.path(), "refine").unwrap_err()
+        );
         assert!(
             e.contains(&format!("PID {}", std::process::id())) && e.contains("ftfof run"),
             "{e}"
@@ -195,7 +199,7 @@ mod tests {
             serde_json::to_string(&dead).unwrap(),
         )
         .unwrap();
-        let lock = acquire(d.path(), "run").unwrap();
+        let lock = acquire(&Ctx::silent(), d.path(), "run").unwrap();
         assert_eq!(
             read_lock(&d.path().join(LOCK_FILE)).unwrap().pid,
             std::process::id()
@@ -224,7 +228,7 @@ mod tests {
             serde_json::to_string(&reused).unwrap(),
         )
         .unwrap();
-        let taken = acquire(d.path(), "run");
+        let taken = acquire(&Ctx::silent(), d.path(), "run");
         let _ = other.kill();
         let _ = other.wait();
         drop(taken.unwrap());
@@ -238,6 +242,6 @@ mod tests {
             serde_json::to_string(&remote).unwrap(),
         )
         .unwrap();
-        assert!(acquire(d.path(), "run").is_err());
+        assert!(acquire(&Ctx::silent(), d.path(), "run").is_err());
     }
 }
