@@ -61,24 +61,28 @@ fn the_quick_study_of_both_robots_writes_the_golden_outputs() {
     let d = tempfile::tempdir().unwrap();
     let mut got: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
     for profile in ["mst-m3f", "mst-q"] {
-        let out = format!("run-{profile}");
-        let o = Command::new(binary())
-            .args(["run", "--quick", "--profile", profile, "--out", &out])
-            .arg("--quiet")
-            .current_dir(d.path())
-            .env("NO_COLOR", "1")
-            .env("FTFOF_GEMM", "portable")
-            .output()
-            .expect("ftfof runs");
-        // Exit status 3 (a pick without a valid measurement) is a result too; only a failed
-        // stage (1) is not.
-        assert!(
-            o.status.success() || o.status.code() == Some(3),
-            "{profile}: {}\n{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
-        got.insert(profile.to_string(), stage_digests(&d.path().join(&out)));
+        // The run folder is named like the built-in profile on purpose: a rerun in the same
+        // directory must still read the built-in profile, not the folder (it once did not).
+        let out = profile;
+        for _ in 0..2 {
+            let o = Command::new(binary())
+                .args(["run", "--quick", "--profile", profile, "--out", out])
+                .arg("--quiet")
+                .current_dir(d.path())
+                .env("NO_COLOR", "1")
+                .env("FTFOF_GEMM", "portable")
+                .output()
+                .expect("ftfof runs");
+            // Exit status 3 (a pick without a valid measurement) is a result too; only a
+            // failed stage (1) is not.
+            assert!(
+                o.status.success() || o.status.code() == Some(3),
+                "{profile}: {}\n{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        got.insert(profile.to_string(), stage_digests(&d.path().join(out)));
     }
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(GOLDEN);
     if std::env::var_os("FTFOF_UPDATE_GOLDEN").is_some() {

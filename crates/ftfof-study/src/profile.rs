@@ -26,7 +26,9 @@ pub fn paper_optimum(profile: &Profile) -> Option<[f64; N_DECISION]> {
 /// Loads a profile given as a built-in name or a file path.
 pub fn load_profile(arg: &str) -> Result<Profile> {
     let path = Path::new(arg);
-    if path.exists() || arg.ends_with(".toml") || arg.contains(std::path::MAIN_SEPARATOR) {
+    // A folder named like a built-in profile (a run folder `mst-m3f`, say) is not a profile
+    // file: only a file, or an argument that can only be a path, is read from disk.
+    if path.is_file() || arg.ends_with(".toml") || arg.contains(std::path::MAIN_SEPARATOR) {
         let text = read_capped_to_string(path, MAX_TEXT_BYTES, "a profile TOML file")
             .into_diagnostic()
             .wrap_err_with(|| format!("cannot read profile file {}", path.display()))?;

@@ -137,7 +137,8 @@ fn a_refused_setting_names_its_line_in_the_study_file() {
     let file = d.path().join("bad.toml");
     std::fs::write(&file, "[optimize]\npopulation = 2\n").unwrap();
     let err = Study::resolve(Some(&file), &StudyOverrides::default()).unwrap_err();
-    let msg = format!("{err:?}");
+    // Display, not Debug: the Debug rendering wraps lines when miette's fancy handler is on.
+    let msg = err.to_string();
     assert!(msg.contains("[optimize] population"), "{msg}");
     assert!(msg.contains("NSGA-II needs at least 4"), "{msg}");
     // The label points into the file (line 2).
