@@ -28,5 +28,7 @@ pub use detach::DetachClassifier;
 pub use error::OptimizeError;
 pub use force::{ForceModel, ForceSeries, SurrogateForces};
 pub use objectives::objective_values;
-pub use problem::{DATA_DISTANCE_OBJECTIVE, DecodedRow, FtfofProblem, decode_free_row};
+pub use problem::{
+    DATA_DISTANCE_OBJECTIVE, DecodedRow, FtfofProblem, SKIPPED_OBJECTIVE, decode_free_row,
+};
 pub use select::{Selection, select};

@@ -60,6 +60,9 @@ pub struct FtfofProblem<'a> {
     failures: Option<&'a TrainingCurves>,
     detach: Option<(&'a DetachClassifier, f64)>,
     threads: usize,
+    skip_infeasible_forces: std::sync::atomic::AtomicBool,
+    infeasible_skipped: std::sync::atomic::AtomicU64,
+    rows_evaluated: std::sync::atomic::AtomicU64,
     scratch: Mutex<Scratch>,
     first_error: Mutex<Option<String>>,
 }
@@ -84,6 +87,9 @@ impl<'a> FtfofProblem<'a> {
             failures: None,
             detach: None,
             threads: 1,
+            skip_infeasible_forces: Default::default(),
+            infeasible_skipped: Default::default(),
+            rows_evaluated: Default::default(),
             scratch: Mutex::new(Scratch::default()),
             first_error: Mutex::new(None),
         })
@@ -95,6 +101,36 @@ impl<'a> FtfofProblem<'a> {
     pub fn with_threads(mut self, threads: usize) -> Self {
         self.threads = threads.max(1);
         self
+    }
+
+    /// Skips the force models for rows that break a constraint (`CV > 0`, as the optimiser
+    /// computes it): constrained NSGA-II ranks such rows by their violation alone and never
+    /// reads their objectives, so the fronts, picks and histories are the same, at the cost of
+    /// the GRU forward only for the feasible rows. Their profile objectives are set to
+    /// [`SKIPPED_OBJECTIVE`] (finite, so the row is not taken for an invalid evaluation); only
+    /// for an optimiser that ranks by constrained domination, and re-evaluate without skipping
+    /// where infeasible rows' objectives are reported (a run that found no feasible row).
+    pub fn skipping_infeasible_forces(self) -> Self {
+        self.skip_infeasible_forces
+            .store(true, std::sync::atomic::Ordering::Relaxed);
+        self
+    }
+
+    /// Scores every row from now on (undoes
+    /// [`skipping_infeasible_forces`](Self::skipping_infeasible_forces)), e.g. to re-evaluate
+    /// a final population without a feasible row, whose objectives are then reported.
+    pub fn score_every_row(&self) {
+        self.skip_infeasible_forces
+            .store(false, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// (rows evaluated, rows whose forces were skipped) since the problem was built.
+    pub fn skipped_rows(&self) -> (u64, u64) {
+        use std::sync::atomic::Ordering::Relaxed;
+        (
+            self.rows_evaluated.load(Relaxed),
+            self.infeasible_skipped.load(Relaxed),
+        )
     }
 
     /// Adds the curves the models were trained on: [`data_distance`](Self::data_distance)
@@ -298,6 +334,10 @@ impl<'a> FtfofProblem<'a> {
         decode_free_row(self.profile, row)
     }
 }
+
+/// The profile objectives of a row whose forces were skipped
+/// ([`FtfofProblem::skipping_infeasible_forces`]): finite, and worse than any real value.
+pub const SKIPPED_OBJECTIVE: f64 = f64::MAX;
 
 /// Decodes an optimiser row of `profile` (its free variables' unit-cube coordinates, in the
 /// profile's order) into the decision vector and the trajectory; no force model needed.
@@ -535,7 +575,32 @@ impl Problem for FtfofProblem<'_> {
                 }
             }
         }
-        let good: Vec<usize> = (0..rows).filter(|i| s.trajectories[*i].is_some()).collect();
+        let decoded = (0..rows).filter(|i| s.trajectories[*i].is_some());
+        let skip = self
+            .skip_infeasible_forces
+            .load(std::sync::atomic::Ordering::Relaxed);
+        let good: Vec<usize> = if skip {
+            let mut good = Vec::with_capacity(rows);
+            let mut skipped = 0u64;
+            for i in decoded {
+                if ftfof_moo::cv_of(out.g.row(i), out.h.row(i)) > 0.0 {
+                    skipped += 1;
+                    out.f.row_mut(i)[..n_prof].fill(SKIPPED_OBJECTIVE);
+                    if dist_obj {
+                        out.f.row_mut(i)[n_prof] = s.distances[i];
+                    }
+                } else {
+                    good.push(i);
+                }
+            }
+            self.infeasible_skipped
+                .fetch_add(skipped, std::sync::atomic::Ordering::Relaxed);
+            good
+        } else {
+            decoded.collect()
+        };
+        self.rows_evaluated
+            .fetch_add(rows as u64, std::sync::atomic::Ordering::Relaxed);
         let batch: Vec<&Samples> = good.iter().map(|&i| &s.samples[i]).collect();
         let mut forces = std::mem::take(&mut s.forces);
         self.forces.predict(&batch, &mut forces)?;

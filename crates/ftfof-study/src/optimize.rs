@@ -459,7 +459,9 @@ pub fn optimize(ctx: &Ctx<'_>, profile: &Profile, a: &OptimizeSettings) -> Resul
     let forces = &loaded.forces;
     let mut problem = FtfofProblem::new(profile, forces)
         .into_diagnostic()?
-        .with_threads(a.threads);
+        .with_threads(a.threads)
+        // Constrained NSGA-II never reads an infeasible row's objectives.
+        .skipping_infeasible_forces();
     if let Some(c) = &loaded.curves {
         problem = problem
             .with_training_curves(c)
@@ -654,7 +656,21 @@ pub fn optimize(ctx: &Ctx<'_>, profile: &Profile, a: &OptimizeSettings) -> Resul
         fronts: hv,
         ..
     } = observers.history;
-    let res = state.result();
+    let mut res = state.result();
+    if !res.feasible {
+        // No feasible row: the result is the least-violating rows, whose objectives are
+        // reported, so they are scored now (their forces were skipped during the run).
+        problem.score_every_row();
+        let mut out = ftfof_moo::Evaluation::for_problem(&problem, res.x.rows());
+        ftfof_moo::Problem::evaluate(&problem, &res.x, &mut out).map_err(|e| miette!("{e}"))?;
+        res.f = out.f;
+    }
+    let (rows_evaluated, rows_skipped) = problem.skipped_rows();
+    tracing::info!(
+        rows_evaluated,
+        rows_skipped,
+        "NSGA-II: force models skipped for rows that break a constraint"
+    );
     let elapsed = started.elapsed().as_secs_f64();
     // A front row without finite objectives is not a result: say why rows failed instead of
     // writing it (and letting the RHS fail on it without a cause).
@@ -738,6 +754,13 @@ pub fn optimize(ctx: &Ctx<'_>, profile: &Profile, a: &OptimizeSettings) -> Resul
     );
     for w in &summary.warnings {
         say!(ctx, "warning: {w}");
+    }
+    if rows_skipped > 0 {
+        say!(
+            ctx,
+            "the force models were skipped for {rows_skipped} of {rows_evaluated} evaluated rows ({:.1} %), which break a constraint (constrained NSGA-II ranks them by their violation alone)",
+            100.0 * rows_skipped as f64 / rows_evaluated.max(1) as f64
+        );
     }
     let sel = write_selection(
         profile,
