@@ -569,3 +569,110 @@ fn detachability_constraint_is_the_threshold_minus_the_classifier_probability() 
             .is_err()
     );
 }
+
+/// Counts the rows the force model is asked for.
+struct CountingForces(std::sync::atomic::AtomicUsize);
+
+impl ForceModel for CountingForces {
+    fn describe(&self) -> String {
+        "counting toy".into()
+    }
+    fn predict(&self, batch: &[&Samples], out: &mut ForceSeries) -> Result<(), OptimizeError> {
+        self.0
+            .fetch_add(batch.len(), std::sync::atomic::Ordering::Relaxed);
+        ToyForces.predict(batch, out)
+    }
+}
+
+#[test]
+fn skipping_the_forces_of_infeasible_rows_changes_no_generation_of_nsga2() {
+    let p = builtin("mst-m3f").unwrap();
+    let alg = Nsga2::with_params(Nsga2Params {
+        pop_size: 40,
+        ..Nsga2Params::default()
+    });
+    let full_forces = CountingForces(Default::default());
+    let full = FtfofProblem::new(&p, &full_forces).unwrap();
+    let skip_forces = CountingForces(Default::default());
+    let skip = FtfofProblem::new(&p, &skip_forces)
+        .unwrap()
+        .skipping_infeasible_forces();
+    // Every generation, not just the end: the populations' X, CV and ranks, and the feasible
+    // rows' objectives, bit for bit.
+    let mut trace_full = Vec::new();
+    let mut trace_skip = Vec::new();
+    let snapshot = |st: &ftfof_moo::Nsga2State| {
+        let pop = st.pop();
+        let feasible_f: Vec<u64> = (0..pop.len())
+            .filter(|&i| pop.cv()[i] <= 0.0)
+            .flat_map(|i| {
+                pop.f()
+                    .row(i)
+                    .iter()
+                    .map(|v| v.to_bits())
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        (
+            pop.x()
+                .as_slice()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>(),
+            pop.cv().iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            pop.rank().to_vec(),
+            feasible_f,
+        )
+    };
+    let a = minimize(
+        &full,
+        &alg,
+        Termination::NGen(30),
+        5,
+        |st: &ftfof_moo::Nsga2State| {
+            trace_full.push(snapshot(st));
+            ftfof_moo::Control::Continue
+        },
+    )
+    .unwrap();
+    let b = minimize(
+        &skip,
+        &alg,
+        Termination::NGen(30),
+        5,
+        |st: &ftfof_moo::Nsga2State| {
+            trace_skip.push(snapshot(st));
+            ftfof_moo::Control::Continue
+        },
+    )
+    .unwrap();
+    assert_eq!(trace_full.len(), 30);
+    assert!(trace_full == trace_skip, "a generation differs");
+    assert_eq!(a.x, b.x);
+    assert_eq!(a.f, b.f, "the result's objectives differ");
+    // The skipped rows are exactly the ones the model was not asked for, and there are some.
+    let (evaluated, skipped) = skip.skipped_rows();
+    let asked = |f: &CountingForces| f.0.load(std::sync::atomic::Ordering::Relaxed) as u64;
+    assert_eq!(full.skipped_rows(), (evaluated, 0));
+    assert!(skipped > 0, "no infeasible row in 30 generations");
+    assert_eq!(asked(&full_forces) - asked(&skip_forces), skipped);
+    // An infeasible row carries the placeholder, finite, objectives.
+    let mut out = Evaluation::for_problem(&skip, 64);
+    let x = Matrix::from_rows(&golden_rows(64)).unwrap();
+    skip.evaluate(&x, &mut out).unwrap();
+    let cv = ftfof_moo::constraint_violation(&out.g, &out.h).unwrap();
+    let bad = (0..64)
+        .find(|&i| cv[i] > 0.0)
+        .expect("an infeasible golden row");
+    assert!(
+        out.f
+            .row(bad)
+            .iter()
+            .all(|&v| v == ftfof_optimize::SKIPPED_OBJECTIVE)
+    );
+    // And scoring every row again gives it real objectives.
+    skip.score_every_row();
+    let mut again = Evaluation::for_problem(&skip, 64);
+    skip.evaluate(&x, &mut again).unwrap();
+    assert!(again.f.row(bad)[0] < 1e6);
+}
