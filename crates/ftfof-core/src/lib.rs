@@ -1,7 +1,8 @@
 //! # ftfof-core — the FTFOF trajectory core
 //!
-//! This crate owns the geometry and the scoring of a foot trajectory, with no I/O (except
-//! [`limits`], the bounded file reader every crate uses for outside input):
+//! This crate owns the geometry and the scoring of a foot trajectory, with no I/O except
+//! [`fileio`], the file I/O every crate shares (the bounded reader for outside input with its
+//! size limits, and the one atomic writer):
 //!
 //! * [`BezierTrajectory`]: three C2-continuous quintic Bezier segments (detachment, swing,
 //!   adhesion) over 16 control points, P0 = P1 = P2 and P13 = P14 = P15, the 12 decision
@@ -19,9 +20,18 @@ pub mod baselines;
 pub mod bezier;
 pub mod curve;
 pub mod error;
-pub mod limits;
+pub mod fileio;
 pub mod objectives;
 pub mod point;
+
+/// The old name of [`fileio`]'s reader half, kept so that code written against it still
+/// compiles. New code uses [`fileio`]; this name clashed with a robot's leg and joint limits.
+pub mod limits {
+    pub use crate::fileio::{
+        MAX_MODEL_BYTES, MAX_SERIES_BYTES, MAX_TEXT_BYTES, ReadError, read_capped,
+        read_capped_to_string,
+    };
+}
 
 pub use baselines::{Baseline, BaselineKind};
 pub use bezier::{

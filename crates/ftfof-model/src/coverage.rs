@@ -218,9 +218,9 @@ impl TrainingCurves {
 
     /// Reads curves written by [`save`](Self::save).
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = ftfof_core::limits::read_capped(
+        let bytes = ftfof_core::fileio::read_capped(
             path,
-            ftfof_core::limits::MAX_MODEL_BYTES,
+            ftfof_core::fileio::MAX_MODEL_BYTES,
             "a training-curves file",
         )?;
         Self::from_bytes(&bytes).map_err(|e| match e {

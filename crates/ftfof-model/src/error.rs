@@ -84,9 +84,13 @@ pub enum ModelError {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// A model, sidecar or checkpoint file is larger than its limit ([`ftfof_core::limits`]).
+    /// A model, sidecar or checkpoint file is larger than its limit ([`ftfof_core::fileio`]).
     #[error("{0}")]
-    TooLarge(ftfof_core::limits::ReadError),
+    TooLarge(ftfof_core::fileio::ReadError),
+    /// An atomic write of a model, sidecar, checkpoint or coverage file failed (the target is
+    /// left as it was).
+    #[error(transparent)]
+    Write(#[from] ftfof_core::fileio::WriteError),
     /// Training produced a NaN or infinite loss or gradient.
     #[error("training diverged at epoch {epoch}, batch {batch}: non-finite {what}")]
     Diverged {
@@ -102,10 +106,10 @@ pub enum ModelError {
     Checkpoint(String),
 }
 
-impl From<ftfof_core::limits::ReadError> for ModelError {
-    fn from(e: ftfof_core::limits::ReadError) -> Self {
+impl From<ftfof_core::fileio::ReadError> for ModelError {
+    fn from(e: ftfof_core::fileio::ReadError) -> Self {
         match e {
-            ftfof_core::limits::ReadError::Io { path, source } => ModelError::Io { path, source },
+            ftfof_core::fileio::ReadError::Io { path, source } => ModelError::Io { path, source },
             too_large => ModelError::TooLarge(too_large),
         }
     }

@@ -13,7 +13,9 @@
 use crate::error::{ModelError, Result};
 use crate::gru::{Gru, TENSOR_NAMES};
 use crate::train::{LossKind, Normalisation, TrainConfig};
-use ftfof_core::limits::{MAX_MODEL_BYTES, MAX_TEXT_BYTES, read_capped};
+use ftfof_core::fileio::{
+    MAX_MODEL_BYTES, MAX_TEXT_BYTES, WriteOptions, read_capped, write_atomic_with,
+};
 use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -110,42 +112,16 @@ impl ModelManifest {
     }
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ModelError + '_ {
-    move |source| ModelError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, `fsync`, rename.
-///
-/// The temporary file is `.NAME.tmp-PID`, the name every atomic writer of the toolkit uses: a
-/// process killed between create and rename (SIGKILL, power cut) leaves it behind, and the run
-/// manifest recognises it by that name as debris rather than as an output of the stage.
+/// Writes `bytes` to `path` atomically with the toolkit's one writer
+/// ([`ftfof_core::fileio::write_atomic_with`]): a temporary file `.NAME.tmp-PID` in the same
+/// directory, synced to disk, renamed over `path`. The directory must exist (a model lands in a
+/// folder its caller made); on error the temporary file is removed and `path` is untouched.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path.file_name().ok_or_else(|| {
-        crate::error::invalid("path", format!("{} has no file name", path.display()))
-    })?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp))?;
-        f.write_all(bytes).map_err(io_err(&tmp))?;
-        f.sync_all().map_err(io_err(&tmp))?;
-        std::fs::rename(&tmp, path).map_err(io_err(path))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    Ok(write_atomic_with(
+        path,
+        bytes,
+        WriteOptions::DURABLE.without_create_dirs(),
+    )?)
 }
 
 fn f32_bytes(v: &[f32]) -> Vec<u8> {

@@ -12,7 +12,7 @@
 //!   product), returning the true gradient of the batch-mean loss; MSE; hard DTW.
 //! * [`adam`] — Adam with PyTorch's update rule and defaults, gradient-norm clipping.
 //! * [`io`] — safetensors under PyTorch names plus a JSON sidecar ([`io::ModelManifest`]); atomic
-//!   writes; strict shape/dtype checks on load.
+//!   writes (through [`ftfof_core::fileio`]); strict shape/dtype checks on load.
 //! * [`train`] — the training library: seeded 85 %/15 % split, normalisation, mini-batches, early
 //!   stopping, NaN guard, per-epoch records, checkpoint/resume, progress through
 //!   [`train::TrainObserver`].

@@ -727,9 +727,9 @@ impl Checkpoint {
 
     /// Reads a checkpoint file.
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = ftfof_core::limits::read_capped(
+        let bytes = ftfof_core::fileio::read_capped(
             path,
-            ftfof_core::limits::MAX_MODEL_BYTES,
+            ftfof_core::fileio::MAX_MODEL_BYTES,
             "a training checkpoint",
         )?;
         Self::from_bytes(&bytes)

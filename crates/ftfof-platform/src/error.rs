@@ -71,6 +71,10 @@ pub enum PlatformError {
     /// A trajectory-core error.
     #[error(transparent)]
     Core(#[from] ftfof_core::CoreError),
+    /// An output file could not be written (atomically: the old file, if any, is left as it
+    /// was).
+    #[error(transparent)]
+    Write(#[from] ftfof_core::fileio::WriteError),
     /// A file could not be written or read.
     #[error("{path}: {source}")]
     Io {

@@ -21,7 +21,7 @@ use crate::recording::{
     ForceTable, ImuTable, Manifest, Meta, Recording, TrajTable, TrajectoryType, content_hash,
 };
 use crate::reference::VerticalLift;
-use ftfof_core::limits::{MAX_SERIES_BYTES, MAX_TEXT_BYTES, read_capped, read_capped_to_string};
+use ftfof_core::fileio::{MAX_SERIES_BYTES, MAX_TEXT_BYTES, read_capped, read_capped_to_string};
 use ftfof_core::{
     Baseline, BaselineKind, BezierTrajectory, ControlPoints, FootCurve, Point3, SegmentDurations,
 };
@@ -63,7 +63,7 @@ pub enum ProblemKind {
     PhotoSwitchNeverFires,
     /// A file's content hash differs from the manifest.
     HashMismatch,
-    /// A file is larger than the limit for its kind ([`ftfof_core::limits`]).
+    /// A file is larger than the limit for its kind ([`ftfof_core::fileio`]).
     TooLarge,
 }
 

@@ -14,7 +14,7 @@
 //! * [`reference`]: the paper's optima and the vertical-lift reference trajectory.
 //! * [`recording`]: the recording format of physics-model.md §3.13 (`meta.json`, `traj.csv`,
 //!   `force.csv`, `imu.csv`; a data set with `manifest.json` and SHA-256 content hashes) and
-//!   its atomic writer.
+//!   its writer (atomic, through [`ftfof_core::fileio`]).
 //! * [`import`]: the validating importer (file and line in every problem), the derivation of
 //!   F_d(t) and F_p(t) and their resampling onto the model grid.
 //! * [`dataset`]: the in-memory [`Dataset`] handed to model training.

@@ -20,11 +20,11 @@
 use crate::error::PlatformError;
 use crate::params::PlatformParams;
 use crate::sim::{SIMULATOR_VERSION, Simulation, TrialEvents, TrialFlags};
+use ftfof_core::fileio::{self, WriteOptions};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The format version this crate writes; the importer reads every 1.x.
@@ -530,7 +530,8 @@ pub fn content_hash(bytes: &[u8]) -> String {
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, synced to disk,
-/// then renamed over the final name.
+/// then renamed over the final name; missing parent folders are created. The toolkit's one
+/// writer, [`ftfof_core::fileio::write_atomic`].
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PlatformError> {
     write_atomic_with(path, bytes, true)
 }
@@ -540,27 +541,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PlatformError> {
 /// is left to the OS. Trial files are written this way and the manifest, written last, with
 /// the sync.
 pub fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<(), PlatformError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| PlatformError::io(dir, e))?;
-    }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        if sync {
-            f.sync_all()?;
-        }
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(PlatformError::io(path, e));
-    }
-    Ok(())
+    let opts = if sync {
+        WriteOptions::DURABLE
+    } else {
+        WriteOptions::DURABLE.without_sync()
+    };
+    Ok(fileio::write_atomic_with(path, bytes, opts)?)
 }
 
 /// Writes one trial folder and returns each file's content hash.

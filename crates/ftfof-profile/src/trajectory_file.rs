@@ -88,12 +88,12 @@ impl TrajectoryFile {
     }
 
     /// Reads and checks the trajectory file at `path`; a file over
-    /// [`MAX_TEXT_BYTES`](ftfof_core::limits::MAX_TEXT_BYTES) (a trajectory file is about 2 kB) is
+    /// [`MAX_TEXT_BYTES`](ftfof_core::fileio::MAX_TEXT_BYTES) (a trajectory file is about 2 kB) is
     /// refused before it is read whole. Errors name the file.
     pub fn read(path: &std::path::Path) -> Result<Self, String> {
-        let text = ftfof_core::limits::read_capped_to_string(
+        let text = ftfof_core::fileio::read_capped_to_string(
             path,
-            ftfof_core::limits::MAX_TEXT_BYTES,
+            ftfof_core::fileio::MAX_TEXT_BYTES,
             "a trajectory file",
         )
         .map_err(|e| e.to_string())?;

@@ -166,7 +166,7 @@ fn rel(dir: &Path, p: &Path) -> String {
 }
 
 fn read_text(dir: &Path, rel_path: &str) -> Result<String, String> {
-    use ftfof_core::limits::{MAX_SERIES_BYTES, ReadError, read_capped_to_string};
+    use ftfof_core::fileio::{MAX_SERIES_BYTES, ReadError, read_capped_to_string};
     let p = dir.join(rel_path);
     // The run's largest files are the derived series of the data set: the series limit.
     match read_capped_to_string(&p, MAX_SERIES_BYTES, "a run-folder file") {
