@@ -10,9 +10,9 @@
 //! infers `H` from `gru.weight_hh_l0` and the input size from `gru.weight_ih_l0`, and checks the
 //! presence, dtype and shape of every tensor, naming the first one that is wrong.
 
+use crate::config::{LossKind, Normalisation, TrainConfig};
 use crate::error::{ModelError, Result};
 use crate::gru::{Gru, TENSOR_NAMES};
-use crate::train::{LossKind, Normalisation, TrainConfig};
 use ftfof_core::fileio::{
     MAX_MODEL_BYTES, MAX_TEXT_BYTES, WriteOptions, read_capped, write_atomic_with,
 };

@@ -13,6 +13,8 @@
 //! * [`adam`] — Adam with PyTorch's update rule and defaults, gradient-norm clipping.
 //! * [`io`] — safetensors under PyTorch names plus a JSON sidecar ([`io::ModelManifest`]); atomic
 //!   writes (through [`ftfof_core::fileio`]); strict shape/dtype checks on load.
+//! * [`config`] — what a model file records about its model: normalisation constants, loss and
+//!   training configuration (shared by [`io`] and [`train`], so the file format needs no trainer).
 //! * [`train`] — the training library: seeded 85 %/15 % split, normalisation, mini-batches, early
 //!   stopping, NaN guard, per-epoch records, checkpoint/resume, progress through
 //!   [`train::TrainObserver`].
@@ -67,6 +69,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod adam;
+pub mod config;
 pub mod coverage;
 pub mod dilate;
 pub mod error;

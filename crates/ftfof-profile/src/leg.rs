@@ -2,7 +2,7 @@
 //! trajectory frame, and the P_pl / V_pl computation behind `limits.source = "leg"`.
 
 use crate::error::ProfileError;
-use crate::profile::ProfileOrigin;
+use crate::origin::ProfileOrigin;
 use crate::schema::LegSection;
 #[cfg(feature = "urdf")]
 use ftfof_kin::UrdfChainSpec;

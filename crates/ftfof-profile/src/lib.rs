@@ -14,6 +14,7 @@
 //! * [`climbable`]: the seeded climbable trajectory set and the random feasible Bezier baseline;
 //! * [`leg`]: the optional `[leg]` table — a DH, link-table or URDF chain (ftfof-kin) and its
 //!   stance foot — and P_pl / V_pl computed from it for `limits.source = "leg"`;
+//! * [`origin`]: where a profile came from ([`ProfileOrigin`], shared by the profile and the leg);
 //! * [`trajectory_file`]: one selected trajectory (control points and durations) as JSON;
 //! * [`builtin`]: the MST-M3F and MST-Q profiles of the paper, embedded.
 
@@ -23,6 +24,7 @@ pub mod constraints;
 pub mod error;
 pub mod expr;
 pub mod leg;
+pub mod origin;
 pub mod policy;
 pub mod profile;
 pub mod schema;

@@ -5,6 +5,8 @@ use crate::constraints::{ConstraintValues, CurveConstraints, JointLimitCheck, Ph
 use crate::error::{DecodeError, DecodeErrorKind, ProfileError};
 use crate::expr::{Expr, ExprError};
 use crate::leg::{ProfileLeg, resolve_leg};
+// Defined in `origin` (the leg resolver needs it too); re-exported under its first path.
+pub use crate::origin::ProfileOrigin;
 use crate::policy::{ConstraintPolicy, VariableKind, VariableSpec};
 use crate::schema::{ExprValue, LimitsSource, NoBending, ProfileFile};
 use ftfof_core::{
@@ -108,15 +110,6 @@ impl UncertaintySettings {
     pub fn failure_guard_wanted(&self) -> bool {
         self.failure_guard != Some(false)
     }
-}
-
-/// Where a profile came from.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub enum ProfileOrigin {
-    /// Embedded in the binary, by name.
-    Builtin(String),
-    /// Read from a file.
-    File(String),
 }
 
 /// The largest `[trajectory] samples` a profile may ask for: each trajectory, model input and
