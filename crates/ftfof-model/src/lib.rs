@@ -18,6 +18,8 @@
 //! * [`train`] — the training library: seeded 85 %/15 % split, normalisation, mini-batches, early
 //!   stopping, NaN guard, per-epoch records, checkpoint/resume, progress through
 //!   [`train::TrainObserver`].
+//! * [`folder`] — the models folder: its file names, the ensemble list ([`folder::EnsembleFile`]),
+//!   the training summary and the data-set hash every sidecar records.
 //! * [`features`] — the documented per-time-step input features of a sampled trajectory.
 //! * [`surrogate`] — a trained model ready for the optimiser: raw features in, physical force out.
 //! * [`coverage`] — the foot curves a model was trained on, and a candidate's distance to the
@@ -74,6 +76,7 @@ pub mod coverage;
 pub mod dilate;
 pub mod error;
 pub mod features;
+pub mod folder;
 mod gemm;
 pub mod gru;
 pub mod io;

@@ -9,6 +9,9 @@ use crate::chart::{
 use crate::star::star_coordinates_svg;
 use crate::svg::esc;
 use ftfof_core::{BezierTrajectory, FootCurve};
+use ftfof_model::folder::{
+    BODY_STEM, DETACHMENT_STEM, PREPRESSURE_STEM, dataset_hash, loss_csv_file_name, model_file_name,
+};
 use ftfof_model::gru::GruWorkspace;
 use ftfof_model::surrogate::{Surrogate, series_metrics};
 use ftfof_model::train::split_indices;
@@ -18,7 +21,6 @@ use ftfof_platform::{
 };
 use ftfof_profile::{Profile, ProfileOrigin, TrajectoryFile};
 use serde_json::Value;
-use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -862,23 +864,15 @@ fn load_pair(run: &Run<'_>, dir: &'static str, label: &'static str) -> Result<Pa
         return Err(format!("{dir}/ is missing"));
     }
     let load = |stem: &str| {
-        let p = d.join(format!("{stem}.safetensors"));
+        let p = d.join(model_file_name(stem));
         Surrogate::load(&p).map_err(|e| format!("{}: {e}", rel(run.dir, &p)))
     };
     Ok(Pair {
         label,
         dir,
-        fd: load("fd")?,
-        fp: load("fp")?,
+        fd: load(DETACHMENT_STEM)?,
+        fp: load(PREPRESSURE_STEM)?,
     })
-}
-
-fn dataset_hash(inputs: &[f32], targets: &[f32]) -> String {
-    let mut h = Sha256::new();
-    for v in inputs.iter().chain(targets) {
-        h.update(v.to_le_bytes());
-    }
-    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
 fn predict(s: &Surrogate, inputs: &[f32], batch: usize, steps: usize) -> Result<Vec<f32>, String> {
@@ -1116,7 +1110,7 @@ fn forces(run: &Run<'_>) -> String {
 /// body-acceleration model (`models/fb.safetensors`, trained when the profile's objectives list
 /// f_b1 or f_b2); nothing otherwise, so the paper's study's page is unchanged.
 fn body_acceleration(run: &Run<'_>, sub: &Dataset) -> String {
-    let path = run.dir.join("models/fb.safetensors");
+    let path = run.dir.join("models").join(model_file_name(BODY_STEM));
     if !path.exists() {
         return String::new();
     }
@@ -1426,10 +1420,11 @@ fn loss_curves(run: &Run<'_>) -> String {
         )
         .size(580.0, 340.0);
         for (stem, target, color, val_color) in [
-            ("fd", "F_d", "#1f77b4", "#0b3a5e"),
-            ("fp", "F_p", "#2ca02c", "#14561a"),
+            (DETACHMENT_STEM, "F_d", "#1f77b4", "#0b3a5e"),
+            (PREPRESSURE_STEM, "F_p", "#2ca02c", "#14561a"),
         ] {
-            match read_csv(run.dir, &format!("{dir}/{stem}.loss.csv")) {
+            let loss_csv = loss_csv_file_name(stem);
+            match read_csv(run.dir, &format!("{dir}/{loss_csv}")) {
                 Ok((h, rows)) => {
                     let (Some(ep), Some(tr), Some(va)) = (
                         column(&h, &rows, "epoch"),
@@ -1437,7 +1432,7 @@ fn loss_curves(run: &Run<'_>) -> String {
                         column(&h, &rows, "val_loss"),
                     ) else {
                         notes.push_str(&na(&format!(
-                            "{dir}/{stem}.loss.csv lacks the epoch, train_loss or val_loss column"
+                            "{dir}/{loss_csv} lacks the epoch, train_loss or val_loss column"
                         )));
                         continue;
                     };
