@@ -9,7 +9,8 @@
 //! * [`star_coordinates_svg`]: the Pareto front in star coordinates (pymoo's `StarCoordinate`,
 //!   the paper's Fig. "Star_Coordinate_Plot"), the chosen trajectory highlighted.
 //! * [`build_report`]: `report.html` of a run folder — one self-contained page with every
-//!   figure and table of the study (see the crate README for its sections).
+//!   figure and table of the study (see the crate README for its sections), one module file per
+//!   section under `report/`.
 
 pub mod chart;
 pub mod date;
