@@ -652,24 +652,25 @@ impl CalTrial {
                 f.t_s[i]
             }
         };
-        let curve: Box<dyn FootCurve + Send + Sync> = match curve_of(meta).map_err(&err)? {
-            Some(c) => c,
-            None => {
-                let t = &rec.traj;
-                if t.t_s.len() < 10 {
-                    return Err(err("traj.csv: fewer than 10 rows".into()));
+        let curve: Box<dyn FootCurve + Send + Sync> =
+            match curve_of(meta).map_err(|e| err(e.to_string()))? {
+                Some(c) => c,
+                None => {
+                    let t = &rec.traj;
+                    if t.t_s.len() < 10 {
+                        return Err(err("traj.csv: fewer than 10 rows".into()));
+                    }
+                    // The table's own time axis starts at 0 in the format; shift defensively.
+                    let t0 = t.t_s[0];
+                    let n = ((meta.trajectory.duration_s - 0.0) / dt).round() as usize + 1;
+                    let n = n.min(t.t_s.len());
+                    Box::new(TabulatedCurve {
+                        t: t.t_s[..n].iter().map(|s| s - t0).collect(),
+                        x: t.x_cmd_m[..n].to_vec(),
+                        z: t.z_cmd_m[..n].to_vec(),
+                    })
                 }
-                // The table's own time axis starts at 0 in the format; shift defensively.
-                let t0 = t.t_s[0];
-                let n = ((meta.trajectory.duration_s - 0.0) / dt).round() as usize + 1;
-                let n = n.min(t.t_s.len());
-                Box::new(TabulatedCurve {
-                    t: t.t_s[..n].iter().map(|s| s - t0).collect(),
-                    x: t.x_cmd_m[..n].to_vec(),
-                    z: t.z_cmd_m[..n].to_vec(),
-                })
-            }
-        };
+            };
         let az = rec.imu.as_ref().map(|imu| imu.accel_mps2[2].clone());
         let jitter = rec.imu.as_ref().map(|imu| {
             let [ax, ay, az] = &imu.accel_mps2;

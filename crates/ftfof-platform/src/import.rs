@@ -719,8 +719,142 @@ fn lerp_at(t: &[f64], y: &[f64], x: f64, hint: &mut usize) -> f64 {
     y[i] + f * (y[i + 1] - y[i])
 }
 
+/// Why [`curve_of`] cannot rebuild the commanded curve from a recording's `meta.json`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CurveError {
+    /// A baseline or vertical lift without `trajectory.params.lift_height_m`.
+    #[error("trajectory.params needs `lift_height_m` for this type")]
+    MissingLiftHeight,
+    /// The segment end times do not increase strictly from above 0.
+    #[error("trajectory.segment_end_times_s [{t1}, {t2}, {t3}] must increase strictly from > 0")]
+    SegmentTimesNotIncreasing {
+        /// End of detachment, s.
+        t1: f64,
+        /// End of swing, s.
+        t2: f64,
+        /// End of adhesion, s.
+        t3: f64,
+    },
+    /// The last segment end time is not the trajectory's duration.
+    #[error(
+        "trajectory.segment_end_times_s ends at {t3} s but trajectory.duration_s is {duration_s} s"
+    )]
+    SegmentTimesEnd {
+        /// The last segment end time, s.
+        t3: f64,
+        /// `trajectory.duration_s`, s.
+        duration_s: f64,
+    },
+    /// A Bezier trajectory without control points.
+    #[error("a Bezier trajectory needs control_points_m")]
+    MissingControlPoints,
+    /// A Bezier trajectory with another number of control points than 16.
+    #[error("control_points_m has {got} points, expected 16")]
+    ControlPointCount {
+        /// The number given.
+        got: usize,
+    },
+    /// A trajectory type that needs segment end times has none.
+    #[error("{what} needs segment_end_times_s")]
+    MissingSegmentTimes {
+        /// "a Bezier trajectory" or "a vertical lift".
+        what: &'static str,
+    },
+    /// The trajectory core refused the curve (a baseline's or Bezier's own checks).
+    #[error(transparent)]
+    Core(#[from] ftfof_core::CoreError),
+}
+
+/// Why [`derive()`] cannot turn a validated recording into a data-set trial.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeriveError {
+    /// The model grid is shorter than 3 samples.
+    #[error("the model grid needs at least 3 samples, got {n_steps}")]
+    GridTooShort {
+        /// The grid asked for.
+        n_steps: usize,
+    },
+    /// The force table's columns have different lengths, or fewer than 2 rows.
+    #[error("force table: {n} time samples and columns of other lengths (or fewer than 2 rows)")]
+    ForceTableShape {
+        /// Time samples of the table.
+        n: usize,
+    },
+    /// The trajectory table's columns have different lengths, or fewer than 2 rows.
+    #[error(
+        "trajectory table: {n} time samples and columns of other lengths (or fewer than 2 rows)"
+    )]
+    TrajectoryTableShape {
+        /// Time samples of the table.
+        n: usize,
+    },
+    /// The IMU table's columns have different lengths.
+    #[error("imu table: columns of different lengths")]
+    ImuTableShape,
+    /// Time or force values are not finite, or time does not increase.
+    #[error("time or force values are not finite, or time does not increase")]
+    TimeOrForce,
+    /// The photo switch never fires.
+    #[error("the photo switch never fires")]
+    PhotoSwitchNeverFires,
+    /// No `events.t_plate_ready` and the module never settles.
+    #[error("cannot find when the plate was ready (no events.t_plate_ready, module never settles)")]
+    PlateReadyUnknown,
+    /// The recording ends before the plate was ready.
+    #[error(
+        "no force sample after the plate was ready (t_plate_ready = {t_ready} s, t_end = {t_end} s)"
+    )]
+    NoForceAfterPlateReady {
+        /// When the plate was ready, s.
+        t_ready: f64,
+        /// The last force sample, s.
+        t_end: f64,
+    },
+    /// The commanded curve cannot be rebuilt from `meta.json`.
+    #[error(transparent)]
+    Curve(#[from] CurveError),
+    /// The trajectory is not finite on the model grid.
+    #[error("the trajectory is not finite on the model grid")]
+    TrajectoryNotFinite,
+    /// The derived body acceleration is not finite.
+    #[error(
+        "derived body acceleration on the model grid is not finite at step {step} (t = {t} s): the values of imu.csv are too large"
+    )]
+    BodyNotFinite {
+        /// Grid step.
+        step: usize,
+        /// Its instant, s.
+        t: f64,
+    },
+    /// A derived force series is not finite.
+    #[error(
+        "derived {what} on the model grid is not finite at step {step} (t = {t} s): the values of force.csv are too large"
+    )]
+    ForceNotFinite {
+        /// "F_d" or "F_p".
+        what: &'static str,
+        /// Grid step.
+        step: usize,
+        /// Its instant, s.
+        t: f64,
+    },
+    /// A derived scalar feature is not finite.
+    #[error("derived feature {name} is {value}: the values of {file} are too large")]
+    FeatureNotFinite {
+        /// The feature, e.g. `max_fd_n`.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The file it comes from.
+        file: &'static str,
+    },
+    /// f_s7 could not be computed (the trajectory core's error).
+    #[error(transparent)]
+    Core(#[from] ftfof_core::CoreError),
+}
+
 /// The commanded curve of a recording, when its metadata defines one analytically.
-pub fn curve_of(meta: &Meta) -> Result<Option<Box<dyn FootCurve + Send + Sync>>, String> {
+pub fn curve_of(meta: &Meta) -> Result<Option<Box<dyn FootCurve + Send + Sync>>, CurveError> {
     let tr = &meta.trajectory;
     let start = Point3::xz(tr.start_point_m[0], tr.start_point_m[1]);
     let landing = Point3::xz(tr.landing_point_m[0], tr.landing_point_m[1]);
@@ -728,25 +862,26 @@ pub fn curve_of(meta: &Meta) -> Result<Option<Box<dyn FootCurve + Send + Sync>>,
         tr.params
             .get("lift_height_m")
             .copied()
-            .ok_or_else(|| "trajectory.params needs `lift_height_m` for this type".to_string())
+            .ok_or(CurveError::MissingLiftHeight)
     };
-    let baseline = |kind| -> Result<Option<Box<dyn FootCurve + Send + Sync>>, String> {
-        Ok(Some(Box::new(
-            Baseline::new(kind, start, landing, lift()?, tr.duration_s)
-                .map_err(|e| e.to_string())?,
-        )))
+    let baseline = |kind| -> Result<Option<Box<dyn FootCurve + Send + Sync>>, CurveError> {
+        Ok(Some(Box::new(Baseline::new(
+            kind,
+            start,
+            landing,
+            lift()?,
+            tr.duration_s,
+        )?)))
     };
     if let Some([t1, t2, t3]) = tr.segment_end_times_s {
         if !(t1 > 0.0 && t2 > t1 && t3 > t2 && t1.is_finite() && t3.is_finite()) {
-            return Err(format!(
-                "trajectory.segment_end_times_s [{t1}, {t2}, {t3}] must increase strictly from > 0"
-            ));
+            return Err(CurveError::SegmentTimesNotIncreasing { t1, t2, t3 });
         }
         if (t3 - tr.duration_s).abs() > 1e-9 * tr.duration_s.max(1.0) {
-            return Err(format!(
-                "trajectory.segment_end_times_s ends at {t3} s but trajectory.duration_s is {} s",
-                tr.duration_s
-            ));
+            return Err(CurveError::SegmentTimesEnd {
+                t3,
+                duration_s: tr.duration_s,
+            });
         }
     }
     match tr.kind {
@@ -754,25 +889,22 @@ pub fn curve_of(meta: &Meta) -> Result<Option<Box<dyn FootCurve + Send + Sync>>,
             let cps = tr
                 .control_points_m
                 .as_ref()
-                .ok_or("a Bezier trajectory needs control_points_m")?;
+                .ok_or(CurveError::MissingControlPoints)?;
             if cps.len() != 16 {
-                return Err(format!(
-                    "control_points_m has {} points, expected 16",
-                    cps.len()
-                ));
+                return Err(CurveError::ControlPointCount { got: cps.len() });
             }
             let [t1, t2, t3] = tr
                 .segment_end_times_s
-                .ok_or("a Bezier trajectory needs segment_end_times_s")?;
+                .ok_or(CurveError::MissingSegmentTimes {
+                    what: "a Bezier trajectory",
+                })?;
             let d = SegmentDurations {
                 detachment_s: t1,
                 swing_s: t2 - t1,
                 adhesion_s: t3 - t2,
             };
             let cp = ControlPoints(std::array::from_fn(|i| Point3::xz(cps[i][0], cps[i][1])));
-            Ok(Some(Box::new(
-                BezierTrajectory::new(cp, d).map_err(|e| e.to_string())?,
-            )))
+            Ok(Some(Box::new(BezierTrajectory::new(cp, d)?)))
         }
         TrajectoryType::Cycloid => baseline(BaselineKind::Cycloid),
         TrajectoryType::Polynomial => baseline(BaselineKind::Polynomial),
@@ -781,7 +913,9 @@ pub fn curve_of(meta: &Meta) -> Result<Option<Box<dyn FootCurve + Send + Sync>>,
         TrajectoryType::VerticalLift => {
             let end_times = tr
                 .segment_end_times_s
-                .ok_or("a vertical lift needs segment_end_times_s")?;
+                .ok_or(CurveError::MissingSegmentTimes {
+                    what: "a vertical lift",
+                })?;
             let height_m = lift()?;
             // Recordings written before the documented curve (issue 14 §6) have no apex: their
             // swing was flat at the lift height, which is the apex = lift case.
@@ -800,11 +934,13 @@ pub fn curve_of(meta: &Meta) -> Result<Option<Box<dyn FootCurve + Send + Sync>>,
 
 /// Derives the model series and scalar features of one validated recording on `n_steps`
 /// uniform instants over [0, T]. `jitter_sigma` is f_s7's threshold m.
-pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<DatasetTrial, String> {
+pub fn derive(
+    rec: &Recording,
+    n_steps: usize,
+    jitter_sigma: f64,
+) -> Result<DatasetTrial, DeriveError> {
     if n_steps < 3 {
-        return Err(format!(
-            "the model grid needs at least 3 samples, got {n_steps}"
-        ));
+        return Err(DeriveError::GridTooShort { n_steps });
     }
     let meta = &rec.meta;
     let f = &rec.force;
@@ -820,27 +956,23 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         .any(|l| *l != n)
         || f.photo_switch.len() != n
     {
-        return Err(format!(
-            "force table: {n} time samples and columns of other lengths (or fewer than 2 rows)"
-        ));
+        return Err(DeriveError::ForceTableShape { n });
     }
     let nt = rec.traj.t_s.len();
     if nt < 2 || rec.traj.x_cmd_m.len() != nt || rec.traj.z_cmd_m.len() != nt {
-        return Err(format!(
-            "trajectory table: {nt} time samples and columns of other lengths (or fewer than 2 rows)"
-        ));
+        return Err(DeriveError::TrajectoryTableShape { n: nt });
     }
     if let Some(imu) = &rec.imu
         && imu.accel_mps2.iter().any(|c| c.len() != imu.t_s.len())
     {
-        return Err("imu table: columns of different lengths".into());
+        return Err(DeriveError::ImuTableShape);
     }
     let all_finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     if !(all_finite(&f.t_s) && all_finite(&f.fz_n) && all_finite(&rec.traj.t_s))
         || f.t_s.windows(2).any(|w| w[1] <= w[0])
         || rec.traj.t_s.windows(2).any(|w| w[1] <= w[0])
     {
-        return Err("time or force values are not finite, or time does not increase".into());
+        return Err(DeriveError::TimeOrForce);
     }
     let tare = meta.sensor.tare_n[2];
     let fzc: Vec<f64> = f.fz_n.iter().map(|v| v - tare).collect();
@@ -848,7 +980,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         .photo_switch
         .iter()
         .position(|v| *v == 1)
-        .ok_or("the photo switch never fires")?;
+        .ok_or(DeriveError::PhotoSwitchNeverFires)?;
     let t_switch = f.t_s[i_sw];
     let t_ready = match meta.events.t_plate_ready {
         Some(t) => t,
@@ -859,7 +991,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
                 .iter()
                 .enumerate()
                 .position(|(i, p)| i >= i_sw && (p - last).abs() <= 1e-4)
-                .ok_or("cannot find when the plate was ready (no events.t_plate_ready, module never settles)")?;
+                .ok_or(DeriveError::PlateReadyUnknown)?;
             f.t_s[i]
         }
     };
@@ -885,9 +1017,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         }
     }
     if !max_fp.is_finite() {
-        return Err(format!(
-            "no force sample after the plate was ready (t_plate_ready = {t_ready} s, t_end = {t_end} s)"
-        ));
+        return Err(DeriveError::NoForceAfterPlateReady { t_ready, t_end });
     }
 
     // The grid and the trajectory on it.
@@ -938,7 +1068,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         .chain(&velocity)
         .all(|p| p[0].is_finite() && p[1].is_finite())
     {
-        return Err("the trajectory is not finite on the model grid".into());
+        return Err(DeriveError::TrajectoryNotFinite);
     }
     let mut h = 0;
     let mut fd = Vec::with_capacity(n_steps);
@@ -948,7 +1078,7 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         fd.push(if t <= fd_end { v } else { 0.0 });
         fp.push(if t >= t_ready { -v } else { 0.0 });
     }
-    let fs7 = ftfof_core::objectives::jitter(&fd, jitter_sigma).map_err(|e| e.to_string())?;
+    let fs7 = ftfof_core::objectives::jitter(&fd, jitter_sigma)?;
     let accel_max_until = |t_until: f64| {
         rec.imu.as_ref().map(|imu| {
             (0..imu.t_s.len())
@@ -966,10 +1096,10 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
     if let Some(fb) = &fb
         && let Some(k) = fb.iter().position(|v| !v.is_finite())
     {
-        return Err(format!(
-            "derived body acceleration on the model grid is not finite at step {k} (t = {} s): the values of imu.csv are too large",
-            grid[k]
-        ));
+        return Err(DeriveError::BodyNotFinite {
+            step: k,
+            t: grid[k],
+        });
     }
     let flags = match meta.simulator.as_ref() {
         Some(s) => s.flags,
@@ -994,10 +1124,11 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         } else {
             ("F_p", k - fd.len())
         };
-        return Err(format!(
-            "derived {what} on the model grid is not finite at step {k} (t = {} s): the values of force.csv are too large",
-            grid[k]
-        ));
+        return Err(DeriveError::ForceNotFinite {
+            what,
+            step: k,
+            t: grid[k],
+        });
     }
     let mean_fd = if n_fd > 0 { sum_fd / n_fd as f64 } else { 0.0 };
     // The measured f_b2, on the same envelope and window as the objective.
@@ -1016,9 +1147,11 @@ pub fn derive(rec: &Recording, n_steps: usize, jitter_sigma: f64) -> Result<Data
         ),
     ] {
         if let Some(v) = v.filter(|v| !v.is_finite()) {
-            return Err(format!(
-                "derived feature {name} is {v}: the values of {file} are too large"
-            ));
+            return Err(DeriveError::FeatureNotFinite {
+                name,
+                value: v,
+                file,
+            });
         }
     }
     Ok(DatasetTrial {
@@ -1332,7 +1465,12 @@ pub fn import_dataset(dir: &Path, opts: &ImportOptions) -> Result<ImportReport, 
             Ok(rec) => match derive(&rec, opts.n_steps, opts.jitter_sigma) {
                 Err(m) => bad.push(SkippedTrial {
                     dir: d.clone(),
-                    problems: vec![problem(&d.join("meta.json"), None, ProblemKind::Value, m)],
+                    problems: vec![problem(
+                        &d.join("meta.json"),
+                        None,
+                        ProblemKind::Value,
+                        m.to_string(),
+                    )],
                 }),
                 Ok(t) => {
                     if opts.flag_policy == FlagPolicy::ExcludeInvalid

@@ -533,3 +533,87 @@ fn a_flag_is_listed_once() {
         "{flags:?}"
     );
 }
+
+/// `derive` and `curve_of` report typed errors whose messages are the ones the importer's
+/// problem lists (and the CLI) always printed.
+#[test]
+fn derive_and_curve_errors_are_typed_with_their_messages() {
+    use ftfof_platform::{CurveError, DeriveError, curve_of};
+    let p = profile();
+    let (_d, t) = one_trial();
+    let rec = read_recording(&t).unwrap();
+    let sigma = p.jitter_threshold_sigma;
+
+    let e = derive(&rec, 2, sigma).unwrap_err();
+    assert_eq!(e, DeriveError::GridTooShort { n_steps: 2 });
+    assert_eq!(
+        e.to_string(),
+        "the model grid needs at least 3 samples, got 2"
+    );
+
+    let mut no_switch = rec.clone();
+    no_switch.force.photo_switch.iter_mut().for_each(|v| *v = 0);
+    let e = derive(&no_switch, p.samples, sigma).unwrap_err();
+    assert_eq!(e, DeriveError::PhotoSwitchNeverFires);
+    assert_eq!(e.to_string(), "the photo switch never fires");
+
+    let mut short_force = rec.clone();
+    short_force.force.fz_n.pop();
+    let n = short_force.force.t_s.len();
+    assert_eq!(
+        derive(&short_force, p.samples, sigma)
+            .unwrap_err()
+            .to_string(),
+        format!(
+            "force table: {n} time samples and columns of other lengths (or fewer than 2 rows)"
+        )
+    );
+
+    // The cycloid of the fixture needs its lift height; without it the curve cannot be rebuilt.
+    let mut no_lift = rec.clone();
+    no_lift.meta.trajectory.params.remove("lift_height_m");
+    assert!(matches!(
+        curve_of(&no_lift.meta),
+        Err(CurveError::MissingLiftHeight)
+    ));
+    let e = derive(&no_lift, p.samples, sigma).unwrap_err();
+    assert_eq!(e, DeriveError::Curve(CurveError::MissingLiftHeight));
+    assert_eq!(
+        e.to_string(),
+        "trajectory.params needs `lift_height_m` for this type"
+    );
+
+    let mut bad_times = rec.clone();
+    bad_times.meta.trajectory.segment_end_times_s = Some([0.3, 0.2, 1.0]);
+    assert_eq!(
+        curve_of(&bad_times.meta).err().unwrap().to_string(),
+        "trajectory.segment_end_times_s [0.3, 0.2, 1] must increase strictly from > 0"
+    );
+    bad_times.meta.trajectory.segment_end_times_s = Some([0.2, 0.6, 0.9]);
+    assert_eq!(
+        curve_of(&bad_times.meta).err().unwrap().to_string(),
+        format!(
+            "trajectory.segment_end_times_s ends at 0.9 s but trajectory.duration_s is {} s",
+            bad_times.meta.trajectory.duration_s
+        )
+    );
+
+    let mut bezier = rec.clone();
+    bezier.meta.trajectory.kind = TrajectoryType::RandomBezier;
+    bezier.meta.trajectory.segment_end_times_s = None;
+    bezier.meta.trajectory.control_points_m = None;
+    assert_eq!(
+        curve_of(&bezier.meta).err().unwrap().to_string(),
+        "a Bezier trajectory needs control_points_m"
+    );
+    bezier.meta.trajectory.control_points_m = Some(vec![[0.0, 0.0]; 3]);
+    assert_eq!(
+        curve_of(&bezier.meta).err().unwrap(),
+        CurveError::ControlPointCount { got: 3 }
+    );
+    bezier.meta.trajectory.control_points_m = Some(vec![[0.0, 0.0]; 16]);
+    assert_eq!(
+        curve_of(&bezier.meta).err().unwrap().to_string(),
+        "a Bezier trajectory needs segment_end_times_s"
+    );
+}
