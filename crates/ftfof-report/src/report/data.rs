@@ -19,7 +19,7 @@ pub(super) fn raw_data(run: &Run<'_>) -> String {
                 script_safe(&json)
             );
         }
-        Err(e) => s.push_str(&na(&e)),
+        Err(e) => s.push_str(&na(&e.to_string())),
     }
     for (id, v, what) in [
         ("selected-json", &run.selected, "optimize/selected.json"),

@@ -32,7 +32,7 @@ pub(super) fn dilate_vs_mse(run: &Run<'_>) -> String {
                 Err(e) => notes.push_str(&na(&if dir == "models-mse" {
                     format!("{e} (train the MSE pair with `ftfof train --loss mse --out RUN/models-mse`)")
                 } else {
-                    e
+                    e.to_string()
                 })),
             }
         }

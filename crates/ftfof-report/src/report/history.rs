@@ -10,7 +10,7 @@ pub(super) fn history(run: &Run<'_>) -> String {
     );
     let (h, rows) = match read_csv(run.dir, "optimize/history.csv") {
         Ok(v) => v,
-        Err(e) => return s + &na(&e),
+        Err(e) => return s + &na(&e.to_string()),
     };
     let Some(gen_) = column(&h, &rows, "generation") else {
         return s + &na("optimize/history.csv has no generation column");

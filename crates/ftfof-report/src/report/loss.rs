@@ -53,7 +53,7 @@ pub(super) fn loss_curves(run: &Run<'_>) -> String {
                             .width(2.2),
                         );
                 }
-                Err(e) => notes.push_str(&na(&e)),
+                Err(e) => notes.push_str(&na(&e.to_string())),
             }
         }
         if !chart.series.is_empty() {

@@ -23,7 +23,7 @@ pub(super) fn with_unit(code: &str) -> String {
 
 /// The front's objective matrix and names from pareto.csv.
 pub(super) fn front(run: &Run<'_>) -> Result<(Matrix, Vec<String>), String> {
-    let (h, rows) = read_csv(run.dir, "optimize/pareto.csv")?;
+    let (h, rows) = read_csv(run.dir, "optimize/pareto.csv").map_err(|e| e.to_string())?;
     let names = run.objective_names(&h);
     if names.is_empty() {
         return Err("optimize/pareto.csv has no objective columns".into());

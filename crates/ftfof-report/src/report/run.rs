@@ -18,7 +18,8 @@ pub(super) struct Run<'a> {
 
 impl<'a> Run<'a> {
     pub(super) fn load(dir: &'a Path, manifest: Value, manifest_text: String) -> Self {
-        let profile_text = read_text(dir, "profile.toml");
+        // The run's fields keep the notes as text: several combine two causes.
+        let profile_text = read_text(dir, "profile.toml").map_err(|e| e.to_string());
         let profile = match &profile_text {
             Ok(t) => Profile::from_toml(
                 t,
@@ -32,13 +33,15 @@ impl<'a> Run<'a> {
                 None => Err(e.clone()),
             },
         };
-        let selected = read_json(dir, "optimize/selected.json");
-        let optimum = read_text(dir, "optimize/selected.trajectory.json").and_then(|t| {
-            TrajectoryFile::from_json(&t)
-                .and_then(|f| f.to_trajectory())
-                .map_err(|e| format!("optimize/selected.trajectory.json: {e}"))
-        });
-        let compare = read_json(dir, "compare/table.json");
+        let selected = read_json(dir, "optimize/selected.json").map_err(|e| e.to_string());
+        let optimum = read_text(dir, "optimize/selected.trajectory.json")
+            .map_err(|e| e.to_string())
+            .and_then(|t| {
+                TrajectoryFile::from_json(&t)
+                    .and_then(|f| f.to_trajectory())
+                    .map_err(|e| format!("optimize/selected.trajectory.json: {e}"))
+            });
+        let compare = read_json(dir, "compare/table.json").map_err(|e| e.to_string());
         let compare_runs = comparison_curves(dir);
         Run {
             dir,
@@ -148,6 +151,7 @@ pub(super) fn comparison_curves(dir: &Path) -> Result<(Vec<RunCurve>, Vec<String
     for sub in subdirs {
         let name = rel(dir, &sub);
         let meta: Meta = match read_text(dir, &format!("{name}/meta.json"))
+            .map_err(|e| e.to_string())
             .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("meta.json: {e}")))
         {
             Ok(m) => m,
@@ -185,7 +189,7 @@ pub(super) fn comparison_curves(dir: &Path) -> Result<(Vec<RunCurve>, Vec<String
                     }
                     _ => problems.push(format!("{name}/traj.csv lacks t_s, x_cmd_m or z_cmd_m")),
                 },
-                Err(e) => problems.push(e),
+                Err(e) => problems.push(e.to_string()),
             },
             Err(e) => problems.push(format!("{name}: {e}")),
         }

@@ -13,7 +13,7 @@ pub(super) fn uncertainty(run: &Run<'_>) -> String {
     );
     let u = match read_json(run.dir, "optimize/selected.uncertainty.json") {
         Ok(v) => v,
-        Err(e) => return s + &na(&e),
+        Err(e) => return s + &na(&e.to_string()),
     };
     let f = |v: &Value| {
         v.as_f64()
