@@ -12,10 +12,14 @@
 //!   product), returning the true gradient of the batch-mean loss; MSE; hard DTW.
 //! * [`adam`] — Adam with PyTorch's update rule and defaults, gradient-norm clipping.
 //! * [`io`] — safetensors under PyTorch names plus a JSON sidecar ([`io::ModelManifest`]); atomic
-//!   writes; strict shape/dtype checks on load.
+//!   writes (through [`ftfof_core::fileio`]); strict shape/dtype checks on load.
+//! * [`config`] — what a model file records about its model: normalisation constants, loss and
+//!   training configuration (shared by [`io`] and [`train`], so the file format needs no trainer).
 //! * [`train`] — the training library: seeded 85 %/15 % split, normalisation, mini-batches, early
 //!   stopping, NaN guard, per-epoch records, checkpoint/resume, progress through
 //!   [`train::TrainObserver`].
+//! * [`folder`] — the models folder: its file names, the ensemble list ([`folder::EnsembleFile`]),
+//!   the training summary and the data-set hash every sidecar records.
 //! * [`features`] — the documented per-time-step input features of a sampled trajectory.
 //! * [`surrogate`] — a trained model ready for the optimiser: raw features in, physical force out.
 //! * [`coverage`] — the foot curves a model was trained on, and a candidate's distance to the
@@ -67,10 +71,12 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod adam;
+pub mod config;
 pub mod coverage;
 pub mod dilate;
 pub mod error;
 pub mod features;
+pub mod folder;
 mod gemm;
 pub mod gru;
 pub mod io;
