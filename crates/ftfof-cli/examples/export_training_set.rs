@@ -54,19 +54,14 @@ fn main() {
     let out = PathBuf::from(&args[1]);
     let seed: u64 = args.get(2).map_or(1, |s| s.parse().expect("seed"));
     let profile = builtin("mst-m3f").expect("built-in profile");
-    let opts = ImportOptions {
-        skip_bad: false,
-        n_steps: profile.samples,
-        jitter_sigma: profile.jitter_threshold_sigma,
-        flag_policy: FlagPolicy::ExcludeInvalid,
-    };
+    let opts = ImportOptions::for_profile(&profile, false, FlagPolicy::ExcludeInvalid);
     let ds = import_dataset(&data, &opts).expect("import").dataset;
     let sub = ftfof_platform::Dataset {
         n_steps: ds.n_steps,
         trials: ds
             .trials
             .iter()
-            .filter(|t| !t.id.starts_with("baseline-"))
+            .filter(|t| !t.id.starts_with(ftfof_platform::BASELINE_TRIAL_PREFIX))
             .cloned()
             .collect(),
     };

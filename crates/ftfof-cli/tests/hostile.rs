@@ -678,7 +678,7 @@ fn sparse(path: &Path, len: u64) {
 }
 
 /// Every whole-file reader of outside input refuses a file over its limit, naming the file, its
-/// size and the limit, before reading it (ftfof_core::limits).
+/// size and the limit, before reading it (ftfof_core::fileio).
 #[test]
 fn files_over_their_size_limit_are_refused_naming_size_and_limit() {
     let d = tempfile::tempdir().unwrap();

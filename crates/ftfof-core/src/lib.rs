@@ -24,15 +24,6 @@ pub mod fileio;
 pub mod objectives;
 pub mod point;
 
-/// The old name of [`fileio`]'s reader half, kept so that code written against it still
-/// compiles. New code uses [`fileio`]; this name clashed with a robot's leg and joint limits.
-pub mod limits {
-    pub use crate::fileio::{
-        MAX_MODEL_BYTES, MAX_SERIES_BYTES, MAX_TEXT_BYTES, ReadError, read_capped,
-        read_capped_to_string,
-    };
-}
-
 pub use baselines::{Baseline, BaselineKind};
 pub use bezier::{
     BezierTrajectory, ControlPoints, DECISION_VARIABLE_NAMES, DecisionVector, N_CONTROL_POINTS,

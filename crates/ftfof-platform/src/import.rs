@@ -1255,6 +1255,32 @@ pub struct ImportOptions {
     pub flag_policy: FlagPolicy,
 }
 
+impl ImportOptions {
+    /// The options that import recordings onto `profile`'s model grid (its `samples` and
+    /// f_s7 threshold `jitter_threshold_sigma`).
+    pub fn for_profile(
+        profile: &ftfof_profile::Profile,
+        skip_bad: bool,
+        flag_policy: FlagPolicy,
+    ) -> Self {
+        ImportOptions {
+            skip_bad,
+            n_steps: profile.samples,
+            jitter_sigma: profile.jitter_threshold_sigma,
+            flag_policy,
+        }
+    }
+}
+
+/// The id prefix of a baseline trial (`baseline-polynomial`, `baseline-paper-optimum`, …): the
+/// runs `ftfof acquire --baselines` adds for the comparison, never part of a training set.
+pub const BASELINE_TRIAL_PREFIX: &str = "baseline-";
+
+/// Whether trial `id` is a baseline run ([`BASELINE_TRIAL_PREFIX`]).
+pub fn is_baseline_trial(id: &str) -> bool {
+    id.starts_with(BASELINE_TRIAL_PREFIX)
+}
+
 /// A trial that was not imported, and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SkippedTrial {

@@ -36,9 +36,9 @@ pub use acquire::{BuildOptions, BuildSummary, TrialSpec, build_dataset, record_t
 pub use dataset::{Dataset, DatasetTrial, ScalarFeatures, Target};
 pub use error::PlatformError;
 pub use import::{
-    CurveError, DeriveError, FlagPolicy, ImportError, ImportOptions, ImportReport, Problem,
-    ProblemKind, SkippedTrial, body_envelope, curve_of, derive, import_dataset, read_meta,
-    read_recording,
+    BASELINE_TRIAL_PREFIX, CurveError, DeriveError, FlagPolicy, ImportError, ImportOptions,
+    ImportReport, Problem, ProblemKind, SkippedTrial, body_envelope, curve_of, derive,
+    import_dataset, is_baseline_trial, read_meta, read_recording,
 };
 pub use params::{BodyParams, FootParams, PlatformParams, SensorParams, SurfaceParams};
 pub use recording::{Manifest, Meta, Recording, RobotInfo, Source, TrajectoryMeta, TrajectoryType};

@@ -89,9 +89,9 @@ fn num(row: &csv::StringRecord, idx: usize, name: &str, line: u64, path: &Path) 
 fn read_set(path: &Path, p: &Profile) -> Result<Vec<TrialSpec>> {
     // Read whole under the series limit: the CSV reader would otherwise grow one endless record
     // (a /dev/zero path) until memory runs out.
-    let bytes = ftfof_core::limits::read_capped(
+    let bytes = ftfof_core::fileio::read_capped(
         path,
-        ftfof_core::limits::MAX_SERIES_BYTES,
+        ftfof_core::fileio::MAX_SERIES_BYTES,
         "a trajectory set CSV file",
     )
     .into_diagnostic()
@@ -229,7 +229,10 @@ fn baseline_specs(p: &Profile, duration: f64) -> Result<Vec<TrialSpec>> {
     let mut v = Vec::new();
     for kind in BaselineKind::ALL {
         let b = Baseline::new(kind, p.start, p.landing, lift, duration).into_diagnostic()?;
-        v.push(TrialSpec::baseline(format!("baseline-{}", kind.name()), b));
+        v.push(TrialSpec::baseline(
+            format!("{}{}", ftfof_platform::BASELINE_TRIAL_PREFIX, kind.name()),
+            b,
+        ));
     }
     let opt = match &p.origin {
         ProfileOrigin::Builtin(n) if n == "mst-m3f" => Some(PAPER_OPTIMUM_M3F_MM),
@@ -246,7 +249,7 @@ fn baseline_specs(p: &Profile, duration: f64) -> Result<Vec<TrialSpec>> {
         };
         let tr = paper_optimum(&q, mm).into_diagnostic()?;
         v.push(TrialSpec::bezier(
-            "baseline-paper-optimum",
+            format!("{}paper-optimum", ftfof_platform::BASELINE_TRIAL_PREFIX),
             tr,
             Some(DecisionVector::from_mm(mm)),
             TrajectoryType::FtfofBezier5x3,
@@ -375,12 +378,7 @@ pub fn acquire(ctx: &Ctx<'_>, profile: &Profile, a: &AcquireSettings) -> Result<
 
 /// Prints max F_d, max F_p and max |a| of the baseline runs of a fresh data set.
 fn say_comparison(ctx: &Ctx<'_>, dir: &Path, p: &Profile) -> Result<()> {
-    let opts = ImportOptions {
-        skip_bad: true,
-        n_steps: p.samples,
-        jitter_sigma: p.jitter_threshold_sigma,
-        flag_policy: FlagPolicy::KeepAll,
-    };
+    let opts = ImportOptions::for_profile(p, true, FlagPolicy::KeepAll);
     let report = match import_dataset(dir, &opts) {
         Ok(r) => r,
         Err(e) => {
@@ -401,13 +399,13 @@ fn say_comparison(ctx: &Ctx<'_>, dir: &Path, p: &Profile) -> Result<()> {
         .dataset
         .trials
         .iter()
-        .filter(|t| t.id.starts_with("baseline-"))
+        .filter(|t| t.id.starts_with(ftfof_platform::BASELINE_TRIAL_PREFIX))
     {
         let f = &t.features;
         say!(
             ctx,
             "  {:28} {:>10.3} {:>10.3} {:>14.1}",
-            &t.id["baseline-".len()..],
+            &t.id[ftfof_platform::BASELINE_TRIAL_PREFIX.len()..],
             f.max_fd_n,
             f.max_fp_n,
             f.max_abs_accel_mps2.unwrap_or(f64::NAN)
@@ -449,16 +447,15 @@ struct ExcludedJson<'a> {
 /// `ftfof import`.
 pub fn import(ctx: &Ctx<'_>, profile: &Profile, a: &ImportSettings) -> Result<()> {
     let p = profile;
-    let opts = ImportOptions {
-        skip_bad: a.skip_bad,
-        n_steps: p.samples,
-        jitter_sigma: p.jitter_threshold_sigma,
-        flag_policy: if a.keep_flagged {
+    let opts = ImportOptions::for_profile(
+        p,
+        a.skip_bad,
+        if a.keep_flagged {
             FlagPolicy::KeepAll
         } else {
             FlagPolicy::ExcludeInvalid
         },
-    };
+    );
     let report = import_dataset(&a.dir, &opts).map_err(|e| match e {
         ImportError::Refused(_) => miette!(
             help = "fix the files, or pass --skip-bad to import the good trials (the bad ones are listed)",

@@ -76,12 +76,7 @@ fn read_trials(
 ) -> Result<Vec<CalTrial>> {
     let report = import_dataset(
         dir,
-        &ImportOptions {
-            skip_bad: false,
-            n_steps: profile.samples,
-            jitter_sigma: profile.jitter_threshold_sigma,
-            flag_policy: FlagPolicy::ExcludeInvalid,
-        },
+        &ImportOptions::for_profile(profile, false, FlagPolicy::ExcludeInvalid),
     )
     .map_err(|e| miette!("{}: {e}", dir.display()))?;
     let keep: std::collections::BTreeSet<String> =
@@ -135,9 +130,9 @@ fn read_targets(
     surface: &str,
     profile: &ftfof_profile::Profile,
 ) -> Result<Vec<SummaryTarget>> {
-    let bytes = ftfof_core::limits::read_capped(
+    let bytes = ftfof_core::fileio::read_capped(
         path,
-        ftfof_core::limits::MAX_TEXT_BYTES,
+        ftfof_core::fileio::MAX_TEXT_BYTES,
         "a targets CSV file",
     )
     .into_diagnostic()

@@ -425,12 +425,7 @@ pub fn run_compare(
     pb.finish();
     // A run whose pad never detached is a result of the comparison, not a broken recording:
     // import the others and report it as such.
-    let opts = ImportOptions {
-        skip_bad: true,
-        n_steps: p.samples,
-        jitter_sigma: p.jitter_threshold_sigma,
-        flag_policy: FlagPolicy::KeepAll,
-    };
+    let opts = ImportOptions::for_profile(p, true, FlagPolicy::KeepAll);
     // Every run failing to detach (MST-Q's placeholder foot on a short lift) is a table of
     // non-detached rows, not an error.
     let (trials, skipped) = match import_dataset(&rec_dir, &opts) {

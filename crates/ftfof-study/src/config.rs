@@ -236,9 +236,9 @@ fn one_member() -> usize {
 
 /// Reads and parses a study file (errors located in the file).
 pub fn read_study_file(path: &Path) -> Result<StudyFile> {
-    let text = ftfof_core::limits::read_capped_to_string(
+    let text = ftfof_core::fileio::read_capped_to_string(
         path,
-        ftfof_core::limits::MAX_TEXT_BYTES,
+        ftfof_core::fileio::MAX_TEXT_BYTES,
         "a study TOML file",
     )
     .into_diagnostic()

@@ -103,7 +103,9 @@ pub fn acquire(ctx: &Ctx<'_>, dir: &Path, command: &str) -> Result<RunLock> {
             .unwrap_or(0),
         command: command.into(),
     };
-    let tmp = dir.join(format!(".{LOCK_FILE}.tmp-{}", me.pid));
+    // Named as every atomic writer of the toolkit names its temporary file, so that a killed
+    // run's debris is recognised ([`ftfof_core::fileio::temp_file_pid`]).
+    let tmp = ftfof_core::fileio::temp_path(&dir.join(LOCK_FILE)).expect("a file name");
     let mut text = serde_json::to_string(&me).expect("plain data serialises");
     text.push('\n');
     std::fs::write(&tmp, text.as_bytes()).map_err(|e| {

@@ -83,7 +83,7 @@ struct OptimizeSummary {
 
 fn file_bytes(p: &Path) -> Result<Vec<u8>> {
     // Model files and initial rows: the largest inputs the fingerprint reads.
-    ftfof_core::limits::read_capped(p, ftfof_core::limits::MAX_MODEL_BYTES, "an input file")
+    ftfof_core::fileio::read_capped(p, ftfof_core::fileio::MAX_MODEL_BYTES, "an input file")
         .into_diagnostic()
 }
 
@@ -543,9 +543,9 @@ pub fn optimize(ctx: &Ctx<'_>, profile: &Profile, a: &OptimizeSettings) -> Resul
     let mut history: Vec<Vec<String>> = Vec::new();
     let n_obj = ftfof_moo::Problem::n_obj(&problem);
     let mut state = if a.resume {
-        let text = ftfof_core::limits::read_capped_to_string(
+        let text = ftfof_core::fileio::read_capped_to_string(
             &ckpt_path,
-            ftfof_core::limits::MAX_MODEL_BYTES,
+            ftfof_core::fileio::MAX_MODEL_BYTES,
             "an NSGA-II checkpoint",
         )
         .map_err(|e| miette!("--resume: {e}"))?;
@@ -941,9 +941,9 @@ pub(crate) fn load_models(
     }
     let detach_path = curves_dir.join(crate::train::DETACH_CLASSIFIER_FILE);
     let detach = if detach_path.exists() {
-        let text = ftfof_core::limits::read_capped_to_string(
+        let text = ftfof_core::fileio::read_capped_to_string(
             &detach_path,
-            ftfof_core::limits::MAX_TEXT_BYTES,
+            ftfof_core::fileio::MAX_TEXT_BYTES,
             "a detachability classifier",
         )
         .map_err(|e| miette!("{}: {e}", detach_path.display()))?;

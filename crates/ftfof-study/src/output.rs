@@ -1,32 +1,14 @@
-//! Atomic file output of the run folder's files: write to a temporary file in the same directory, then rename, so a
-//! crash never leaves a half-written file under the final name.
+//! The run folder's file output: atomic writes (a temporary file in the same directory, then a
+//! rename, so a crash never leaves a half-written file under the final name), JSON and CSV.
 
 use miette::{Context, IntoDiagnostic, Result};
-use std::io::Write;
 use std::path::Path;
 
-/// Writes `bytes` to `path` atomically, creating parent directories.
+/// Writes `bytes` to `path` atomically, creating parent directories
+/// ([`ftfof_core::fileio::write_atomic`], the toolkit's one atomic writer), with the file named
+/// in the error.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .into_diagnostic()
-            .wrap_err_with(|| format!("cannot create directory {}", dir.display()))?;
-    }
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{file_name}.tmp-{}", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    ftfof_core::fileio::write_atomic(path, bytes)
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot write {}", path.display()))
 }

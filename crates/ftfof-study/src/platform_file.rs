@@ -38,9 +38,9 @@ pub fn apply_platform_file(
 /// Reads a `--platform-file` (or a study's `[acquire] platform_file`): a TOML file with a
 /// `[platform]` table (as `ftfof calibrate` writes it) or the table's keys at the top level.
 pub fn read_platform_file(path: &Path) -> Result<toml::Table> {
-    let text = ftfof_core::limits::read_capped_to_string(
+    let text = ftfof_core::fileio::read_capped_to_string(
         path,
-        ftfof_core::limits::MAX_TEXT_BYTES,
+        ftfof_core::fileio::MAX_TEXT_BYTES,
         "a platform TOML file",
     )
     .into_diagnostic()

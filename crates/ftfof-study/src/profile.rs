@@ -4,7 +4,7 @@
 use crate::diagnostics::ProfileDiagnostic;
 use crate::events::Ctx;
 use crate::say;
-use ftfof_core::limits::{MAX_TEXT_BYTES, read_capped_to_string};
+use ftfof_core::fileio::{MAX_TEXT_BYTES, read_capped_to_string};
 use ftfof_core::{DecisionVector, FootCurve, N_DECISION};
 use ftfof_profile::{BUILTIN_PROFILES, Profile, ProfileOrigin, VariableKind, builtin_text};
 use miette::{IntoDiagnostic, Result, WrapErr, miette};

@@ -239,9 +239,9 @@ struct Front {
 
 /// A JSON file of a run folder, read under the text-file size limit.
 fn read_text(path: &Path) -> Result<String> {
-    ftfof_core::limits::read_capped_to_string(
+    ftfof_core::fileio::read_capped_to_string(
         path,
-        ftfof_core::limits::MAX_TEXT_BYTES,
+        ftfof_core::fileio::MAX_TEXT_BYTES,
         "a JSON file",
     )
     .into_diagnostic()
@@ -665,12 +665,7 @@ pub fn refine(ctx: &Ctx<'_>, a: &RefineSettings) -> Result<()> {
             }
         }
         // The previous models' error at the new points (before they learn from them).
-        let opts = ImportOptions {
-            skip_bad: true,
-            n_steps: rc.profile.samples,
-            jitter_sigma: rc.profile.jitter_threshold_sigma,
-            flag_policy: FlagPolicy::ExcludeInvalid,
-        };
+        let opts = ImportOptions::for_profile(&rc.profile, true, FlagPolicy::ExcludeInvalid);
         let (new_trials, excluded) = match import_dataset(&data, &opts) {
             Ok(r) => (r.dataset.trials, r.excluded_flagged),
             Err(ftfof_platform::ImportError::Empty {

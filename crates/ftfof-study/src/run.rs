@@ -92,10 +92,7 @@ fn remove_stale_temp_files(run: &Path, rel: &[&str]) {
         let Some(name) = p.file_name().map(|n| n.to_string_lossy().into_owned()) else {
             continue;
         };
-        let pid = name
-            .strip_prefix('.')
-            .and_then(|n| n.rsplit_once(".tmp-"))
-            .and_then(|(_, pid)| pid.parse::<u32>().ok());
+        let pid = ftfof_core::fileio::temp_file_pid(&name);
         if let Some(pid) = pid
             && !Path::new(&format!("/proc/{pid}")).exists()
             && std::fs::remove_file(&p).is_ok()
@@ -312,9 +309,9 @@ fn run_study(study: &Study, ctx: &Ctx<'_>, opts: &RunOptions) -> Result<RunOutco
         .wrap_err_with(|| format!("cannot create run folder {}", dir.display()))?;
     // One process per run folder, released when `run` returns (also on errors and Ctrl-C).
     let _lock = crate::lock::acquire(ctx, &dir, "run")?;
-    let previous: BTreeMap<String, StageRecord> = match ftfof_core::limits::read_capped_to_string(
+    let previous: BTreeMap<String, StageRecord> = match ftfof_core::fileio::read_capped_to_string(
         &dir.join("manifest.json"),
-        ftfof_core::limits::MAX_TEXT_BYTES,
+        ftfof_core::fileio::MAX_TEXT_BYTES,
         "a run manifest",
     ) {
         Ok(text) => match serde_json::from_str::<RunManifest>(&text) {

@@ -3,10 +3,12 @@
 
 use crate::estimate::{ANNOUNCE_AFTER_S, available_memory_bytes, human_bytes, human_duration};
 use crate::events::{Ctx, Event, Progress};
-use crate::output::write_json;
 use crate::say;
 use ftfof_model::coverage::TrainingCurves;
 use ftfof_model::features::FEATURE_NAMES;
+use ftfof_model::folder::{
+    EnsembleFile, TrainSummary, dataset_hash, member_stem, train_summary_file_name,
+};
 use ftfof_model::io::save_model;
 use ftfof_model::train::{
     Checkpoint, Control, Dataset, EpochRecord, LossKind, NanPolicy, TrainConfig, TrainObserver,
@@ -14,8 +16,6 @@ use ftfof_model::train::{
 };
 use ftfof_platform::{FlagPolicy, ImportOptions, Target as SeriesTarget, import_dataset};
 use miette::{IntoDiagnostic, Result, WrapErr, miette};
-use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
 /// Which model to train.
@@ -188,28 +188,6 @@ impl TrainObserver for Observer<'_> {
     }
 }
 
-#[derive(Serialize)]
-struct TrainSummary {
-    target: &'static str,
-    model: String,
-    trials: usize,
-    train: usize,
-    validation: usize,
-    epochs: usize,
-    stop: String,
-    best_val_loss: f64,
-    metrics: std::collections::BTreeMap<String, f64>,
-    dataset_hash: String,
-}
-
-fn dataset_hash(inputs: &[f32], targets: &[f32]) -> String {
-    let mut h = Sha256::new();
-    for v in inputs.iter().chain(targets) {
-        h.update(v.to_le_bytes());
-    }
-    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
-}
-
 /// The trials a surrogate is trained on, and the trajectories that failed on the platform.
 pub struct TrainingSet {
     /// Every usable trial except the baseline runs.
@@ -222,9 +200,6 @@ pub struct TrainingSet {
     /// its flags), in folder order.
     pub excluded: Vec<(String, Vec<&'static str>)>,
 }
-
-/// The file, in a models folder, that lists the trials the flag policy excluded.
-pub const EXCLUDED_TRIALS_FILE: &str = "excluded_trials.csv";
 
 impl TrainingSet {
     /// Writes [`EXCLUDED_TRIALS_FILE`] into `out` (`trial,flags`, flags joined by `;`) when a
@@ -288,12 +263,7 @@ pub fn load_training_set(
     profile: &ftfof_profile::Profile,
     skip_bad: bool,
 ) -> Result<TrainingSet> {
-    let opts = ImportOptions {
-        skip_bad,
-        n_steps: profile.samples,
-        jitter_sigma: profile.jitter_threshold_sigma,
-        flag_policy: FlagPolicy::ExcludeInvalid,
-    };
+    let opts = ImportOptions::for_profile(profile, skip_bad, FlagPolicy::ExcludeInvalid);
     let mut all = ftfof_platform::Dataset {
         n_steps: profile.samples,
         trials: Vec::new(),
@@ -326,7 +296,7 @@ pub fn load_training_set(
             }
         };
         for (id, flags) in &report.excluded_flagged {
-            if id.starts_with("baseline-") {
+            if id.starts_with(ftfof_platform::BASELINE_TRIAL_PREFIX) {
                 continue;
             }
             excluded.push((id.clone(), flags.clone()));
@@ -342,7 +312,7 @@ pub fn load_training_set(
         }
         // Keep only the trials of the climbable set: baseline runs are for the comparison.
         for t in report.dataset.trials {
-            if t.id.starts_with("baseline-") {
+            if t.id.starts_with(ftfof_platform::BASELINE_TRIAL_PREFIX) {
                 continue;
             }
             if let Some(first) = seen.insert(t.id.clone(), dir.clone()) {
@@ -688,7 +658,7 @@ pub fn train_on(
             save_model(&model_path, trainer.best_model(), &manifest).into_diagnostic()?;
             write_loss_csv(&loss_csv, trainer.records()).into_diagnostic()?;
             let summary = TrainSummary {
-                target: name,
+                target: name.to_string(),
                 // The file name only: the summary must not depend on where the folder lives.
                 model: model_file.clone(),
                 trials: sub.len(),
@@ -700,7 +670,9 @@ pub fn train_on(
                 metrics: manifest.metrics.clone(),
                 dataset_hash: hash.clone(),
             };
-            write_json(&a.out.join(format!("{member_stem}.train.json")), &summary)?;
+            summary
+                .write(&a.out.join(train_summary_file_name(&member_stem)))
+                .into_diagnostic()?;
             let unit = if which == TrainTarget::Body {
                 "m/s²"
             } else {
@@ -721,88 +693,21 @@ pub fn train_on(
             );
             member_files.push(model_file);
         }
-        write_json(
-            &a.out.join(format!("{stem}.ensemble.json")),
-            &EnsembleFile {
-                format: ENSEMBLE_FORMAT.into(),
-                target: name.into(),
-                members: member_files,
-            },
-        )?;
+        EnsembleFile::new(name, member_files)
+            .write(&a.out, stem)
+            .into_diagnostic()?;
     }
     Ok(())
 }
 
-/// File name of the training curves in a models folder.
-pub const TRAINING_CURVES_FILE: &str = "training-curves.safetensors";
+// The models folder's format (file names, ensemble lists, the data-set hash) is
+// `ftfof_model::folder`'s; re-exported for the study's other stages.
+pub use ftfof_model::folder::{
+    DETACH_CLASSIFIER_FILE, EXCLUDED_TRIALS_FILE, FAILURE_CURVES_FILE, TRAINING_CURVES_FILE,
+};
 
-/// File name of the failed trajectories' curves in a models folder.
-pub const FAILURE_CURVES_FILE: &str = "failure-curves.safetensors";
-
-/// The learned detachability classifier next to the models (written when the data hold
-/// failures; `ftfof_optimize::DetachClassifier` as JSON).
-pub const DETACH_CLASSIFIER_FILE: &str = "detachability.json";
-
-const ENSEMBLE_FORMAT: &str = "ftfof-ensemble/1";
-
-/// `fd.ensemble.json` / `fp.ensemble.json`: the member model files of one target, in order.
-#[derive(Serialize, Deserialize)]
-struct EnsembleFile {
-    format: String,
-    target: String,
-    members: Vec<String>,
-}
-
-/// The file stem of ensemble member `k` of `stem` (`fd`, `fd.m1`, `fd.m2`, …).
-pub fn member_stem(stem: &str, k: usize) -> String {
-    if k == 0 {
-        stem.to_string()
-    } else {
-        format!("{stem}.m{k}")
-    }
-}
-
-/// The member model files of `stem` (`fd` or `fp`) in a models folder: the list in
-/// `STEM.ensemble.json` if there is one, else the single `STEM.safetensors`.
+/// The member model files of `stem` in a models folder
+/// ([`ftfof_model::folder::ensemble_members`]).
 pub fn ensemble_members(dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
-    let list = dir.join(format!("{stem}.ensemble.json"));
-    if !list.exists() {
-        return Ok(vec![dir.join(format!("{stem}.safetensors"))]);
-    }
-    let text = ftfof_core::limits::read_capped_to_string(
-        &list,
-        ftfof_core::limits::MAX_TEXT_BYTES,
-        "an ensemble list",
-    )
-    .into_diagnostic()?;
-    let file: EnsembleFile = serde_json::from_str(&text).map_err(|e| {
-        miette!(
-            "{}:{}:{}: not an ensemble list of this tool: {e}",
-            list.display(),
-            e.line(),
-            e.column()
-        )
-    })?;
-    if file.format != ENSEMBLE_FORMAT || file.members.is_empty() {
-        return Err(miette!(
-            "{}: expected format {ENSEMBLE_FORMAT} with at least one member (got {:?}, {} members)",
-            list.display(),
-            file.format,
-            file.members.len()
-        ));
-    }
-    file.members
-        .iter()
-        .map(|m| {
-            // Member files are names inside the folder, never paths elsewhere.
-            if m.contains('/') || m.contains('\\') || m == ".." {
-                Err(miette!(
-                    "{}: member {m:?} is not a file name in the models folder",
-                    list.display()
-                ))
-            } else {
-                Ok(dir.join(m))
-            }
-        })
-        .collect()
+    ftfof_model::folder::ensemble_members(dir, stem).into_diagnostic()
 }

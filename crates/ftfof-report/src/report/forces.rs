@@ -84,7 +84,7 @@ pub(super) fn force_trials(
             .dataset
             .trials
             .into_iter()
-            .filter(|t| !t.id.starts_with("baseline-"))
+            .filter(|t| !t.id.starts_with(ftfof_platform::BASELINE_TRIAL_PREFIX))
             .collect(),
     };
     if ds.is_empty() {
