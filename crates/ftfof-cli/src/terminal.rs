@@ -80,7 +80,7 @@ impl StudyEvents for Terminal {
         self.messages || self.json
     }
 
-    fn progress(&self, task: &str, len: u64) -> Box<dyn Progress> {
+    fn progress(&self, task: &str, len: u64) -> Box<dyn Progress + '_> {
         let pb = bar(len, task, !self.bars);
         if let Ok(mut c) = self.current.lock() {
             *c = Some(pb.clone());

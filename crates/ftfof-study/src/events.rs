@@ -89,7 +89,7 @@ pub trait StudyEvents: Sync {
         false
     }
     /// Starts showing a task of `len` steps named `task`.
-    fn progress(&self, _task: &str, _len: u64) -> Box<dyn Progress> {
+    fn progress(&self, _task: &str, _len: u64) -> Box<dyn Progress + '_> {
         Box::new(NoProgress)
     }
 }
@@ -199,7 +199,7 @@ impl<'a> Ctx<'a> {
     }
 
     /// Starts a progress task.
-    pub fn progress(&self, task: &str, len: u64) -> Box<dyn Progress> {
+    pub fn progress(&self, task: &str, len: u64) -> Box<dyn Progress + 'a> {
         self.events.progress(task, len)
     }
 

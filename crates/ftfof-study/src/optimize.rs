@@ -380,7 +380,7 @@ struct CheckpointWriter<'a> {
     path: &'a Path,
     every: usize,
     last_generation: usize,
-    fingerprint: &'a str,
+    fingerprint: String,
 }
 
 impl CheckpointWriter<'_> {
@@ -390,7 +390,7 @@ impl CheckpointWriter<'_> {
 
     fn write(&self, st: &Nsga2State, history: &History) -> Result<()> {
         let ck = Checkpoint {
-            fingerprint: self.fingerprint.to_string(),
+            fingerprint: self.fingerprint.clone(),
             state: st.clone(),
             history: history.rows.clone(),
             fronts: FrontSnapshots {
@@ -404,7 +404,7 @@ impl CheckpointWriter<'_> {
 /// The observers of one optimisation, called after every generation.
 struct Observers<'a> {
     history: History,
-    progress: Box<dyn Progress>,
+    progress: Box<dyn Progress + 'a>,
     checkpoint: CheckpointWriter<'a>,
     cancel: &'a Cancel,
     /// A checkpoint that could not be written (the run stops with it).
@@ -612,7 +612,7 @@ pub fn optimize(ctx: &Ctx<'_>, profile: &Profile, a: &OptimizeSettings) -> Resul
             path: &ckpt_path,
             every: a.checkpoint_every.max(1),
             last_generation: generations,
-            fingerprint: &fingerprint,
+            fingerprint: fingerprint.clone(),
         },
         cancel: ctx.cancel,
         error: None,

@@ -135,7 +135,7 @@ pub struct TrainSettings {
 
 struct Observer<'a> {
     ctx: &'a Ctx<'a>,
-    pb: Box<dyn Progress>,
+    pb: Box<dyn Progress + 'a>,
     checkpoint: &'a Path,
     loss_csv: &'a Path,
     error: Option<String>,
