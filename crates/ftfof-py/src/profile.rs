@@ -65,6 +65,9 @@ pub(crate) fn load_profile(arg: &str) -> PyResult<Profile> {
     }
 }
 
+/// Two (n, 12) arrays: lower and upper bounds.
+type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 /// A validated robot profile: start and landing point, timing, sample count, limits, foot
 /// constants, the constraint policy, the curve constraints and the objectives in priority
 /// order. Immutable; share it freely between `Problem`s and threads.
@@ -360,7 +363,7 @@ impl PyProfile {
         &self,
         py: Python<'py>,
         u: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    ) -> PyResult<Pair<'py>> {
         let rows = unit_rows(&self.inner, u, "u")?;
         let p = &self.inner;
         let (lo, hi) = py.detach(|| {

@@ -16,8 +16,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::path::PathBuf;
 
-/// The curve behind a `Trajectory`.
+/// The curve behind a `Trajectory`. (The Bezier variant is the large one and the common one;
+/// boxing it would buy nothing for a handful of Python objects.)
 #[derive(Clone)]
+#[allow(clippy::large_enum_variant)]
 pub enum Curve {
     /// The FTFOF trajectory (or a random feasible Bezier).
     Bezier {
