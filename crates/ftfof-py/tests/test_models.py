@@ -134,3 +134,21 @@ def test_models_folder_loads_like_the_cli(models_dir, m3f, tmp_path):
     q = ftfof.Profile.from_toml(m3f.source_text.replace("samples = 100", "samples = 50"), "q.toml")
     with pytest.raises(ftfof.ModelError, match="trained on 100 time steps"):
         ftfof.Models.load(models_dir, q)
+
+
+def test_ctrl_c_during_training_raises_keyboard_interrupt(dataset, tmp_path):
+    import signal
+    import threading
+
+    d = dataset["data"]
+    # A SIGINT from another thread is what a Ctrl-C is: the trainer sees it after the epoch
+    # it is in, writes the best model so far and stops.
+    timer = threading.Timer(0.5, signal.raise_signal, args=(signal.SIGINT,))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt, match="interrupted after epoch"):
+            ftfof.train(d["inputs"], d["fd"], tmp_path, loss="mse", hidden=4, epochs=100000,
+                        patience=100000, batch=8, curves=False)
+    finally:
+        timer.cancel()
+    assert (tmp_path / "fd.safetensors").exists() and (tmp_path / "fd.loss.csv").exists()

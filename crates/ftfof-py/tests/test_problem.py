@@ -132,3 +132,16 @@ def test_pymoo_nsga2_front_is_feasible_under_ftfofs_check(problem, m3f):
         assert c["feasible"], c["violated"]
     pick = problem.select(X, F)
     assert m3f.check(pick["trajectory"].decision)["feasible"]
+
+
+def test_mstq_problem_optimises_its_six_free_variables(mstq, models_dir):
+    # mstq_optimises_only_its_free_variables
+    problem = ftfof.Problem(mstq, ftfof.Models.load(models_dir, mstq))
+    assert problem.n_var == 6 and problem.free_variables == [6, 7, 8, 9, 10, 11]
+    assert problem.objective_names == mstq.objectives
+    tr = problem.trajectory(np.full(6, 0.5))
+    assert list(tr.decision[:3]) == [0.0, 0.0, 0.0] and tr.decision[3] == 0.065
+    F, G, H = problem.evaluate(np.full((3, 6), 0.5))
+    assert F.shape == (3, 5) and G.shape[1] == len(mstq.inequality_names)
+    with pytest.raises(ValueError, match=r"x must have shape \(6,\)"):
+        problem.trajectory(np.full(5, 0.5))
