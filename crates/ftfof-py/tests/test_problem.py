@@ -2,6 +2,8 @@
 objectives_and_constraints_match_independent_computation, with the binding's own pieces:
 Profile.check for G/H, Model.predict for the force-based objectives), select, and pymoo."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -145,3 +147,31 @@ def test_mstq_problem_optimises_its_six_free_variables(mstq, models_dir):
     assert F.shape == (3, 5) and G.shape[1] == len(mstq.inequality_names)
     with pytest.raises(ValueError, match=r"x must have shape \(6,\)"):
         problem.trajectory(np.full(5, 0.5))
+
+
+def test_an_ensemble_folder_scores_mean_plus_kappa_spread(dataset, m3f, tmp_path):
+    # ensemble_objectives_are_mean_plus_kappa_spread_of_the_members (kappa = 1 in mst-m3f)
+    d = dataset["data"]
+    kw = dict(loss="mse", hidden=6, epochs=2, patience=2, batch=8, curves=False)
+    for k, stem in enumerate(("", ".m1")):
+        ftfof.train(d["inputs"], d["fd"], tmp_path, name=f"fd{stem}", seed=1 + k, **kw)
+        ftfof.train(d["inputs"], d["fp"], tmp_path, name=f"fp{stem}", target="prepressure",
+                    seed=1 + k, **kw)
+    for stem in ("fd", "fp"):
+        (tmp_path / f"{stem}.ensemble.json").write_text(json.dumps(
+            {"format": "ftfof-ensemble/1", "target": stem,
+             "members": [f"{stem}.safetensors", f"{stem}.m1.safetensors"]}))
+    models = ftfof.Models.load(tmp_path, m3f)
+    assert models.members == 2
+    problem = ftfof.Problem(m3f, models)
+    X = dataset["set"]["unit"][:4]
+    F, _, _ = problem.evaluate(X)
+    fds = [ftfof.Model.load(tmp_path / f) for f in ("fd.safetensors", "fd.m1.safetensors")]
+    for r in range(4):
+        x = features(problem.trajectory(X[r]), m3f.samples)[None]
+        v = np.array([m.predict(x)[0].astype(np.float64).max() for m in fds])
+        assert F[r, 0] == pytest.approx(v.mean() + v.std(ddof=1), rel=1e-5)
+    (tmp_path / "fp.ensemble.json").write_text(json.dumps(
+        {"format": "ftfof-ensemble/1", "target": "fp", "members": ["fp.safetensors"]}))
+    with pytest.raises(ftfof.ModelError, match="2 F_d member\\(s\\) but 1 F_p"):
+        ftfof.Models.load(tmp_path, m3f)
