@@ -318,7 +318,7 @@ impl PyProblem {
             .map_err(|e| PyValueError::new_err(format!("f: {e}")))?;
         let alpha = alpha.unwrap_or(self.profile.rhs_alpha);
         let beta = beta.unwrap_or(self.profile.rhs_beta);
-        let sel = ftfof_optimize::select(&problem, &xm, &fm, alpha, beta).map_err(oerr)?;
+        let sel = ftfof_optimize::select(&self.profile, &xm, &fm, alpha, beta).map_err(oerr)?;
         let d = to_py(py, &sel)?.cast_into::<PyDict>()?;
         let tr =
             ftfof_core::BezierTrajectory::new(sel.control_points, sel.durations).map_err(oerr)?;
