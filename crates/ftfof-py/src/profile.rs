@@ -359,11 +359,7 @@ impl PyProfile {
     /// The interval of every variable at the decoded points: `(lower, upper)`, each (n, 12)
     /// in m (a fixed variable's value for both). Each variable's interval depends on the
     /// variables decoded before it, so the bounds are per point. `u` as for `decode`.
-    fn bounds<'py>(
-        &self,
-        py: Python<'py>,
-        u: &Bound<'py, PyAny>,
-    ) -> PyResult<Pair<'py>> {
+    fn bounds<'py>(&self, py: Python<'py>, u: &Bound<'py, PyAny>) -> PyResult<Pair<'py>> {
         let rows = unit_rows(&self.inner, u, "u")?;
         let p = &self.inner;
         let (lo, hi) = py.detach(|| {
