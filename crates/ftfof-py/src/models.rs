@@ -335,8 +335,14 @@ impl TrainObserver for SignalObserver {
     }
 }
 
-/// Trains one model on arrays with the library's trainer and writes the same files as
-/// `ftfof train` (see the stub).
+/// Trains one model on `inputs` (N, T, 5) and `targets` (N, T) with ftfof's trainer (seeded
+/// 85/15 split, normalisation fitted on the training split, Adam, early stopping, DILATE or
+/// MSE) and writes `out/NAME.safetensors`, `out/NAME.json` and `out/NAME.loss.csv` (and, with
+/// `curves`, `training-curves.safetensors`), the files `ftfof train` writes. `dt` (s) is the
+/// grid step for the validation metrics (default 1/(T − 1), a 1 s trajectory). Returns the
+/// model and a summary dict (`records`, `stop`, `epochs`, `best_val_loss`, `metrics`,
+/// `train`, `validation`, `path`). Ctrl-C stops after the current epoch with
+/// `KeyboardInterrupt`, the best model so far written.
 #[pyfunction]
 #[pyo3(signature = (inputs, targets, out, name="fd", target="detachment", loss="dilate",
     hidden=64, epochs=500, patience=30, lr=1e-3, batch=32, alpha=0.5, gamma=0.01, clip=None,

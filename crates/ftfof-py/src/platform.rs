@@ -91,8 +91,17 @@ fn features_dict<'py>(py: Python<'py>, f: &ScalarFeatures) -> PyResult<Bound<'py
     Ok(d)
 }
 
-/// Runs one trial of the virtual platform for `trajectory` (see the stub for the returned
-/// dict).
+/// One trial of the virtual platform (deterministic for a seed).
+///
+/// `surface`: glass, painted, rough or custom (default: glass for MST-Q, painted otherwise);
+/// `platform`: a platform TOML file (a `[platform]` table, as `ftfof calibrate` writes it).
+/// Returns a dict of 1 kHz series — `t`, `x_cmd`, `z_cmd`, `vx_cmd`, `vz_cmd`, `phase`
+/// (uint8), `fx`, `fy`, `fz` (sensed, N), `fx_true`, `fz_true`, `photo_switch` (uint8),
+/// `module_pos`, `accel` (n, 3), `accel_true`, `peel_front`, `peel_angle` — and `flags`
+/// (dict of bool), `flag_names`, `valid` (the measurement can train a model), `events`,
+/// `diagnostics`, `draws`, `summary` (what the importer derives: `max_fd_n`, `max_fp_n`,
+/// `max_abs_accel_mps2`, …; None for a trial without a valid measurement) and
+/// `summary_error` (why not).
 #[pyfunction]
 #[pyo3(signature = (trajectory, profile, surface=None, seed=0, platform=None))]
 fn simulate<'py>(
@@ -168,7 +177,12 @@ fn simulate<'py>(
     Ok(d)
 }
 
-/// Runs every trajectory through the platform and writes a data set (see the stub).
+/// Runs every trajectory through the virtual platform and writes a data set in the recording
+/// format (one folder per trial with `meta.json`, `traj.csv`, `force.csv`, `imu.csv`, and
+/// `manifest.json` with SHA-256 hashes), as `ftfof acquire`. A sequence gets ids
+/// `trial-0000`, …; a mapping keeps its keys. Trial i uses the seed derived from `seed` and i.
+/// An `out` folder that already holds files is refused unless `force`. Returns `out`,
+/// `trials`, `surface` and `flagged` ({id: flags}).
 #[pyfunction]
 #[pyo3(signature = (out, trajectories, profile, surface=None, seed=1, platform=None, threads=None, force=false))]
 #[allow(clippy::too_many_arguments)]
@@ -261,7 +275,12 @@ fn write_dataset<'py>(
     Ok(d)
 }
 
-/// Imports a data set folder into arrays (see the stub).
+/// Validates and imports a data set folder (real or virtual recordings), as `ftfof import`:
+/// returns `ids`, `inputs` (N, T, 5) float32 (x, z, vx, vz, phase: the models' features),
+/// `feature_names`, `t`, `fd`, `fp` (N, T), `fb` (N, T) or None, `features` (per-trial dicts),
+/// `flags`, `skipped` ([(dir, [problem, …])]), `excluded_flagged` and `warnings`. A bad trial
+/// without `skip_bad` is a `PlatformError` listing every problem with its file and line;
+/// `keep_flagged` keeps trials whose flags invalidate the measurement.
 #[pyfunction]
 #[pyo3(signature = (path, profile, skip_bad=false, keep_flagged=false))]
 fn import_recordings<'py>(
