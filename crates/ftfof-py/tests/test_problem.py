@@ -175,3 +175,32 @@ def test_an_ensemble_folder_scores_mean_plus_kappa_spread(dataset, m3f, tmp_path
         {"format": "ftfof-ensemble/1", "target": "fp", "members": ["fp.safetensors"]}))
     with pytest.raises(ftfof.ModelError, match="2 F_d member\\(s\\) but 1 F_p"):
         ftfof.Models.load(tmp_path, m3f)
+
+
+def test_evaluate_releases_the_gil(m3f, models):
+    import threading
+    import time
+
+    problem = ftfof.Problem(m3f, models, threads=1)
+    X = np.random.default_rng(1).random((1000, problem.n_var))
+    t0 = time.perf_counter()
+    problem.evaluate(X)
+    call = time.perf_counter() - t0
+    started = threading.Event()
+
+    def work():
+        started.set()
+        for _ in range(3):
+            problem.evaluate(X)
+
+    t = threading.Thread(target=work)
+    t.start()
+    started.wait()
+    # This loop runs while the other thread is inside evaluate only if the GIL is released
+    # there: holding it, the longest pause between two iterations would be a whole call.
+    last, longest = time.perf_counter(), 0.0
+    while t.is_alive():
+        now = time.perf_counter()
+        longest, last = max(longest, now - last), now
+    t.join()
+    assert longest < 0.5 * call, (longest, call)
