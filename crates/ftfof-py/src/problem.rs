@@ -359,7 +359,10 @@ fn select<'py>(
     let fi = f64_input(f, "f", &[Dim::Any("n"), Dim::Any("m")])?;
     let m = Matrix::new(fi.shape[0], fi.shape[1], fi.data)
         .map_err(|e| PyValueError::new_err(format!("f: {e}")))?;
-    let out = ftfof_moo::rhs::redundancy_hierarchical_strategy(&m, alpha, beta).map_err(oerr)?;
+    // Large fronts take a while: off the GIL like every other long call.
+    let out = py.detach(|| {
+        guarded(|| ftfof_moo::rhs::redundancy_hierarchical_strategy(&m, alpha, beta).map_err(oerr))
+    })?;
     to_py(py, &out)
 }
 
