@@ -7,6 +7,9 @@ use crate::{ModelError, guarded, to_py};
 use ftfof_model::GruWorkspace;
 use ftfof_model::coverage::TrainingCurves;
 use ftfof_model::features::FEATURE_NAMES;
+use ftfof_model::folder::{
+    self, DETACH_CLASSIFIER_FILE, FAILURE_CURVES_FILE, TRAINING_CURVES_FILE, TrainSummary,
+};
 use ftfof_model::io::save_model;
 use ftfof_model::surrogate::Surrogate;
 use ftfof_model::train::{
@@ -141,61 +144,10 @@ pub(crate) struct Loaded {
     pub detach: Option<DetachClassifier>,
 }
 
-const ENSEMBLE_FORMAT: &str = "ftfof-ensemble/1";
-const TRAINING_CURVES_FILE: &str = "training-curves.safetensors";
-const FAILURE_CURVES_FILE: &str = "failure-curves.safetensors";
-const DETACH_CLASSIFIER_FILE: &str = "detachability.json";
-
 /// The member files of one target: `STEM.ensemble.json` when present, else `STEM.safetensors`
-/// (the same rule as `ftfof optimize --models`).
+/// (`ftfof_model::folder`, the rule `ftfof optimize --models` follows).
 fn ensemble_members(dir: &Path, stem: &str) -> PyResult<Vec<PathBuf>> {
-    let list = dir.join(format!("{stem}.ensemble.json"));
-    if !list.exists() {
-        return Ok(vec![dir.join(format!("{stem}.safetensors"))]);
-    }
-    let text = ftfof_core::limits::read_capped_to_string(
-        &list,
-        ftfof_core::limits::MAX_TEXT_BYTES,
-        "an ensemble list",
-    )
-    .map_err(merr)?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-        merr(format!(
-            "{}:{}:{}: not an ensemble list of this tool: {e}",
-            list.display(),
-            e.line(),
-            e.column()
-        ))
-    })?;
-    let members: Vec<String> = v
-        .get("members")
-        .and_then(|m| m.as_array())
-        .map(|a| {
-            a.iter()
-                .filter_map(|s| s.as_str().map(str::to_string))
-                .collect()
-        })
-        .unwrap_or_default();
-    if v.get("format").and_then(|f| f.as_str()) != Some(ENSEMBLE_FORMAT) || members.is_empty() {
-        return Err(merr(format!(
-            "{}: expected format {ENSEMBLE_FORMAT} with at least one member",
-            list.display()
-        )));
-    }
-    members
-        .iter()
-        .map(|m| {
-            // Member files are names inside the folder, never paths elsewhere.
-            if m.contains('/') || m.contains('\\') || m == ".." {
-                Err(merr(format!(
-                    "{}: member {m:?} is not a file name in the models folder",
-                    list.display()
-                )))
-            } else {
-                Ok(dir.join(m))
-            }
-        })
-        .collect()
+    folder::ensemble_members(dir, stem).map_err(merr)
 }
 
 fn load_surrogate(p: &Path, what: &str) -> PyResult<Surrogate> {
@@ -289,9 +241,9 @@ pub(crate) fn load_folder(dir: &Path, profile: &Profile, threads: usize) -> PyRe
     }
     let detach_path = dir.join(DETACH_CLASSIFIER_FILE);
     let detach = if detach_path.exists() {
-        let text = ftfof_core::limits::read_capped_to_string(
+        let text = ftfof_core::fileio::read_capped_to_string(
             &detach_path,
-            ftfof_core::limits::MAX_TEXT_BYTES,
+            ftfof_core::fileio::MAX_TEXT_BYTES,
             "a detachability classifier",
         )
         .map_err(|e| merr(format!("{}: {e}", detach_path.display())))?;
@@ -417,22 +369,40 @@ fn train<'py>(
         guarded(|| {
             std::fs::create_dir_all(&out)
                 .map_err(|e| merr(format!("cannot create {}: {e}", out.display())))?;
-            let xz = if curves { Some(x.data.clone()) } else { None };
+            // The sidecar's data-set hash, computed as `ftfof train` computes it.
+            let hash = folder::dataset_hash(&x.data, &y.data);
+            let xz = curves.then(|| x.data.clone());
             let data = Dataset::new(x.data, y.data, n, t, FEATURE_NAMES.len()).map_err(merr)?;
-            let hash = format!("{:016x}", data.fingerprint());
             let mut trainer = Trainer::new(&data, config).map_err(merr)?;
             let mut obs = SignalObserver { interrupted: false };
             let stop = trainer.run(&mut obs).map_err(merr)?;
             let mut manifest = trainer.manifest(&target, &FEATURE_NAMES);
-            manifest.dataset_hash = Some(hash);
+            manifest.dataset_hash = Some(hash.clone());
             trainer
                 .validation_metrics(dt, gamma)
                 .map_err(merr)?
                 .insert_into(&mut manifest.metrics);
-            let model_path = out.join(format!("{name}.safetensors"));
+            let model_path = out.join(folder::model_file_name(&name));
             save_model(&model_path, trainer.best_model(), &manifest).map_err(merr)?;
-            write_loss_csv(&out.join(format!("{name}.loss.csv")), trainer.records())
-                .map_err(merr)?;
+            write_loss_csv(
+                &out.join(folder::loss_csv_file_name(&name)),
+                trainer.records(),
+            )
+            .map_err(merr)?;
+            TrainSummary {
+                target: target.clone(),
+                model: folder::model_file_name(&name),
+                trials: n,
+                train: trainer.split().0.len(),
+                validation: trainer.split().1.len(),
+                epochs: trainer.epoch(),
+                stop: format!("{stop:?}"),
+                best_val_loss: trainer.best_val_loss(),
+                metrics: manifest.metrics.clone(),
+                dataset_hash: hash,
+            }
+            .write(&out.join(folder::train_summary_file_name(&name)))
+            .map_err(merr)?;
             // The foot curves the model saw, for the optimiser's distance-to-data guard
             // (the file `ftfof train` writes next to the models).
             if let Some(xz) = xz {

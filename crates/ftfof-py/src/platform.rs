@@ -32,9 +32,9 @@ fn default_surface(p: &Profile) -> &'static str {
 /// Reads a platform TOML file (a `[platform]` table, as `ftfof calibrate` writes it, or its
 /// keys at the top level) into a copy of the profile.
 fn with_platform_file(p: &Profile, path: &Path) -> PyResult<Profile> {
-    let text = ftfof_core::limits::read_capped_to_string(
+    let text = ftfof_core::fileio::read_capped_to_string(
         path,
-        ftfof_core::limits::MAX_TEXT_BYTES,
+        ftfof_core::fileio::MAX_TEXT_BYTES,
         "a platform TOML file",
     )
     .map_err(|e| {
@@ -129,7 +129,9 @@ fn simulate<'py>(
                 &spec.id,
             )
             .map_err(|e| e.to_string())
-            .and_then(|rec| derive(&rec, p.samples, p.jitter_threshold_sigma));
+            .and_then(|rec| {
+                derive(&rec, p.samples, p.jitter_threshold_sigma).map_err(|e| e.to_string())
+            });
             Ok((sim, summary))
         })
     })?;
@@ -291,16 +293,15 @@ fn import_recordings<'py>(
     keep_flagged: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = &profile.inner;
-    let opts = ImportOptions {
+    let opts = ImportOptions::for_profile(
+        p,
         skip_bad,
-        n_steps: p.samples,
-        jitter_sigma: p.jitter_threshold_sigma,
-        flag_policy: if keep_flagged {
+        if keep_flagged {
             FlagPolicy::KeepAll
         } else {
             FlagPolicy::ExcludeInvalid
         },
-    };
+    );
     let report = py.detach(|| guarded(|| import_dataset(&path, &opts).map_err(perr)))?;
     let ds = &report.dataset;
     let (n, t) = (ds.trials.len(), ds.n_steps);

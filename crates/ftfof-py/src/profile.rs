@@ -37,9 +37,9 @@ fn profile_error(e: &ftfof_profile::ProfileError, source: &str, text: &str) -> P
 pub(crate) fn load_profile(arg: &str) -> PyResult<Profile> {
     let path = Path::new(arg);
     if path.exists() || arg.ends_with(".toml") || arg.contains(std::path::MAIN_SEPARATOR) {
-        let text = ftfof_core::limits::read_capped_to_string(
+        let text = ftfof_core::fileio::read_capped_to_string(
             path,
-            ftfof_core::limits::MAX_TEXT_BYTES,
+            ftfof_core::fileio::MAX_TEXT_BYTES,
             "a profile TOML file",
         )
         .map_err(|e| {

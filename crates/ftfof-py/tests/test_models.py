@@ -101,6 +101,15 @@ def test_train_writes_the_cli_files_and_they_load(models_dir, dataset, m3f):
     assert (models_dir / "training-curves.safetensors").exists()
     m = ftfof.Model.load(models_dir / "fd.safetensors")
     meta = m.manifest()
+    # The data-set hash is SHA-256 of the inputs' then the targets' little-endian f32 bytes.
+    import hashlib
+
+    d = dataset["data"]
+    want = hashlib.sha256(d["inputs"].astype("<f4").tobytes() + d["fd"].astype("<f4").tobytes())
+    assert meta["dataset_hash"] == want.hexdigest()
+    summary = json.loads((models_dir / "fd.train.json").read_text())
+    assert summary["model"] == "fd.safetensors" and summary["dataset_hash"] == want.hexdigest()
+    assert summary["train"] + summary["validation"] == summary["trials"] == len(d["ids"])
     assert meta["target"] == "detachment" and meta["input_features"] == ["x", "z", "vx", "vz", "phase"]
     assert meta["training"]["hidden_size"] == 8 and meta["n_steps"] == 100
     y = m.predict(dataset["data"]["inputs"][:3])
