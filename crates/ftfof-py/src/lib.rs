@@ -24,6 +24,7 @@ mod models;
 mod platform;
 mod problem;
 mod profile;
+mod study;
 mod traj;
 
 pyo3::create_exception!(
@@ -97,7 +98,10 @@ pub(crate) fn to_py<'py>(
     json_to_py(py, &value)
 }
 
-fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn json_to_py<'py>(
+    py: Python<'py>,
+    v: &serde_json::Value,
+) -> PyResult<Bound<'py, PyAny>> {
     use serde_json::Value;
     Ok(match v {
         Value::Null => py.None().into_bound(py),
@@ -163,5 +167,6 @@ fn _ftfof(m: &Bound<'_, PyModule>) -> PyResult<()> {
     platform::register(m)?;
     models::register(m)?;
     problem::register(m)?;
+    study::register(m)?;
     Ok(())
 }

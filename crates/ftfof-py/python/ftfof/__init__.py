@@ -4,7 +4,8 @@ Profiles and their constraint policy (:class:`Profile`), trajectories and baseli
 (:class:`Trajectory`), the virtual acquisition platform (:func:`simulate`,
 :func:`write_dataset`, :func:`import_recordings`), the GRU surrogates (:class:`Model`,
 :class:`Models`, :func:`train`), the FTFOF problem with a vectorised evaluate
-(:class:`Problem`) and the redundancy hierarchical strategy (:func:`select`).
+(:class:`Problem`), the redundancy hierarchical strategy (:func:`select`) and the whole
+study of ``ftfof run`` (:class:`Study`).
 ``ftfof.pymoo.FtfofProblem`` wraps :class:`Problem` as a pymoo problem (``pip install
 ftfof[pymoo]``).
 
@@ -25,6 +26,7 @@ from ._ftfof import (
     Profile,
     ProfileError,
     RuleError,
+    Study,
     Trajectory,
     __version__,
     import_recordings,
@@ -46,6 +48,7 @@ __all__ = [
     "Profile",
     "ProfileError",
     "RuleError",
+    "Study",
     "Trajectory",
     "__version__",
     "import_recordings",

@@ -338,3 +338,40 @@ class Problem:
 def select(f: F64, alpha: float = 0.9, beta: float = 0.9) -> Dict[str, Any]:
     """The redundancy hierarchical strategy on a front ``f`` (n, m), columns in priority
     order: ``chosen`` (row), ``levels`` and ``stop``."""
+
+class Study:
+    """A resolved study (``ftfof run``'s configuration): defaults → ``study_file`` → the
+    keyword overrides. ``run()`` runs it in its run folder, with the same folder, manifest and
+    report as ``ftfof run``."""
+
+    def __init__(
+        self,
+        profile: Optional[str] = None,
+        *,
+        study_file: Optional[PathLike] = None,
+        quick: bool = False,
+        seed: Optional[int] = None,
+        out: Optional[PathLike] = None,
+        platform_file: Optional[PathLike] = None,
+    ) -> None: ...
+    @property
+    def config(self) -> Dict[str, Any]:
+        """The resolved configuration (the manifest's ``config``)."""
+    @property
+    def profile_name(self) -> str:
+        """The profile's name."""
+    @property
+    def out(self) -> str:
+        """The run folder."""
+    def run(
+        self,
+        out: Optional[PathLike] = None,
+        *,
+        on_event: Optional[Any] = None,
+        force: bool = False,
+    ) -> str:
+        """Runs every stage (skipping unchanged ones, continuing an interrupted one); events
+        (``stage``, ``estimate``, ``excluded_trials``, ``warning``, ``done``, ``message``,
+        ``progress``) go to ``on_event(dict)``. Returns ``"done"`` or ``"pick-invalid"``;
+        a failed stage raises ``FtfofError``; Ctrl-C raises ``KeyboardInterrupt`` after the
+        running stage's checkpoint."""
