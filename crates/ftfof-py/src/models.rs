@@ -7,15 +7,13 @@ use crate::{ModelError, guarded, to_py};
 use ftfof_model::GruWorkspace;
 use ftfof_model::coverage::TrainingCurves;
 use ftfof_model::features::FEATURE_NAMES;
-use ftfof_model::folder::{
-    self, DETACH_CLASSIFIER_FILE, FAILURE_CURVES_FILE, TRAINING_CURVES_FILE, TrainSummary,
-};
+use ftfof_model::folder::{self, TRAINING_CURVES_FILE, TrainSummary};
 use ftfof_model::io::save_model;
 use ftfof_model::surrogate::Surrogate;
 use ftfof_model::train::{
     Dataset, EpochRecord, LossKind, NanPolicy, TrainConfig, TrainObserver, Trainer, write_loss_csv,
 };
-use ftfof_optimize::{DetachClassifier, SurrogateForces};
+
 use ftfof_profile::Profile;
 use numpy::PyArray2;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
@@ -136,26 +134,11 @@ impl PyModel {
 }
 
 /// What a models folder holds for the optimiser (the CLI's `--models DIR`).
-pub(crate) struct Loaded {
-    pub forces: SurrogateForces,
-    pub files: Vec<PathBuf>,
-    pub curves: Option<TrainingCurves>,
-    pub failures: Option<TrainingCurves>,
-    pub detach: Option<DetachClassifier>,
-}
+pub(crate) type Loaded = ftfof_study::optimize::LoadedModels;
 
-/// The member files of one target: `STEM.ensemble.json` when present, else `STEM.safetensors`
-/// (`ftfof_model::folder`, the rule `ftfof optimize --models` follows).
-fn ensemble_members(dir: &Path, stem: &str) -> PyResult<Vec<PathBuf>> {
-    folder::ensemble_members(dir, stem).map_err(merr)
-}
-
-fn load_surrogate(p: &Path, what: &str) -> PyResult<Surrogate> {
-    Surrogate::load(p).map_err(|e| merr(format!("{what} model {}: {e}", p.display())))
-}
-
-/// Loads a models folder the way `ftfof optimize --models DIR` does (the same files, checks and
-/// messages, with `threads` for the forward pass).
+/// Loads a models folder as `ftfof optimize --models DIR` does: the same code
+/// ([`ftfof_study::optimize::load_models`]), files, checks and messages, with `threads` for the
+/// forward pass.
 pub(crate) fn load_folder(dir: &Path, profile: &Profile, threads: usize) -> PyResult<Loaded> {
     if !dir.is_dir() {
         return Err(merr(format!(
@@ -163,110 +146,19 @@ pub(crate) fn load_folder(dir: &Path, profile: &Profile, threads: usize) -> PyRe
             dir.display()
         )));
     }
-    let fd_files = ensemble_members(dir, "fd")?;
-    let fp_files = ensemble_members(dir, "fp")?;
-    if fd_files.len() != fp_files.len() {
-        return Err(merr(format!(
-            "the models folder has {} F_d member(s) but {} F_p member(s) (train both targets with the same ensemble size)",
-            fd_files.len(),
-            fp_files.len()
-        )));
-    }
-    let fds = fd_files
-        .iter()
-        .map(|p| load_surrogate(p, "F_d"))
-        .collect::<PyResult<Vec<_>>>()?;
-    let fps = fp_files
-        .iter()
-        .map(|p| load_surrogate(p, "F_p"))
-        .collect::<PyResult<Vec<_>>>()?;
-    let mut forces = SurrogateForces::ensemble(fds, fps, profile.samples, threads).map_err(merr)?;
-    let mut files = fd_files.clone();
-    files.extend(fp_files);
-    // The body-acceleration model only when an objective needs it.
-    if profile.objectives.iter().any(|o| o.needs_body()) {
-        let fb_files = ensemble_members(dir, "fb")?;
-        if let Some(missing) = fb_files.iter().find(|f| !f.exists()) {
-            return Err(merr(format!(
-                "the profile's objectives need the body-acceleration model, but {} does not exist (train it with `ftfof train --target all`)",
-                missing.display()
-            )));
-        }
-        if fb_files.len() != fd_files.len() {
-            return Err(merr(format!(
-                "the models folder has {} F_d member(s) but {} body-acceleration member(s)",
-                fd_files.len(),
-                fb_files.len()
-            )));
-        }
-        let fbs = fb_files
-            .iter()
-            .map(|p| load_surrogate(p, "body-acceleration (fb)"))
-            .collect::<PyResult<Vec<_>>>()?;
-        forces = forces.with_body(fbs, profile.samples).map_err(merr)?;
-        files.extend(fb_files);
-    }
-    let optional_curves = |name: &str, what: &str| -> PyResult<Option<TrainingCurves>> {
-        let path = dir.join(name);
-        if path.exists() {
-            TrainingCurves::load(&path)
-                .map(Some)
-                .map_err(|e| merr(format!("{what} curves {}: {e}", path.display())))
-        } else {
-            Ok(None)
-        }
-    };
-    let curves = optional_curves(TRAINING_CURVES_FILE, "training")?;
-    let failures = optional_curves(FAILURE_CURVES_FILE, "failure")?;
-    for (set, key) in [
-        (
-            profile.uncertainty.max_data_distance_m.is_some(),
-            "max_data_distance_m",
-        ),
-        (
-            profile.uncertainty.data_distance_objective,
-            "data_distance_objective",
-        ),
-        (
-            profile.uncertainty.failure_guard == Some(true),
-            "failure_guard",
-        ),
-    ] {
-        if set && curves.is_none() {
-            return Err(merr(format!(
-                "the profile sets uncertainty.{key}, but {} does not exist",
-                dir.join(TRAINING_CURVES_FILE).display()
-            )));
-        }
-    }
-    let detach_path = dir.join(DETACH_CLASSIFIER_FILE);
-    let detach = if detach_path.exists() {
-        let text = ftfof_core::fileio::read_capped_to_string(
-            &detach_path,
-            ftfof_core::fileio::MAX_TEXT_BYTES,
-            "a detachability classifier",
-        )
-        .map_err(|e| merr(format!("{}: {e}", detach_path.display())))?;
-        let c: DetachClassifier = serde_json::from_str(&text).map_err(|e| {
-            merr(format!(
-                "{}: not a detachability classifier: {e}",
-                detach_path.display()
-            ))
-        })?;
-        c.validate()
-            .map_err(|e| merr(format!("{}: {e}", detach_path.display())))?;
-        files.push(detach_path);
-        Some(c)
-    } else {
-        None
-    };
-    Ok(Loaded {
-        forces,
-        files,
-        curves,
-        failures,
-        detach,
-    })
+    ftfof_study::optimize::load_models(Some(dir), None, None, profile, threads)
+        .map_err(|e| ModelError::new_err(crate::study::chain(&e)))
+}
+
+/// One F_d / F_p pair of model files, as `ftfof optimize --fd F --fp P` loads it.
+pub(crate) fn load_pair(
+    fd: &Path,
+    fp: &Path,
+    profile: &Profile,
+    threads: usize,
+) -> PyResult<Loaded> {
+    ftfof_study::optimize::load_models(None, Some(fd), Some(fp), profile, threads)
+        .map_err(|e| ModelError::new_err(crate::study::chain(&e)))
 }
 
 /// Stops training at the next epoch when Python has a pending signal (Ctrl-C), so the

@@ -2,12 +2,12 @@
 //! vectorised evaluate) and `ftfof.select` (the redundancy hierarchical strategy).
 
 use crate::arrays::{Dim, f64_input, vec1, vec2};
-use crate::models::{Loaded, load_folder};
+use crate::models::{Loaded, load_folder, load_pair};
 use crate::profile::PyProfile;
 use crate::traj::PyTrajectory;
-use crate::{ModelError, OptimizeError, guarded, to_py};
+use crate::{OptimizeError, guarded, to_py};
 use ftfof_moo::{Evaluation, Matrix, Problem as _};
-use ftfof_optimize::{FtfofProblem, SurrogateForces};
+use ftfof_optimize::FtfofProblem;
 use ftfof_profile::Profile;
 use numpy::PyArray2;
 use pyo3::exceptions::PyValueError;
@@ -50,26 +50,17 @@ impl PyModels {
     /// folder's curves or classifier.
     #[staticmethod]
     #[pyo3(signature = (fd, fp, profile, threads=1))]
-    fn from_files(fd: PathBuf, fp: PathBuf, profile: &PyProfile, threads: usize) -> PyResult<Self> {
-        let load = |p: &PathBuf, what: &str| {
-            ftfof_model::surrogate::Surrogate::load(p)
-                .map_err(|e| ModelError::new_err(format!("{what} model {}: {e}", p.display())))
-        };
-        let forces = SurrogateForces::ensemble(
-            vec![load(&fd, "F_d")?],
-            vec![load(&fp, "F_p")?],
-            profile.inner.samples,
-            threads.max(1),
-        )
-        .map_err(|e| ModelError::new_err(e.to_string()))?;
+    fn from_files(
+        py: Python<'_>,
+        fd: PathBuf,
+        fp: PathBuf,
+        profile: &PyProfile,
+        threads: usize,
+    ) -> PyResult<Self> {
+        let inner =
+            py.detach(|| guarded(|| load_pair(&fd, &fp, &profile.inner, threads.max(1))))?;
         Ok(PyModels {
-            inner: Arc::new(Loaded {
-                forces,
-                files: vec![fd, fp],
-                curves: None,
-                failures: None,
-                detach: None,
-            }),
+            inner: Arc::new(inner),
             profile: profile.inner.name.clone(),
         })
     }

@@ -11,19 +11,25 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-/// A study's error as one message: the error and its causes (`outer: cause: cause`), the line of
-/// a refused setting in its file, and the help text.
-pub(crate) fn report_err(e: &miette::Report) -> PyErr {
-    let mut parts = Vec::new();
+/// An error and its causes on one line (`outer: cause: cause`, a cause repeating its outer
+/// message said once).
+pub(crate) fn chain(e: &miette::Report) -> String {
+    let mut parts: Vec<String> = Vec::new();
     let mut cur: Option<&dyn std::error::Error> = Some(e.as_ref());
     while let Some(err) = cur {
         let s = err.to_string();
-        if parts.last() != Some(&s) {
+        if !parts.last().is_some_and(|l| l.contains(&s)) {
             parts.push(s);
         }
         cur = err.source();
     }
-    let mut msg = parts.join(": ");
+    parts.join(": ")
+}
+
+/// A study's error as one message: [`chain`], the line of a refused setting in its file, and
+/// the help text.
+pub(crate) fn report_err(e: &miette::Report) -> PyErr {
+    let mut msg = chain(e);
     if let (Some(src), Some(mut labels)) = (e.source_code(), e.labels())
         && let Some(label) = labels.next()
         && let Ok(span) = src.read_span(label.inner(), 0, 0)

@@ -136,7 +136,10 @@ def test_train_is_deterministic_and_checks_its_arguments(dataset, tmp_path):
 def test_models_folder_loads_like_the_cli(models_dir, m3f, tmp_path):
     models = ftfof.Models.load(models_dir, m3f)
     assert models.members == 1 and models.has_training_curves
-    assert [p.name for p in models.files] == ["fd.safetensors", "fp.safetensors"]
+    # Every file read, in the CLI's order (its fingerprint of the models): the members, then
+    # the training curves.
+    assert [p.name for p in models.files] == [
+        "fd.safetensors", "fp.safetensors", "training-curves.safetensors"]
     with pytest.raises(ftfof.ModelError, match="does not exist"):
         ftfof.Models.load(tmp_path / "nothing", m3f)
     # A model trained on another grid is refused with the library's message.

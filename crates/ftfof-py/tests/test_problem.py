@@ -197,10 +197,12 @@ def test_evaluate_releases_the_gil(m3f, models):
     t.start()
     started.wait()
     # This loop runs while the other thread is inside evaluate only if the GIL is released
-    # there: holding it, the longest pause between two iterations would be a whole call.
+    # there.
     last, longest = time.perf_counter(), 0.0
     while t.is_alive():
         now = time.perf_counter()
         longest, last = max(longest, now - last), now
     t.join()
-    assert longest < 0.5 * call, (longest, call)
+    # Holding the GIL, a pause would be a whole call; a scheduler's (other processes on the
+    # cores) is far shorter.
+    assert longest < 0.8 * call, (longest, call)

@@ -806,7 +806,7 @@ pub fn optimize(ctx: &Ctx<'_>, profile: &Profile, a: &OptimizeSettings) -> Resul
 }
 
 /// The surrogate pair(s) of a run and the files they came from.
-pub(crate) struct LoadedModels {
+pub struct LoadedModels {
     /// The force model (one member, or an ensemble).
     pub forces: SurrogateForces,
     /// Every model file, F_d members, F_p members, then the body members when the profile needs
@@ -825,7 +825,7 @@ pub(crate) struct LoadedModels {
 
 /// Loads `--models DIR` (every ensemble member listed there, and its training curves) or the
 /// explicit `--fd`/`--fp` pair.
-pub(crate) fn load_models(
+pub fn load_models(
     models: Option<&Path>,
     fd: Option<&Path>,
     fp: Option<&Path>,
