@@ -179,30 +179,27 @@ def test_an_ensemble_folder_scores_mean_plus_kappa_spread(dataset, m3f, tmp_path
 
 def test_evaluate_releases_the_gil(m3f, models):
     import threading
-    import time
 
     problem = ftfof.Problem(m3f, models, threads=1)
     X = np.random.default_rng(1).random((1000, problem.n_var))
-    t0 = time.perf_counter()
-    problem.evaluate(X)
-    call = time.perf_counter() - t0
-    started = threading.Event()
+    counter = [0]
+    during = []
+    stop = threading.Event()
 
     def work():
-        started.set()
+        # How far the main thread's loop got while this thread was inside one evaluate: holding
+        # the GIL there, it could not run a single iteration during the call.
         for _ in range(3):
+            c0 = counter[0]
             problem.evaluate(X)
+            during.append(counter[0] - c0)
+        stop.set()
 
     t = threading.Thread(target=work)
     t.start()
-    started.wait()
-    # This loop runs while the other thread is inside evaluate only if the GIL is released
-    # there.
-    last, longest = time.perf_counter(), 0.0
-    while t.is_alive():
-        now = time.perf_counter()
-        longest, last = max(longest, now - last), now
+    while not stop.is_set():
+        counter[0] += 1
     t.join()
-    # Holding the GIL, a pause would be a whole call; a scheduler's (other processes on the
-    # cores) is far shorter.
-    assert longest < 0.8 * call, (longest, call)
+    # Released, the loop runs thousands of iterations per call even with a small CPU share; a
+    # few could slip in around the call's edges if it were held.
+    assert min(during) > 1000, during

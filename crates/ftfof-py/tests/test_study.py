@@ -2,6 +2,7 @@
 to a callback and Ctrl-C ending the run after its checkpoint."""
 
 import json
+import pathlib
 import signal
 
 import pytest
@@ -85,3 +86,26 @@ def test_an_exception_in_the_callback_stops_the_run_and_is_raised(tmp_path):
     with pytest.raises(RuntimeError, match="stop here"):
         study.run(on_event=boom)
     assert statuses(tmp_path / "run").get("optimize") is None
+
+
+def test_a_run_folder_in_use_by_another_process_is_refused(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "tiny.toml").write_text(TINY)
+    run = tmp_path / "run"
+    run.mkdir()
+    # Another live ftfof process holds the folder's lock (its command line names ftfof).
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)", "ftfof"])
+    try:
+        host = pathlib.Path("/proc/sys/kernel/hostname").read_text().strip()
+        (run / "run.lock").write_text(json.dumps(
+            {"pid": holder.pid, "host": host, "started_unix_s": int(time.time()), "command": "run"}))
+        study = ftfof.Study(study_file=tmp_path / "tiny.toml", quick=True, out=run)
+        with pytest.raises(ftfof.FtfofError, match=f"in use by `ftfof run` \\(PID {holder.pid}"):
+            study.run()
+        assert not (run / "manifest.json").exists()
+    finally:
+        holder.kill()
+        holder.wait()
