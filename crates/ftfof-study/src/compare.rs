@@ -268,6 +268,22 @@ keep the optimiser near the data ([uncertainty] max_data_distance_m), measure th
     })
 }
 
+/// Each row's change in % of `figure` against the row named `base` (`None` where either is
+/// missing or the base is not positive, and for every row when there is no such row).
+fn changes_against(
+    rows: &[CompareRow],
+    base: &str,
+    figure: impl Fn(&CompareRow) -> Option<f64>,
+) -> Vec<Option<f64>> {
+    let b = rows.iter().find(|r| r.trajectory == base).and_then(&figure);
+    rows.iter()
+        .map(|r| match (b, figure(r)) {
+            (Some(b), Some(v)) if b > 0.0 => Some(100.0 * (v - b) / b),
+            _ => None,
+        })
+        .collect()
+}
+
 /// Runs the comparison and returns the table (also written to `out`).
 pub fn run_compare(
     ctx: &Ctx<'_>,
@@ -526,36 +542,22 @@ pub fn run_compare(
         };
         rows.push(row);
     }
-    let change = |base: Option<f64>, x: Option<f64>| match (base, x) {
-        (Some(b), Some(v)) if b > 0.0 => Some(100.0 * (v - b) / b),
-        _ => None,
-    };
-    // Against the fixed reference polynomial (the headline figures) ...
-    if let Some(poly) = rows.iter().find(|r| r.trajectory == "polynomial").cloned() {
-        for r in &mut rows {
-            r.fd_change_vs_polynomial_pct =
-                change(poly.max_detachment_force_n, r.max_detachment_force_n);
-            r.jitter_change_vs_polynomial_pct =
-                change(poly.max_body_jitter_mps2, r.max_body_jitter_mps2);
-            r.detachment_jitter_change_vs_polynomial_pct = change(
-                poly.max_detachment_jitter_mps2,
-                r.max_detachment_jitter_mps2,
-            );
-        }
-    }
-    // ... and against the like-for-like one, at the pick's apex and duration.
+    // The changes in % against the fixed reference polynomial (the headline figures) and
+    // against the like-for-like one, at the pick's apex and duration.
     let at_apex = format!("polynomial{AT_APEX_SUFFIX}");
-    if let Some(poly) = rows.iter().find(|r| r.trajectory == at_apex).cloned() {
-        for r in &mut rows {
-            r.fd_change_vs_polynomial_at_apex_pct =
-                change(poly.max_detachment_force_n, r.max_detachment_force_n);
-            r.jitter_change_vs_polynomial_at_apex_pct =
-                change(poly.max_body_jitter_mps2, r.max_body_jitter_mps2);
-            r.detachment_jitter_change_vs_polynomial_at_apex_pct = change(
-                poly.max_detachment_jitter_mps2,
-                r.max_detachment_jitter_mps2,
-            );
-        }
+    let fd_changes = changes_against(&rows, "polynomial", |r| r.max_detachment_force_n);
+    let fd_changes_at_apex = changes_against(&rows, &at_apex, |r| r.max_detachment_force_n);
+    let jitter_changes = changes_against(&rows, "polynomial", |r| r.max_body_jitter_mps2);
+    let jitter_changes_at_apex = changes_against(&rows, &at_apex, |r| r.max_body_jitter_mps2);
+    let det_changes = changes_against(&rows, "polynomial", |r| r.max_detachment_jitter_mps2);
+    let det_changes_at_apex = changes_against(&rows, &at_apex, |r| r.max_detachment_jitter_mps2);
+    for (i, r) in rows.iter_mut().enumerate() {
+        r.fd_change_vs_polynomial_pct = fd_changes[i];
+        r.jitter_change_vs_polynomial_pct = jitter_changes[i];
+        r.detachment_jitter_change_vs_polynomial_pct = det_changes[i];
+        r.fd_change_vs_polynomial_at_apex_pct = fd_changes_at_apex[i];
+        r.jitter_change_vs_polynomial_at_apex_pct = jitter_changes_at_apex[i];
+        r.detachment_jitter_change_vs_polynomial_at_apex_pct = det_changes_at_apex[i];
     }
     let pick_warning = rows
         .first()
