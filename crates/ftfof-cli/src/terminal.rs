@@ -3,9 +3,8 @@
 //! stdout, and progress bars drawn on an attended terminal only (CI logs stay clean).
 
 use ftfof_study::{Cancel, Event, Progress, StudyEvents};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
-use std::sync::Mutex;
 
 /// [`StudyEvents`] on a terminal.
 pub struct Terminal {
@@ -15,8 +14,9 @@ pub struct Terminal {
     bars: bool,
     /// Print machine-readable events (`--json`).
     json: bool,
-    /// The bar on screen, suspended while a line is printed so that the two do not interleave.
-    current: Mutex<Option<ProgressBar>>,
+    /// The bars on screen (several at once when models train concurrently), suspended while a
+    /// line is printed so that lines and bars do not interleave.
+    bars_on_screen: MultiProgress,
 }
 
 impl Terminal {
@@ -25,7 +25,11 @@ impl Terminal {
             messages,
             bars,
             json,
-            current: Mutex::new(None),
+            bars_on_screen: if bars && std::io::stderr().is_terminal() {
+                MultiProgress::with_draw_target(ProgressDrawTarget::stderr())
+            } else {
+                MultiProgress::with_draw_target(ProgressDrawTarget::hidden())
+            },
         }
     }
 }
@@ -59,11 +63,7 @@ impl StudyEvents for Terminal {
         if !self.messages {
             return;
         }
-        let current = self.current.lock().ok().and_then(|c| c.clone());
-        match current {
-            Some(pb) if !pb.is_finished() => pb.suspend(|| println!("{text}")),
-            _ => println!("{text}"),
-        }
+        self.bars_on_screen.suspend(|| println!("{text}"));
     }
 
     fn warning(&self, text: &str) {
@@ -81,11 +81,7 @@ impl StudyEvents for Terminal {
     }
 
     fn progress(&self, task: &str, len: u64) -> Box<dyn Progress + '_> {
-        let pb = bar(len, task, !self.bars);
-        if let Ok(mut c) = self.current.lock() {
-            *c = Some(pb.clone());
-        }
-        Box::new(Bar(pb))
+        Box::new(Bar(self.bars_on_screen.add(bar(len, task, !self.bars))))
     }
 }
 

@@ -55,7 +55,9 @@ pub struct TrainArgs {
     /// Seed (split, initial weights, shuffling).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Threads for DILATE.
+    /// Threads: the models (targets and ensemble members) train concurrently, one thread each
+    /// while there are at least as many models, the rest go to DILATE (the models do not depend
+    /// on it).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// Skip trials that fail validation (they are listed) instead of refusing the data set.

@@ -116,7 +116,9 @@ pub struct TrainSettings {
     pub rollbacks: Option<usize>,
     /// Seed (split, initial weights, shuffling).
     pub seed: u64,
-    /// Threads for DILATE.
+    /// Threads: the models (targets and ensemble members) train concurrently, one thread each
+    /// while there are at least as many models, the rest go to DILATE (the models do not depend
+    /// on it).
     pub threads: usize,
     /// Skip trials that fail validation (they are listed) instead of refusing the data set.
     pub skip_bad: bool,
@@ -467,6 +469,7 @@ pub fn train_on(
     }
     // The body model learns from the trials with an IMU only.
     let mut body_cache: Option<(ftfof_platform::Dataset, Vec<f32>)> = None;
+    let mut prepared: Vec<PreparedTarget> = Vec::new();
     for &(which, stem, series, name) in targets {
         if !a.target.includes(which) {
             continue;
@@ -531,173 +534,249 @@ pub fn train_on(
             Some(dir) => Some(ensemble_members(dir, stem)?),
             None => None,
         };
-        let mut member_files = Vec::with_capacity(a.ensemble);
-        for k in 0..a.ensemble {
-            let member_stem = member_stem(stem, k);
-            let member_name = if a.ensemble > 1 {
-                format!("{name} member {k}")
-            } else {
-                name.to_string()
-            };
-            let init = match &warm {
-                Some(files) => {
-                    let file = files.get(k).ok_or_else(|| {
-                        miette!(
-                            help = "warm-start from a folder trained with at least as many members, or lower --ensemble",
-                            "--warm-start: {name} has {} member(s), --ensemble asks for {}",
-                            files.len(),
-                            a.ensemble
-                        )
-                    })?;
-                    let (model, manifest) = ftfof_model::io::load_model(file)
-                        .map_err(|e| miette!("--warm-start {}: {e}", file.display()))?;
-                    if model.hidden_size() != a.hidden || manifest.n_steps != sub.n_steps {
-                        return Err(miette!(
-                            "--warm-start {}: the model has H = {} and {} steps, this training H = {} and {} steps",
-                            file.display(),
-                            model.hidden_size(),
-                            manifest.n_steps,
-                            a.hidden,
-                            sub.n_steps
-                        ));
+        prepared.push(PreparedTarget {
+            which,
+            stem,
+            name,
+            data,
+            hash,
+            n_trials: sub.len(),
+            n_steps: sub.n_steps,
+            warm,
+        });
+    }
+    // Every member of every target is its own job: they are independent and the trainer gives
+    // the same bits for any thread count (the GRU is single-threaded, DILATE splits the batch
+    // sample by sample), so the jobs share the cores (one each) instead of running one after
+    // another with the GRU part on one core.
+    let jobs: Vec<(usize, usize)> = (0..prepared.len())
+        .flat_map(|t| (0..a.ensemble).map(move |k| (t, k)))
+        .collect();
+    let workers = a.threads.max(1).min(jobs.len()).max(1);
+    let threads_per_job = (a.threads.max(1) / workers).max(1);
+    let results: Vec<Result<String>> = if workers == 1 {
+        jobs.iter()
+            .map(|&(t, k)| train_member(ctx, a, &prepared[t], k, threads_per_job, dt))
+            .collect()
+    } else {
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let slots: Vec<std::sync::Mutex<Option<Result<String>>>> =
+            jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+        std::thread::scope(|scope| {
+            for _ in 0..workers {
+                scope.spawn(|| {
+                    loop {
+                        let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&(t, k)) = jobs.get(j) else { break };
+                        let r = train_member(ctx, a, &prepared[t], k, threads_per_job, dt);
+                        let failed = r.is_err();
+                        *slots[j].lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+                        if failed {
+                            // The first failure ends the stage: no new job starts.
+                            next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
+                        }
                     }
-                    Some((model, manifest.normalisation))
-                }
-                None => None,
-            };
-            let config = TrainConfig {
-                hidden_size: a.hidden,
-                loss: match a.loss {
-                    Loss::Dilate => LossKind::Dilate {
-                        alpha: a.alpha,
-                        gamma: a.gamma,
-                    },
-                    Loss::Mse => LossKind::Mse,
-                },
-                adam: ftfof_model::adam::AdamConfig {
-                    lr: a.lr,
-                    ..Default::default()
-                },
-                batch_size: a.batch,
-                max_epochs: a.epochs,
-                patience: a.patience,
-                clip_grad_norm: a.clip,
-                // Member 0 is the plain model; the others differ in seed and resample, on one split.
-                seed: a.seed.wrapping_add(k as u64),
-                split_seed: (k > 0).then_some(a.seed),
-                bootstrap_seed: (k > 0).then_some(a.seed.wrapping_add(k as u64)),
-                normalisation: init.as_ref().map(|(_, n)| n.clone()),
-                nan_policy: match a.rollbacks {
-                    Some(n) => NanPolicy::RollBack { max_rollbacks: n },
-                    None => NanPolicy::Stop,
-                },
-                threads: a.threads.max(1),
-                ..TrainConfig::default()
-            };
-            let ckpt = a.out.join(format!("{member_stem}.checkpoint.safetensors"));
-            let loss_csv = a.out.join(format!("{member_stem}.loss.csv"));
-            let mut trainer = if a.resume && ckpt.exists() {
-                let mut ck = Checkpoint::load(&ckpt)
-                    .map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?;
-                ck.config.max_epochs = a.epochs;
-                say!(ctx, "{member_name}: resuming after epoch {}", ck.epoch);
-                Trainer::resume(&data, ck)
-                    .map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?
-            } else if let Some((model, _)) = &init {
-                Trainer::warm_start(&data, config, model).into_diagnostic()?
-            } else {
-                Trainer::new(&data, config).into_diagnostic()?
-            };
-            let (n_train, n_val) = (trainer.split().0.len(), trainer.split().1.len());
-            say!(
-                ctx,
-                "{member_name}: {} trials ({n_train} train{} / {n_val} validation), {} steps, H = {}{}",
-                sub.len(),
-                if k > 0 { ", bootstrap resample" } else { "" },
-                sub.n_steps,
-                a.hidden,
-                if init.is_some() { ", warm start" } else { "" }
-            );
-            let mut obs = Observer {
-                ctx,
-                pb: ctx.progress(&member_name, 1),
-                checkpoint: &ckpt,
-                loss_csv: &loss_csv,
-                error: None,
-                name: &member_name,
-                max_epochs: a.epochs,
-                started: std::time::Instant::now(),
-                announced: false,
-            };
-            let stop = trainer.run(&mut obs).map_err(|e| {
-                miette!(
-                    help = "lower --lr, set --clip, or pass --rollbacks N",
-                    "{member_name}: {e}"
-                )
-            })?;
-            obs.pb.finish();
-            if let Some(e) = obs.error {
-                return Err(miette!("{member_name}: {e}"));
+                });
             }
-            if ctx.cancelled() {
-                return Err(miette!(
-                    help = ctx.resume_help(),
-                    "{member_name}: interrupted after epoch {}; checkpoint written to {}",
-                    trainer.epoch(),
-                    ckpt.display()
-                ));
-            }
-            let mut manifest = trainer.manifest(name, &FEATURE_NAMES);
-            manifest.dataset_hash = Some(hash.clone());
-            trainer
-                .validation_metrics(dt, a.gamma)
-                .into_diagnostic()?
-                .insert_into(&mut manifest.metrics);
-            let model_file = format!("{member_stem}.safetensors");
-            let model_path = a.out.join(&model_file);
-            save_model(&model_path, trainer.best_model(), &manifest).into_diagnostic()?;
-            write_loss_csv(&loss_csv, trainer.records()).into_diagnostic()?;
-            let summary = TrainSummary {
-                target: name.to_string(),
-                // The file name only: the summary must not depend on where the folder lives.
-                model: model_file.clone(),
-                trials: sub.len(),
-                train: n_train,
-                validation: n_val,
-                epochs: trainer.epoch(),
-                stop: format!("{stop:?}"),
-                best_val_loss: trainer.best_val_loss(),
-                metrics: manifest.metrics.clone(),
-                dataset_hash: hash.clone(),
-            };
-            summary
-                .write(&a.out.join(train_summary_file_name(&member_stem)))
-                .into_diagnostic()?;
-            let unit = if which == TrainTarget::Body {
-                "m/s²"
-            } else {
-                "N"
-            };
-            say!(
-                ctx,
-                "{member_name}: stopped after {} epochs ({stop:?}); best validation loss {:.6}; validation MSE {:.4} ({unit})², peak error {:.3} {unit}; wrote {}",
-                trainer.epoch(),
-                trainer.best_val_loss(),
-                manifest.metrics.get("mse").copied().unwrap_or(f64::NAN),
-                manifest
-                    .metrics
-                    .get("peak_error")
-                    .copied()
-                    .unwrap_or(f64::NAN),
-                model_path.display()
-            );
-            member_files.push(model_file);
-        }
-        EnsembleFile::new(name, member_files)
-            .write(&a.out, stem)
+        });
+        slots
+            .into_iter()
+            .filter_map(|s| s.into_inner().unwrap_or_else(|p| p.into_inner()))
+            .collect()
+    };
+    // The first error in job order (the stage fails with it), else every target's ensemble list.
+    let mut files: Vec<Vec<String>> = vec![Vec::new(); prepared.len()];
+    for (r, &(t, _)) in results.into_iter().zip(&jobs) {
+        files[t].push(r?);
+    }
+    for (t, members) in prepared.iter().zip(files) {
+        EnsembleFile::new(t.name, members)
+            .write(&a.out, t.stem)
             .into_diagnostic()?;
     }
     Ok(())
+}
+
+/// One target's data, ready for its members' training.
+struct PreparedTarget {
+    which: TrainTarget,
+    stem: &'static str,
+    name: &'static str,
+    data: Dataset,
+    hash: String,
+    n_trials: usize,
+    n_steps: usize,
+    warm: Option<Vec<PathBuf>>,
+}
+
+/// Trains member `k` of target `t` with `threads` DILATE workers; returns its model file name.
+fn train_member(
+    ctx: &Ctx<'_>,
+    a: &TrainSettings,
+    t: &PreparedTarget,
+    k: usize,
+    threads: usize,
+    dt: f64,
+) -> Result<String> {
+    let member_stem = member_stem(t.stem, k);
+    let member_name = if a.ensemble > 1 {
+        format!("{} member {k}", t.name)
+    } else {
+        t.name.to_string()
+    };
+    let init = match &t.warm {
+        Some(files) => {
+            let file = files.get(k).ok_or_else(|| {
+                    miette!(
+                        help = "warm-start from a folder trained with at least as many members, or lower --ensemble",
+                        "--warm-start: {} has {} member(s), --ensemble asks for {}",
+                    t.name,
+                        files.len(),
+                        a.ensemble
+                    )
+                })?;
+            let (model, manifest) = ftfof_model::io::load_model(file)
+                .map_err(|e| miette!("--warm-start {}: {e}", file.display()))?;
+            if model.hidden_size() != a.hidden || manifest.n_steps != t.n_steps {
+                return Err(miette!(
+                    "--warm-start {}: the model has H = {} and {} steps, this training H = {} and {} steps",
+                    file.display(),
+                    model.hidden_size(),
+                    manifest.n_steps,
+                    a.hidden,
+                    t.n_steps
+                ));
+            }
+            Some((model, manifest.normalisation))
+        }
+        None => None,
+    };
+    let config = TrainConfig {
+        hidden_size: a.hidden,
+        loss: match a.loss {
+            Loss::Dilate => LossKind::Dilate {
+                alpha: a.alpha,
+                gamma: a.gamma,
+            },
+            Loss::Mse => LossKind::Mse,
+        },
+        adam: ftfof_model::adam::AdamConfig {
+            lr: a.lr,
+            ..Default::default()
+        },
+        batch_size: a.batch,
+        max_epochs: a.epochs,
+        patience: a.patience,
+        clip_grad_norm: a.clip,
+        // Member 0 is the plain model; the others differ in seed and resample, on one split.
+        seed: a.seed.wrapping_add(k as u64),
+        split_seed: (k > 0).then_some(a.seed),
+        bootstrap_seed: (k > 0).then_some(a.seed.wrapping_add(k as u64)),
+        normalisation: init.as_ref().map(|(_, n)| n.clone()),
+        nan_policy: match a.rollbacks {
+            Some(n) => NanPolicy::RollBack { max_rollbacks: n },
+            None => NanPolicy::Stop,
+        },
+        threads,
+        ..TrainConfig::default()
+    };
+    let ckpt = a.out.join(format!("{member_stem}.checkpoint.safetensors"));
+    let loss_csv = a.out.join(format!("{member_stem}.loss.csv"));
+    let mut trainer = if a.resume && ckpt.exists() {
+        let mut ck =
+            Checkpoint::load(&ckpt).map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?;
+        ck.config.max_epochs = a.epochs;
+        say!(ctx, "{member_name}: resuming after epoch {}", ck.epoch);
+        Trainer::resume(&t.data, ck).map_err(|e| miette!("--resume: {}: {e}", ckpt.display()))?
+    } else if let Some((model, _)) = &init {
+        Trainer::warm_start(&t.data, config, model).into_diagnostic()?
+    } else {
+        Trainer::new(&t.data, config).into_diagnostic()?
+    };
+    let (n_train, n_val) = (trainer.split().0.len(), trainer.split().1.len());
+    say!(
+        ctx,
+        "{member_name}: {} trials ({n_train} train{} / {n_val} validation), {} steps, H = {}{}",
+        t.n_trials,
+        if k > 0 { ", bootstrap resample" } else { "" },
+        t.n_steps,
+        a.hidden,
+        if init.is_some() { ", warm start" } else { "" }
+    );
+    let mut obs = Observer {
+        ctx,
+        pb: ctx.progress(&member_name, 1),
+        checkpoint: &ckpt,
+        loss_csv: &loss_csv,
+        error: None,
+        name: &member_name,
+        max_epochs: a.epochs,
+        started: std::time::Instant::now(),
+        announced: false,
+    };
+    let stop = trainer.run(&mut obs).map_err(|e| {
+        miette!(
+            help = "lower --lr, set --clip, or pass --rollbacks N",
+            "{member_name}: {e}"
+        )
+    })?;
+    obs.pb.finish();
+    if let Some(e) = obs.error {
+        return Err(miette!("{member_name}: {e}"));
+    }
+    if ctx.cancelled() {
+        return Err(miette!(
+            help = ctx.resume_help(),
+            "{member_name}: interrupted after epoch {}; checkpoint written to {}",
+            trainer.epoch(),
+            ckpt.display()
+        ));
+    }
+    let mut manifest = trainer.manifest(t.name, &FEATURE_NAMES);
+    manifest.dataset_hash = Some(t.hash.clone());
+    trainer
+        .validation_metrics(dt, a.gamma)
+        .into_diagnostic()?
+        .insert_into(&mut manifest.metrics);
+    let model_file = format!("{member_stem}.safetensors");
+    let model_path = a.out.join(&model_file);
+    save_model(&model_path, trainer.best_model(), &manifest).into_diagnostic()?;
+    write_loss_csv(&loss_csv, trainer.records()).into_diagnostic()?;
+    let summary = TrainSummary {
+        target: t.name.to_string(),
+        // The file name only: the summary must not depend on where the folder lives.
+        model: model_file.clone(),
+        trials: t.n_trials,
+        train: n_train,
+        validation: n_val,
+        epochs: trainer.epoch(),
+        stop: format!("{stop:?}"),
+        best_val_loss: trainer.best_val_loss(),
+        metrics: manifest.metrics.clone(),
+        dataset_hash: t.hash.clone(),
+    };
+    summary
+        .write(&a.out.join(train_summary_file_name(&member_stem)))
+        .into_diagnostic()?;
+    let unit = if t.which == TrainTarget::Body {
+        "m/s²"
+    } else {
+        "N"
+    };
+    say!(
+        ctx,
+        "{member_name}: stopped after {} epochs ({stop:?}); best validation loss {:.6}; validation MSE {:.4} ({unit})², peak error {:.3} {unit}; wrote {}",
+        trainer.epoch(),
+        trainer.best_val_loss(),
+        manifest.metrics.get("mse").copied().unwrap_or(f64::NAN),
+        manifest
+            .metrics
+            .get("peak_error")
+            .copied()
+            .unwrap_or(f64::NAN),
+        model_path.display()
+    );
+    Ok(model_file)
 }
 
 // The models folder's format (file names, ensemble lists, the data-set hash) is
