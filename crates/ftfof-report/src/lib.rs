@@ -8,12 +8,15 @@
 //!   axes, ticks, units and a legend; an HTML table helper.
 //! * [`star_coordinates_svg`]: the Pareto front in star coordinates (pymoo's `StarCoordinate`,
 //!   the paper's Fig. "Star_Coordinate_Plot"), the chosen trajectory highlighted.
+//! * [`records`]: the run folder's records the report reads (the comparison table, the pick's
+//!   uncertainty), which the study writes with the same types.
 //! * [`build_report`]: `report.html` of a run folder — one self-contained page with every
 //!   figure and table of the study (see the crate README for its sections), one module file per
 //!   section under `report/`.
 
 pub mod chart;
 pub mod date;
+pub mod records;
 pub mod report;
 pub mod star;
 pub mod svg;

@@ -13,7 +13,6 @@ use ftfof_platform::{
 use ftfof_profile::trajectory_file::TrajectoryFile;
 use ftfof_profile::{ConstraintValues, Profile, random_feasible_bezier};
 use miette::{IntoDiagnostic, Result, WrapErr, miette};
-use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The settings of a comparison (`ftfof compare`, the study's compare stage).
@@ -39,130 +38,12 @@ pub struct CompareSettings {
     pub platform_file: Option<PathBuf>,
 }
 
-/// One trajectory of the comparison.
-#[derive(Debug, Clone, Serialize)]
-pub struct CompareRow {
-    /// "optimal", "polynomial", "cycloid", "random-bezier", …
-    pub trajectory: String,
-    /// Whether the pad detached completely (the photo switch fired); without it there is no
-    /// detachment window and no landing, so the force figures are absent.
-    pub detached: bool,
-    /// Max detachment force, N.
-    pub max_detachment_force_n: Option<f64>,
-    /// Max pre-pressure, N.
-    pub max_prepressure_n: Option<f64>,
-    /// Max body jitter |a| over the whole trial (detachment and landing), m/s².
-    pub max_body_jitter_mps2: Option<f64>,
-    /// Max body jitter during detachment only ([0, t_switch + 50 ms]), m/s².
-    pub max_detachment_jitter_mps2: Option<f64>,
-    /// Max body jitter in the landing window (model-grid instants t ≥ T2, the measured f_b2),
-    /// m/s².
-    pub max_landing_jitter_mps2: Option<f64>,
-    /// Change of max F_d against the polynomial baseline, % (negative = lower; the sign
-    /// convention of every file `compare` writes, and the paper's).
-    pub fd_change_vs_polynomial_pct: Option<f64>,
-    /// Change of max jitter against the polynomial baseline, % (negative = lower).
-    pub jitter_change_vs_polynomial_pct: Option<f64>,
-    /// Change of the detachment jitter against the polynomial baseline, % (negative = lower).
-    pub detachment_jitter_change_vs_polynomial_pct: Option<f64>,
-    /// Whether the trajectory meets the profile's curve constraints.
-    pub meets_profile_constraints: bool,
-    /// The constraints it breaks.
-    pub violated: Vec<String>,
-    /// Platform flags of the run.
-    pub flags: Vec<String>,
-    /// The film's smallest bend radius during the peel on the platform, m (the tensioned
-    /// elastica of `ftfof_platform::sim::film_bend_radius`; compare with
-    /// [`CompareTable::film_min_bend_radius_m`]).
-    pub min_film_bend_radius_m: Option<f64>,
-    /// Lift height used (analytic baselines), m.
-    pub lift_height_m: Option<f64>,
-    /// Which set the row belongs to: [`SET_PICK`], [`SET_REFERENCE`] (the fixed reference
-    /// baselines), [`SET_LIKE_FOR_LIKE`] (the baselines at the pick's apex and duration),
-    /// [`SET_RANDOM`] (the random feasible Bezier of the compare seed) or [`SET_PAPER`] (the
-    /// paper's published optimum P_f).
-    pub set: String,
-    /// Duration of this trajectory, s.
-    pub duration_s: f64,
-    /// Change of max F_d against the like-for-like polynomial (the pick's apex and duration),
-    /// % (negative = lower).
-    pub fd_change_vs_polynomial_at_apex_pct: Option<f64>,
-    /// Change of max jitter against the like-for-like polynomial, % (negative = lower).
-    pub jitter_change_vs_polynomial_at_apex_pct: Option<f64>,
-    /// Change of the detachment jitter against the like-for-like polynomial, % (negative =
-    /// lower).
-    pub detachment_jitter_change_vs_polynomial_at_apex_pct: Option<f64>,
-}
-
-/// [`CompareRow::set`] of the pick (row `optimal`).
-pub const SET_PICK: &str = "pick";
-/// [`CompareRow::set`] of the fixed reference baselines (the profile's reference lift and
-/// duration), the yardstick of the `*_vs_polynomial_pct` changes.
-pub const SET_REFERENCE: &str = "reference";
-/// [`CompareRow::set`] of the baselines at the pick's apex and duration (rows `*-at-apex`).
-pub const SET_LIKE_FOR_LIKE: &str = "like-for-like";
-/// [`CompareRow::set`] of the random feasible Bezier (drawn with the compare seed).
-pub const SET_RANDOM: &str = "random";
-/// [`CompareRow::set`] of the paper's published optimum (row `paper-optimum`).
-pub const SET_PAPER: &str = "paper";
-/// Suffix of the like-for-like baselines' row names (`polynomial-at-apex`, …).
-pub const AT_APEX_SUFFIX: &str = "-at-apex";
-/// Row name of the paper's published optimum P_f (MST-M3F and MST-Q profiles).
-pub const PAPER_OPTIMUM_ROW: &str = "paper-optimum";
-
-/// Why the pick gave no valid measurement on the platform, and what to change.
-#[derive(Debug, Clone, Serialize)]
-pub struct PickWarning {
-    /// The platform's flags that invalidate the measurement (`no_complete_detachment`,
-    /// `photo_switch_not_fired`, `foot_low_when_plate_arrived`).
-    pub causes: Vec<String>,
-    /// One paragraph: what happened and what to change.
-    pub message: String,
-}
-
-/// The paper's Table 2 (MST-M3F, real hardware): polynomial, cycloidal, random Bezier, optimal.
-#[derive(Debug, Clone, Serialize)]
-pub struct PaperRow {
-    /// Trajectory name.
-    pub trajectory: &'static str,
-    /// Max detachment force, N.
-    pub max_detachment_force_n: f64,
-    /// Max pre-pressure, N.
-    pub max_prepressure_n: f64,
-    /// Max body jitter, m/s².
-    pub max_body_jitter_mps2: f64,
-}
-
-/// Everything `compare` found.
-#[derive(Debug, Clone, Serialize)]
-pub struct CompareTable {
-    /// Profile name.
-    pub profile: String,
-    /// Surface of the virtual platform.
-    pub surface: String,
-    /// Duration of the pick (and of the like-for-like baselines and the random Bezier), s.
-    pub duration_s: f64,
-    /// The film's minimum bend radius f_c of the profile's foot, m.
-    pub film_min_bend_radius_m: f64,
-    /// Rows, optimal first; then the fixed reference baselines, the random Bezier, the
-    /// like-for-like baselines and the paper's optimum (see [`CompareRow::set`]).
-    pub rows: Vec<CompareRow>,
-    /// Lift height of the fixed reference baselines, m.
-    pub reference_lift_m: f64,
-    /// Where the reference lift comes from (`--lift`, the profile's `[compare]
-    /// reference_lift_m`, or the pick's apex when the profile sets none).
-    pub reference_lift_source: String,
-    /// Duration of the fixed reference baselines (the profile's), s.
-    pub reference_duration_s: f64,
-    /// The pick's apex above the start point, m: the lift of the like-for-like baselines.
-    pub pick_apex_m: f64,
-    /// Set when the pick gave no valid measurement on the platform (did not detach, …).
-    pub pick_warning: Option<PickWarning>,
-    /// The paper's figures for MST-M3F (measured on real hardware), when the profile is MST-M3F.
-    pub paper: Option<Vec<PaperRow>>,
-    /// How to read the figures.
-    pub note: String,
-}
+// The comparison's record (`compare/table.json`) is the report's to read; the study writes it
+// with the same types.
+pub use ftfof_report::records::{
+    AT_APEX_SUFFIX, CompareRow, CompareTable, PAPER_OPTIMUM_ROW, PaperRow, PickWarning,
+    SET_LIKE_FOR_LIKE, SET_PAPER, SET_PICK, SET_RANDOM, SET_REFERENCE,
+};
 
 const PAPER_M3F: [(&str, f64, f64, f64); 4] = [
     ("polynomial", 7.49, 5.41, 327.27),
@@ -476,8 +357,8 @@ pub fn run_compare(
                 flags: t.flags.names().iter().map(|s| s.to_string()).collect(),
                 min_film_bend_radius_m: t.features.min_film_bend_radius_m,
                 lift_height_m: lift,
-                set: set.to_string(),
-                duration_s,
+                set: Some(set.to_string()),
+                duration_s: Some(duration_s),
                 fd_change_vs_polynomial_at_apex_pct: None,
                 jitter_change_vs_polynomial_at_apex_pct: None,
                 detachment_jitter_change_vs_polynomial_at_apex_pct: None,
@@ -532,8 +413,8 @@ pub fn run_compare(
                     flags,
                     min_film_bend_radius_m: None,
                     lift_height_m: lift,
-                    set: set.to_string(),
-                    duration_s,
+                    set: Some(set.to_string()),
+                    duration_s: Some(duration_s),
                     fd_change_vs_polynomial_at_apex_pct: None,
                     jitter_change_vs_polynomial_at_apex_pct: None,
                     detachment_jitter_change_vs_polynomial_at_apex_pct: None,
@@ -566,7 +447,7 @@ pub fn run_compare(
         PAPER_M3F
             .iter()
             .map(|&(t, fd, fp, j)| PaperRow {
-                trajectory: t,
+                trajectory: t.to_string(),
                 max_detachment_force_n: fd,
                 max_prepressure_n: fp,
                 max_body_jitter_mps2: j,
@@ -579,13 +460,13 @@ pub fn run_compare(
     let table = CompareTable {
         profile: p.name.clone(),
         surface: params.surface.id.clone(),
-        duration_s: duration,
-        film_min_bend_radius_m: p.foot.min_bend_radius_m,
+        duration_s: Some(duration),
+        film_min_bend_radius_m: Some(p.foot.min_bend_radius_m),
         rows,
-        reference_lift_m: lift,
-        reference_lift_source: lift_source.clone(),
-        reference_duration_s: reference_duration,
-        pick_apex_m: pick_apex,
+        reference_lift_m: Some(lift),
+        reference_lift_source: Some(lift_source.clone()),
+        reference_duration_s: Some(reference_duration),
+        pick_apex_m: Some(pick_apex),
         pick_warning,
         paper,
         note: format!(
@@ -662,10 +543,10 @@ against the foot's f_c.",
                 r.violated.join(" "),
                 r.flags.join(" "),
                 opt(r.min_film_bend_radius_m),
-                num(table.film_min_bend_radius_m),
-                r.set.clone(),
+                table.film_min_bend_radius_m.map(num).unwrap_or_default(),
+                r.set.clone().unwrap_or_default(),
                 opt(r.lift_height_m),
-                num(r.duration_s),
+                r.duration_s.map(num).unwrap_or_default(),
                 opt(r.fd_change_vs_polynomial_at_apex_pct),
                 opt(r.jitter_change_vs_polynomial_at_apex_pct),
                 opt(r.detachment_jitter_change_vs_polynomial_at_apex_pct),
@@ -681,21 +562,25 @@ against the foot's f_c.",
 /// The table as Markdown (also what the terminal shows).
 pub fn markdown(t: &CompareTable) -> String {
     let f = |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or_else(|| "-".into());
+    // The study always writes these; a table read back from an older version may lack them.
+    let value = |v: Option<f64>| v.unwrap_or(f64::NAN);
     let mut s = format!(
         "Comparison on the virtual platform ({}, surface {}, T = {} s)\n\n",
-        t.profile, t.surface, t.duration_s
+        t.profile,
+        t.surface,
+        value(t.duration_s)
     );
     if let Some(w) = &t.pick_warning {
         s.push_str(&format!("**WARNING: {}**\n\n", w.message));
     }
     s.push_str(&format!(
         "Changes against the fixed reference polynomial (lift {:.1} mm, T = {} s; {}); the like-for-like baselines (`-at-apex`) run at the pick's apex, {:.1} mm.\n\n",
-        t.reference_lift_m * 1e3,
-        t.reference_duration_s,
-        t.reference_lift_source,
-        t.pick_apex_m * 1e3
+        value(t.reference_lift_m) * 1e3,
+        value(t.reference_duration_s),
+        t.reference_lift_source.as_deref().unwrap_or("?"),
+        value(t.pick_apex_m) * 1e3
     ));
-    let fc_mm = t.film_min_bend_radius_m * 1e3;
+    let fc_mm = value(t.film_min_bend_radius_m) * 1e3;
     s.push_str(&format!("| trajectory | max F_d (N) | max F_p (N) | max jitter (m/s²) | jitter in detachment (m/s²) | F_d change vs polynomial (%) | jitter change vs polynomial (%) | detachment jitter change vs polynomial (%) | film bend radius (mm) vs f_c = {fc_mm} mm | profile constraints | set | F_d change vs polynomial at the pick's apex (%) | jitter change vs polynomial at the pick's apex (%) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"));
     for r in &t.rows {
         let pct = |v: Option<f64>| {
@@ -720,13 +605,20 @@ pub fn markdown(t: &CompareTable) -> String {
             format!("did not detach completely; {cons}")
         };
         let film = match r.min_film_bend_radius_m {
-            Some(v) if v < t.film_min_bend_radius_m => format!("{:.2} < f_c (over-bent)", v * 1e3),
+            Some(v) if v < value(t.film_min_bend_radius_m) => {
+                format!("{:.2} < f_c (over-bent)", v * 1e3)
+            }
             Some(v) => format!("{:.2} ≥ f_c", v * 1e3),
             None => "-".into(),
         };
         let set = match r.lift_height_m {
-            Some(l) => format!("{} ({:.1} mm, {} s)", r.set, l * 1e3, r.duration_s),
-            None => r.set.clone(),
+            Some(l) => format!(
+                "{} ({:.1} mm, {} s)",
+                r.set.as_deref().unwrap_or("?"),
+                l * 1e3,
+                value(r.duration_s)
+            ),
+            None => r.set.clone().unwrap_or_default(),
         };
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",

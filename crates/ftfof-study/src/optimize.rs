@@ -60,26 +60,8 @@ struct Checkpoint {
     fronts: FrontSnapshots,
 }
 
-/// `optimize.json`. Wall times are not in it (they go to the run manifest and the terminal), so
-/// the file is byte-identical for the same inputs and seed.
-#[derive(Serialize)]
-struct OptimizeSummary {
-    profile: String,
-    models: String,
-    population: usize,
-    generations: usize,
-    seed: u64,
-    n_gen: usize,
-    n_evals: usize,
-    feasible: bool,
-    front_size: usize,
-    /// Hypervolume of the final front (objectives normalised by the final front's ideal and
-    /// nadir, reference point 1.1 on every axis).
-    hypervolume: Option<f64>,
-    objectives: Vec<String>,
-    warnings: Vec<String>,
-    fingerprint: String,
-}
+// `optimize.json` is the report's to read too; the study writes it with the same type.
+pub use ftfof_report::records::OptimizeSummary;
 
 fn file_bytes(p: &Path) -> Result<Vec<u8>> {
     // Model files and initial rows: the largest inputs the fingerprint reads.
@@ -981,56 +963,8 @@ pub fn load_models(
     })
 }
 
-/// One objective of the pick over the ensemble.
-#[derive(Serialize, Deserialize)]
-pub(crate) struct ObjectiveSpread {
-    /// Objective code.
-    pub code: String,
-    /// Mean over the members.
-    pub mean: f64,
-    /// Sample standard deviation over the members (0 for one member).
-    pub spread: f64,
-    /// `mean + kappa * spread`, what the optimiser minimised.
-    pub pessimistic: f64,
-}
-
-/// `selected.uncertainty.json`: how much to trust the pick.
-#[derive(Serialize, Deserialize)]
-pub(crate) struct PickUncertainty {
-    /// Ensemble members.
-    pub members: usize,
-    /// κ of the profile.
-    pub kappa: f64,
-    /// Per objective, in priority order.
-    pub objectives: Vec<ObjectiveSpread>,
-    /// Largest per-step spread of F_d and F_p over the trajectory, N.
-    pub max_spread_detachment_n: f64,
-    /// Largest per-step spread of F_p, N.
-    pub max_spread_prepressure_n: f64,
-    /// RMS distance of the pick's foot curve to the nearest training curve, m.
-    pub data_distance_m: Option<f64>,
-    /// The id of that training trial.
-    pub nearest_trial: Option<String>,
-    /// The same distance over the whole front: min, median, max, m.
-    pub front_data_distance_m: Option<[f64; 3]>,
-    /// The bound of the constraint, if active, m.
-    pub max_data_distance_m: Option<f64>,
-    /// RMS distance of the pick to the nearest trajectory without a valid measurement, m.
-    pub failure_distance_m: Option<f64>,
-    /// The id of that trial.
-    pub nearest_failure: Option<String>,
-    /// Trajectories without a valid measurement known to the models folder.
-    pub failures_known: usize,
-    /// Whether the `failure_nearest` constraint was active.
-    pub failure_guard: bool,
-    /// The detachability classifier's P(valid measurement) at the pick, if the models folder
-    /// has one and the constraint is on.
-    #[serde(default)]
-    pub detach_probability: Option<f64>,
-    /// The threshold of the `detachability` constraint when it was active.
-    #[serde(default)]
-    pub min_detach_probability: Option<f64>,
-}
+// `selected.uncertainty.json` is the report's to read; the study writes it with the same types.
+pub use ftfof_report::records::{ObjectiveSpread, PickUncertainty};
 
 /// Writes `selected.uncertainty.json` and `selected.forces.csv` (per-step ensemble mean and
 /// spread of F_d and F_p of the pick).

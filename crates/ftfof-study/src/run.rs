@@ -9,9 +9,11 @@
 //! unchanged (`force` redoes everything); a stage that was interrupted is redone, and training
 //! and optimisation continue from their checkpoints.
 
+use crate::compare::CompareTable;
 use crate::config::Study;
 use crate::events::{Ctx, Event};
 use crate::manifest::{RunManifest, StageRecord, StageStatus};
+use crate::optimize::PickUncertainty;
 use crate::output::write_atomic;
 use crate::profile::{describe_profile, paper_optimum, report_reference};
 use crate::say;
@@ -699,19 +701,15 @@ pub const EXIT_PICK_INVALID: i32 = 3;
 /// (compare/table.json `pick_warning`), with what the optimiser knew about failures
 /// (optimize/selected.uncertainty.json); `None` when the pick is fine or the table is absent.
 fn pick_warning_of(dir: &Path) -> Option<String> {
-    let read = |rel: &str| -> Option<serde_json::Value> {
-        serde_json::from_str(&std::fs::read_to_string(dir.join(rel)).ok()?).ok()
-    };
-    let table = read("compare/table.json")?;
-    let w = table.get("pick_warning").filter(|w| !w.is_null())?;
-    let mut msg = w["message"].as_str().unwrap_or("").to_string();
-    if let Some(u) = read("optimize/selected.uncertainty.json") {
-        let known = u["failures_known"].as_u64().unwrap_or(0);
-        let guard = u["failure_guard"].as_bool().unwrap_or(false);
-        if let (Some(prob), Some(min)) = (
-            u["detach_probability"].as_f64(),
-            u["min_detach_probability"].as_f64(),
-        ) {
+    let read = |rel: &str| std::fs::read_to_string(dir.join(rel)).ok();
+    let table: CompareTable = serde_json::from_str(&read("compare/table.json")?).ok()?;
+    let mut msg = table.pick_warning?.message;
+    if let Some(u) = read("optimize/selected.uncertainty.json")
+        .and_then(|t| serde_json::from_str::<PickUncertainty>(&t).ok())
+    {
+        let known = u.failures_known;
+        let guard = u.failure_guard;
+        if let (Some(prob), Some(min)) = (u.detach_probability, u.min_detach_probability) {
             msg.push_str(&format!(
                 " The detachability classifier gave the pick P(valid) = {prob:.2} (the constraint asks ≥ {min}): raise [uncertainty] min_detach_probability for more margin."
             ));

@@ -5,9 +5,9 @@ use super::*;
 /// One comparison row's smallest film bend radius against f_c, in mm.
 /// The row's set (pick, reference, like-for-like, random, paper) with the baselines' lift and
 /// duration; tables written before the fixed reference set have no `set`.
-pub(super) fn set_cell(r: &Value) -> String {
-    let set = r["set"].as_str().unwrap_or("–");
-    match (r["lift_height_m"].as_f64(), r["duration_s"].as_f64()) {
+pub(super) fn set_cell(r: &CompareRow) -> String {
+    let set = r.set.as_deref().unwrap_or("–");
+    match (r.lift_height_m, r.duration_s) {
         (Some(l), Some(d)) => format!("{set} ({} mm, {} s)", fmt_sig(l * 1e3, 3), fmt_sig(d, 4)),
         _ => set.to_string(),
     }
@@ -28,16 +28,15 @@ pub(super) fn comparison(run: &Run<'_>) -> String {
         Ok(t) => t,
         Err(e) => return na(e),
     };
-    if let (Some(l), Some(apex)) = (t["reference_lift_m"].as_f64(), t["pick_apex_m"].as_f64()) {
+    if let (Some(l), Some(apex)) = (t.reference_lift_m, t.pick_apex_m) {
         s.push_str(&para(&format!(
             "The changes in % are against the fixed reference polynomial: lift {} mm ({}), \
              duration {} s, the same for every seed. The like-for-like baselines (`-at-apex`) \
              run at the pick's own apex, {} mm, and duration; the last columns are against \
              that polynomial.",
             fmt_sig(l * 1e3, 3),
-            t["reference_lift_source"].as_str().unwrap_or("?"),
-            t["reference_duration_s"]
-                .as_f64()
+            t.reference_lift_source.as_deref().unwrap_or("?"),
+            t.reference_duration_s
                 .map(|v| fmt_sig(v, 4))
                 .unwrap_or_else(|| "?".into()),
             fmt_sig(apex * 1e3, 3)
@@ -45,19 +44,24 @@ pub(super) fn comparison(run: &Run<'_>) -> String {
     }
     s.push_str(&para(&format!(
         "{} on the virtual platform (surface {}, duration {} s). {}",
-        t["profile"].as_str().unwrap_or("?"),
-        t["surface"].as_str().unwrap_or("?"),
-        t["duration_s"]
-            .as_f64()
+        if t.profile.is_empty() {
+            "?"
+        } else {
+            &t.profile
+        },
+        if t.surface.is_empty() {
+            "?"
+        } else {
+            &t.surface
+        },
+        t.duration_s
             .map(|v| fmt_sig(v, 4))
             .unwrap_or_else(|| "?".into()),
-        t["note"].as_str().unwrap_or("")
+        t.note
     )));
-    let Some(rows) = t["rows"].as_array() else {
-        return s + &na("compare/table.json has no rows");
-    };
-    let paper = t["paper"].as_array();
-    let paper_of = |name: &str, key: &str| -> Option<f64> {
+    let rows = &t.rows;
+    let paper = t.paper.as_ref();
+    let paper_of = |name: &str, figure: fn(&PaperRow) -> f64| -> Option<f64> {
         // The paper's Table 2 "optimal" is its P_f, our row `paper-optimum` (and the one our
         // pick is read against); the like-for-like baselines have no counterpart there.
         let name = if name == "paper-optimum" {
@@ -65,10 +69,7 @@ pub(super) fn comparison(run: &Run<'_>) -> String {
         } else {
             name
         };
-        paper?
-            .iter()
-            .find(|r| r["trajectory"].as_str() == Some(name))
-            .and_then(|r| r[key].as_f64())
+        paper?.iter().find(|r| r.trajectory == name).map(figure)
     };
     let f = |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or_else(|| "–".into());
     let pct = |v: Option<f64>| {
@@ -83,67 +84,63 @@ pub(super) fn comparison(run: &Run<'_>) -> String {
         .unwrap_or_else(|| "–".into())
     };
     // The film's minimum bend radius f_c (tables written before issue 23 have none).
-    let fc = t["film_min_bend_radius_m"].as_f64();
+    let fc = t.film_min_bend_radius_m;
     let film_header = match fc {
         Some(v) => format!("film bend radius (mm) vs f_c = {} mm", fmt_sig(v * 1e3, 3)),
         None => "film bend radius (mm)".to_string(),
     };
     let mut table = Vec::new();
     let mut cats = Vec::new();
-    let keys = [
-        ("max_detachment_force_n", "max F_d", "N"),
-        ("max_prepressure_n", "max F_p", "N"),
-        ("max_body_jitter_mps2", "max body jitter", "m/s²"),
+    type Figures = (fn(&CompareRow) -> Option<f64>, fn(&PaperRow) -> f64);
+    let keys: [(Figures, &str, &str); 3] = [
+        (
+            (|r| r.max_detachment_force_n, |p| p.max_detachment_force_n),
+            "max F_d",
+            "N",
+        ),
+        (
+            (|r| r.max_prepressure_n, |p| p.max_prepressure_n),
+            "max F_p",
+            "N",
+        ),
+        (
+            (|r| r.max_body_jitter_mps2, |p| p.max_body_jitter_mps2),
+            "max body jitter",
+            "m/s²",
+        ),
     ];
     let mut ours: Vec<Vec<Option<f64>>> = vec![Vec::new(); 3];
     let mut theirs: Vec<Vec<Option<f64>>> = vec![Vec::new(); 3];
     for r in rows {
-        let name = r["trajectory"].as_str().unwrap_or("?").to_string();
-        let get = |k: &str| r[k].as_f64();
-        let cons = if r["meets_profile_constraints"].as_bool() == Some(true) {
+        let name = r.trajectory.clone();
+        let cons = if r.meets_profile_constraints {
             "met".to_string()
         } else {
-            let v: Vec<String> = r["violated"]
-                .as_array()
-                .map(|a| {
-                    a.iter()
-                        .filter_map(|x| x.as_str().map(String::from))
-                        .collect()
-                })
-                .unwrap_or_default();
-            format!("violated: {}", v.join(", "))
+            format!("violated: {}", r.violated.join(", "))
         };
-        let flags: Vec<String> = r["flags"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|x| x.as_str().map(String::from))
-                    .collect()
-            })
-            .unwrap_or_default();
         table.push(vec![
             name.clone(),
-            f(get("max_detachment_force_n"), 2),
-            f(paper_of(&name, "max_detachment_force_n"), 2),
-            f(get("max_prepressure_n"), 2),
-            f(paper_of(&name, "max_prepressure_n"), 2),
-            f(get("max_body_jitter_mps2"), 1),
-            f(paper_of(&name, "max_body_jitter_mps2"), 1),
-            f(get("max_detachment_jitter_mps2"), 1),
-            f(get("max_landing_jitter_mps2"), 1),
-            pct(get("fd_change_vs_polynomial_pct")),
-            pct(get("jitter_change_vs_polynomial_pct")),
-            pct(get("detachment_jitter_change_vs_polynomial_pct")),
-            film_radius_cell(get("min_film_bend_radius_m"), fc),
+            f(r.max_detachment_force_n, 2),
+            f(paper_of(&name, |p| p.max_detachment_force_n), 2),
+            f(r.max_prepressure_n, 2),
+            f(paper_of(&name, |p| p.max_prepressure_n), 2),
+            f(r.max_body_jitter_mps2, 1),
+            f(paper_of(&name, |p| p.max_body_jitter_mps2), 1),
+            f(r.max_detachment_jitter_mps2, 1),
+            f(r.max_landing_jitter_mps2, 1),
+            pct(r.fd_change_vs_polynomial_pct),
+            pct(r.jitter_change_vs_polynomial_pct),
+            pct(r.detachment_jitter_change_vs_polynomial_pct),
+            film_radius_cell(r.min_film_bend_radius_m, fc),
             cons,
-            flags.join(", "),
+            r.flags.join(", "),
             set_cell(r),
-            pct(get("fd_change_vs_polynomial_at_apex_pct")),
-            pct(get("jitter_change_vs_polynomial_at_apex_pct")),
+            pct(r.fd_change_vs_polynomial_at_apex_pct),
+            pct(r.jitter_change_vs_polynomial_at_apex_pct),
         ]);
-        for (i, (k, _, _)) in keys.iter().enumerate() {
-            ours[i].push(get(k));
-            theirs[i].push(paper_of(&name, k));
+        for (i, ((ours_of, theirs_of), _, _)) in keys.iter().enumerate() {
+            ours[i].push(ours_of(r));
+            theirs[i].push(paper_of(&name, *theirs_of));
         }
         cats.push(name);
     }
@@ -168,7 +165,7 @@ pub(super) fn comparison(run: &Run<'_>) -> String {
         "jitter change vs polynomial at the pick's apex (%)",
     ];
     // Tables written before the landing-window column (issue 17) have none: drop it.
-    if rows.iter().all(|r| r["max_landing_jitter_mps2"].is_null()) {
+    if rows.iter().all(|r| r.max_landing_jitter_mps2.is_none()) {
         header.remove(8);
         for r in &mut table {
             r.remove(8);
@@ -224,40 +221,36 @@ pub(super) fn comparison(run: &Run<'_>) -> String {
 
 /// A sentence of interpretation for each headline result (the optimum against the polynomial:
 /// max F_d, whole-trial body jitter) whose sign contradicts the paper's, from the run's numbers.
-pub(super) fn contradictions(rows: &[Value], paper: Option<&Vec<Value>>) -> Vec<String> {
+pub(super) fn contradictions(rows: &[CompareRow], paper: Option<&Vec<PaperRow>>) -> Vec<String> {
     let Some(paper) = paper else {
         return Vec::new();
     };
-    let row = |name: &str| rows.iter().find(|r| r["trajectory"].as_str() == Some(name));
-    let paper_value = |name: &str, k: &str| {
-        paper
-            .iter()
-            .find(|r| r["trajectory"].as_str() == Some(name))
-            .and_then(|r| r[k].as_f64())
+    let row = |name: &str| rows.iter().find(|r| r.trajectory == name);
+    let paper_value = |name: &str, figure: fn(&PaperRow) -> f64| {
+        paper.iter().find(|r| r.trajectory == name).map(figure)
     };
     let (Some(opt), Some(poly)) = (row("optimal"), row("polynomial")) else {
         return Vec::new();
     };
     let pct = |x: f64| format!("{x:+.0} %");
     let mut out = Vec::new();
-    for (value_key, change_key, what, unit) in [
-        (
-            "max_detachment_force_n",
-            "fd_change_vs_polynomial_pct",
-            "maximum detachment force",
-            "N",
-        ),
-        (
-            "max_body_jitter_mps2",
-            "jitter_change_vs_polynomial_pct",
-            "whole-trial body jitter",
-            "m/s²",
-        ),
+    type Change = (fn(&PaperRow) -> f64, fn(&CompareRow) -> Option<f64>);
+    let jitter: Change = (
+        |p| p.max_body_jitter_mps2,
+        |r| r.jitter_change_vs_polynomial_pct,
+    );
+    let fd: Change = (
+        |p| p.max_detachment_force_n,
+        |r| r.fd_change_vs_polynomial_pct,
+    );
+    for ((paper_figure, change), is_jitter, what, unit) in [
+        (fd, false, "maximum detachment force", "N"),
+        (jitter, true, "whole-trial body jitter", "m/s²"),
     ] {
         let (Some(ours), Some(p_opt), Some(p_poly)) = (
-            opt[change_key].as_f64(),
-            paper_value("optimal", value_key),
-            paper_value("polynomial", value_key),
+            change(opt),
+            paper_value("optimal", paper_figure),
+            paper_value("polynomial", paper_figure),
         ) else {
             continue;
         };
@@ -270,13 +263,11 @@ pub(super) fn contradictions(rows: &[Value], paper: Option<&Vec<Value>>) -> Vec<
             pct(ours),
             pct(theirs)
         );
-        if value_key == "max_body_jitter_mps2"
-            && let (Some(whole), Some(det)) = (
-                opt["max_body_jitter_mps2"].as_f64(),
-                opt["max_detachment_jitter_mps2"].as_f64(),
-            )
+        if is_jitter
+            && let (Some(whole), Some(det)) =
+                (opt.max_body_jitter_mps2, opt.max_detachment_jitter_mps2)
         {
-            let det_change = opt["detachment_jitter_change_vs_polynomial_pct"].as_f64();
+            let det_change = opt.detachment_jitter_change_vs_polynomial_pct;
             if det < whole * (1.0 - 1e-9) {
                 s.push_str(&format!(
                     " The optimum's maximum ({} {unit}) occurs at the landing, after the detachment window; during detachment, the jitter the paper discusses, it is {} {unit}{}.",
@@ -292,7 +283,7 @@ pub(super) fn contradictions(rows: &[Value], paper: Option<&Vec<Value>>) -> Vec<
                     fmt_sig(whole, 3)
                 ));
             }
-            if let Some(pw) = poly["max_body_jitter_mps2"].as_f64() {
+            if let Some(pw) = poly.max_body_jitter_mps2 {
                 s.push_str(&format!(
                     " The polynomial's maximum is {} {unit}.",
                     fmt_sig(pw, 3)

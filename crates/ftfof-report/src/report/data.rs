@@ -23,7 +23,7 @@ pub(super) fn raw_data(run: &Run<'_>) -> String {
     }
     for (id, v, what) in [
         ("selected-json", &run.selected, "optimize/selected.json"),
-        ("compare-json", &run.compare, "compare/table.json"),
+        ("compare-json", &run.compare_json, "compare/table.json"),
     ] {
         match v {
             Ok(v) => {

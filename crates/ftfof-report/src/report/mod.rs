@@ -6,6 +6,7 @@ use crate::chart::{
     Axis, BarChart, BarGroup, Chart, Mark, PALETTE, Series, fmt_sig, html_table, line_chart,
     scatter_chart,
 };
+use crate::records::{CompareRow, CompareTable, OptimizeSummary, PaperRow, PickUncertainty};
 use crate::star::star_coordinates_svg;
 use crate::svg::esc;
 use ftfof_core::{BezierTrajectory, FootCurve};
@@ -162,17 +163,14 @@ fn pick_banner(run: &Run<'_>) -> String {
     let Ok(t) = &run.compare else {
         return String::new();
     };
-    let Some(w) = t.get("pick_warning").filter(|w| !w.is_null()) else {
+    let Some(w) = &t.pick_warning else {
         return String::new();
     };
-    let causes: Vec<&str> = w["causes"]
-        .as_array()
-        .map(|a| a.iter().filter_map(Value::as_str).collect())
-        .unwrap_or_default();
+    let causes = &w.causes;
     format!(
         "<p class=\"failed\" id=\"pick-warning\"><strong>The pick does not give a valid measurement on the platform ({}).</strong> {}</p>\n",
         esc(&causes.join(", ")),
-        esc(w["message"].as_str().unwrap_or(""))
+        esc(&w.message)
     )
 }
 

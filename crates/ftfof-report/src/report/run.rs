@@ -11,7 +11,10 @@ pub(super) struct Run<'a> {
     pub(super) profile: Result<Profile, String>,
     pub(super) selected: Result<Value, String>,
     pub(super) optimum: Result<BezierTrajectory, String>,
-    pub(super) compare: Result<Value, String>,
+    /// compare/table.json as written (embedded in the page's raw data).
+    pub(super) compare_json: Result<Value, String>,
+    /// compare/table.json read as the comparison's record.
+    pub(super) compare: Result<CompareTable, String>,
     /// The comparison's commanded curves, and problems with individual recordings.
     pub(super) compare_runs: Result<(Vec<RunCurve>, Vec<String>), String>,
 }
@@ -41,7 +44,12 @@ impl<'a> Run<'a> {
                     .and_then(|f| f.to_trajectory())
                     .map_err(|e| format!("optimize/selected.trajectory.json: {e}"))
             });
-        let compare = read_json(dir, "compare/table.json").map_err(|e| e.to_string());
+        let compare_json = read_json(dir, "compare/table.json").map_err(|e| e.to_string());
+        let compare = compare_json.clone().and_then(|v| {
+            serde_json::from_value::<CompareTable>(v).map_err(|e| {
+                format!("compare/table.json: not a comparison table of this tool: {e}")
+            })
+        });
         let compare_runs = comparison_curves(dir);
         Run {
             dir,
@@ -51,6 +59,7 @@ impl<'a> Run<'a> {
             profile,
             selected,
             optimum,
+            compare_json,
             compare,
             compare_runs,
         }
@@ -61,12 +70,9 @@ impl<'a> Run<'a> {
     /// `header`.
     pub(super) fn objective_names(&self, header: &[String]) -> Vec<String> {
         if let Ok(v) = read_json(self.dir, "optimize/optimize.json")
-            && let Some(list) = v["objectives"].as_array()
+            && let Ok(summary) = serde_json::from_value::<OptimizeSummary>(v)
         {
-            let names: Vec<String> = list
-                .iter()
-                .filter_map(|n| n.as_str().map(String::from))
-                .collect();
+            let names = summary.objectives;
             if !names.is_empty() && names.iter().all(|n| header.contains(n)) {
                 return names;
             }
@@ -101,12 +107,11 @@ impl<'a> Run<'a> {
             return Vec::new();
         };
         let mut out: Vec<&RunCurve> = Vec::new();
-        if let Ok(rows) = self.compare.as_ref().map(|c| &c["rows"])
-            && let Some(rows) = rows.as_array()
-        {
-            for r in rows {
-                if let Some(name) = r["trajectory"].as_str()
-                    && let Some(t) = runs.iter().find(|t| t.id == name && t.id != "optimal")
+        if let Ok(table) = &self.compare {
+            for r in &table.rows {
+                if let Some(t) = runs
+                    .iter()
+                    .find(|t| t.id == r.trajectory && t.id != "optimal")
                 {
                     out.push(t);
                 }

@@ -11,74 +11,58 @@ pub(super) fn uncertainty(run: &Run<'_>) -> String {
          pair has no spread. The distance to data is the RMS distance, over the model grid, of \
          the pick's foot path in the x–z plane to the nearest training trajectory.",
     );
-    let u = match read_json(run.dir, "optimize/selected.uncertainty.json") {
-        Ok(v) => v,
-        Err(e) => return s + &na(&e.to_string()),
+    let u: PickUncertainty = match read_json(run.dir, "optimize/selected.uncertainty.json")
+        .map_err(|e| e.to_string())
+        .and_then(|v| {
+            serde_json::from_value(v).map_err(|e| {
+                format!("optimize/selected.uncertainty.json: not an uncertainty record of this tool: {e}")
+            })
+        }) {
+        Ok(u) => u,
+        Err(e) => return s + &na(&e),
     };
-    let f = |v: &Value| {
-        v.as_f64()
-            .map(|x| fmt_sig(x, 4))
-            .unwrap_or_else(|| "—".into())
-    };
+    let f = |v: f64| fmt_sig(v, 4);
+    let mm = |v: Option<f64>| v.map(|d| fmt_sig(d * 1e3, 3)).unwrap_or_else(|| "—".into());
     s.push_str(&para(&format!(
         "{} ensemble member(s), κ = {}. Distance of the pick to the nearest training trajectory \
          ({}): {} mm RMS; over the whole front: {} mm (min / median / max){}.",
-        u["members"].as_u64().unwrap_or(1),
-        f(&u["kappa"]),
-        esc(u["nearest_trial"].as_str().unwrap_or("—")),
-        u["data_distance_m"]
-            .as_f64()
-            .map(|d| fmt_sig(d * 1e3, 3))
-            .unwrap_or_else(|| "—".into()),
-        u["front_data_distance_m"]
-            .as_array()
+        u.members,
+        f(u.kappa),
+        esc(u.nearest_trial.as_deref().unwrap_or("—")),
+        mm(u.data_distance_m),
+        u.front_data_distance_m
             .map(|a| {
                 a.iter()
-                    .map(|v| v.as_f64().map(|d| fmt_sig(d * 1e3, 3)).unwrap_or_default())
+                    .map(|&d| fmt_sig(d * 1e3, 3))
                     .collect::<Vec<_>>()
                     .join(" / ")
             })
             .unwrap_or_else(|| "—".into()),
-        match u["max_data_distance_m"].as_f64() {
+        match u.max_data_distance_m {
             Some(m) => format!("; the optimiser was held within {} mm", fmt_sig(m * 1e3, 3)),
             None => "; not constrained".into(),
         }
     )));
-    if u["failures_known"].as_u64().unwrap_or(0) > 0 {
+    if u.failures_known > 0 {
         s.push_str(&para(&format!(
             "{} trajectories gave no valid force measurement on the platform (did not detach, …); \
              the nearest of them ({}) is {} mm RMS from the pick; the failure guard (pick nearer \
              to a trajectory that detached than to any failed one) was {}.",
-            u["failures_known"].as_u64().unwrap_or(0),
-            esc(u["nearest_failure"].as_str().unwrap_or("—")),
-            u["failure_distance_m"]
-                .as_f64()
-                .map(|d| fmt_sig(d * 1e3, 3))
-                .unwrap_or_else(|| "—".into()),
-            if u["failure_guard"].as_bool() == Some(true) {
-                "on"
-            } else {
-                "off"
-            }
+            u.failures_known,
+            esc(u.nearest_failure.as_deref().unwrap_or("—")),
+            mm(u.failure_distance_m),
+            if u.failure_guard { "on" } else { "off" }
         )));
     }
-    if let Some(objs) = u["objectives"].as_array() {
-        let rows: Vec<Vec<String>> = objs
-            .iter()
-            .map(|o| {
-                vec![
-                    esc(o["code"].as_str().unwrap_or("?")),
-                    f(&o["mean"]),
-                    f(&o["spread"]),
-                    f(&o["pessimistic"]),
-                ]
-            })
-            .collect();
-        s.push_str(&html_table(
-            &["objective", "mean", "spread", "mean + κ·spread"],
-            &rows,
-        ));
-    }
+    let rows: Vec<Vec<String>> = u
+        .objectives
+        .iter()
+        .map(|o| vec![esc(&o.code), f(o.mean), f(o.spread), f(o.pessimistic)])
+        .collect();
+    s.push_str(&html_table(
+        &["objective", "mean", "spread", "mean + κ·spread"],
+        &rows,
+    ));
     if let Ok((h, rows)) = read_csv(run.dir, "optimize/selected.forces.csv")
         && let Some(t) = column(&h, &rows, "t_s")
     {
