@@ -463,24 +463,19 @@ fn run_study(study: &Study, ctx: &Ctx<'_>, opts: &RunOptions) -> Result<RunOutco
             .into_diagnostic()
             .wrap_err_with(|| format!("cannot create {}", d.join("models").display()))?;
         set.record_exclusions(ctx, &d.join("models"))?;
-        crate::train::train_on(
-            ctx,
-            &crate::train::TrainSettings {
-                ensemble: cfg.ensemble,
-                target: crate::train::study_target(profile),
-                ..args(crate::train::Loss::Dilate, "models")
-            },
-            profile,
-            &set,
-        )?;
-        if cfg.mse_comparison {
-            crate::train::train_on(
-                ctx,
-                &args(crate::train::Loss::Mse, "models-mse"),
-                profile,
-                &set,
-            )?;
-        }
+        // The DILATE models and the MSE comparison pair share one pool of threads.
+        let dilate = crate::train::TrainSettings {
+            ensemble: cfg.ensemble,
+            target: crate::train::study_target(profile),
+            ..args(crate::train::Loss::Dilate, "models")
+        };
+        let mse = args(crate::train::Loss::Mse, "models-mse");
+        let runs: Vec<&crate::train::TrainSettings> = if cfg.mse_comparison {
+            vec![&dilate, &mse]
+        } else {
+            vec![&dilate]
+        };
+        crate::train::train_many(ctx, &runs, profile, &set)?;
         Ok(())
     })?;
 

@@ -363,9 +363,94 @@ pub fn train_on(
     profile: &ftfof_profile::Profile,
     set: &TrainingSet,
 ) -> Result<()> {
+    train_many(ctx, &[a], profile, set)
+}
+
+/// Several trainings on one imported data set (the study's DILATE and MSE pairs), each into its
+/// own models folder, their members sharing one pool of `runs[0].threads` threads.
+///
+/// Every member of every target of every run is its own job: they are independent and the
+/// trainer gives the same bits for any thread count (the GRU is single-threaded, DILATE splits
+/// the batch sample by sample), so the jobs share the cores (one each) instead of running one
+/// after another with the GRU part on one core; pooling the runs keeps both cores busy when
+/// early stopping ends one model long before another.
+pub fn train_many(
+    ctx: &Ctx<'_>,
+    runs: &[&TrainSettings],
+    profile: &ftfof_profile::Profile,
+    set: &TrainingSet,
+) -> Result<()> {
+    let Some(first) = runs.first() else {
+        return Ok(());
+    };
+    let dt = profile.durations.total() / (profile.samples.max(2) - 1) as f64;
+    let prepared: Vec<Vec<PreparedTarget>> = runs
+        .iter()
+        .map(|a| prepare(ctx, a, set))
+        .collect::<Result<_>>()?;
+    let jobs: Vec<(usize, usize, usize)> = prepared
+        .iter()
+        .enumerate()
+        .flat_map(|(r, targets)| {
+            (0..targets.len()).flat_map(move |t| (0..runs[r].ensemble).map(move |k| (r, t, k)))
+        })
+        .collect();
+    let budget = first.threads.max(1);
+    let workers = budget.min(jobs.len()).max(1);
+    let threads_per_job = (budget / workers).max(1);
+    let job = |&(r, t, k): &(usize, usize, usize)| {
+        train_member(ctx, runs[r], &prepared[r][t], k, threads_per_job, dt)
+    };
+    let results: Vec<Result<String>> = if workers == 1 {
+        jobs.iter().map(job).collect()
+    } else {
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let slots: Vec<std::sync::Mutex<Option<Result<String>>>> =
+            jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+        std::thread::scope(|scope| {
+            for _ in 0..workers {
+                scope.spawn(|| {
+                    loop {
+                        let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(spec) = jobs.get(j) else { break };
+                        let r = job(spec);
+                        let failed = r.is_err();
+                        *slots[j].lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+                        if failed {
+                            // The first failure ends the stage: no new job starts.
+                            next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
+                        }
+                    }
+                });
+            }
+        });
+        slots
+            .into_iter()
+            .filter_map(|s| s.into_inner().unwrap_or_else(|p| p.into_inner()))
+            .collect()
+    };
+    // The first error in job order (the stage fails with it), else every target's ensemble list.
+    let mut files: Vec<Vec<Vec<String>>> = prepared
+        .iter()
+        .map(|targets| vec![Vec::new(); targets.len()])
+        .collect();
+    for (res, &(r, t, _)) in results.into_iter().zip(&jobs) {
+        files[r][t].push(res?);
+    }
+    for ((a, targets), members) in runs.iter().zip(&prepared).zip(files) {
+        for (t, members) in targets.iter().zip(members) {
+            EnsembleFile::new(t.name, members)
+                .write(&a.out, t.stem)
+                .into_diagnostic()?;
+        }
+    }
+    Ok(())
+}
+
+/// Prepares one training: its folder's curve files and every target's data.
+fn prepare(ctx: &Ctx<'_>, a: &TrainSettings, set: &TrainingSet) -> Result<Vec<PreparedTarget>> {
     let sub = &set.data;
     let inputs = sub.inputs_f32();
-    let dt = profile.durations.total() / (profile.samples.max(2) - 1) as f64;
     std::fs::create_dir_all(&a.out).into_diagnostic()?;
     let targets: &[(TrainTarget, &str, SeriesTarget, &'static str)] = &[
         (
@@ -545,56 +630,7 @@ pub fn train_on(
             warm,
         });
     }
-    // Every member of every target is its own job: they are independent and the trainer gives
-    // the same bits for any thread count (the GRU is single-threaded, DILATE splits the batch
-    // sample by sample), so the jobs share the cores (one each) instead of running one after
-    // another with the GRU part on one core.
-    let jobs: Vec<(usize, usize)> = (0..prepared.len())
-        .flat_map(|t| (0..a.ensemble).map(move |k| (t, k)))
-        .collect();
-    let workers = a.threads.max(1).min(jobs.len()).max(1);
-    let threads_per_job = (a.threads.max(1) / workers).max(1);
-    let results: Vec<Result<String>> = if workers == 1 {
-        jobs.iter()
-            .map(|&(t, k)| train_member(ctx, a, &prepared[t], k, threads_per_job, dt))
-            .collect()
-    } else {
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let slots: Vec<std::sync::Mutex<Option<Result<String>>>> =
-            jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
-        std::thread::scope(|scope| {
-            for _ in 0..workers {
-                scope.spawn(|| {
-                    loop {
-                        let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(&(t, k)) = jobs.get(j) else { break };
-                        let r = train_member(ctx, a, &prepared[t], k, threads_per_job, dt);
-                        let failed = r.is_err();
-                        *slots[j].lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
-                        if failed {
-                            // The first failure ends the stage: no new job starts.
-                            next.store(jobs.len(), std::sync::atomic::Ordering::Relaxed);
-                        }
-                    }
-                });
-            }
-        });
-        slots
-            .into_iter()
-            .filter_map(|s| s.into_inner().unwrap_or_else(|p| p.into_inner()))
-            .collect()
-    };
-    // The first error in job order (the stage fails with it), else every target's ensemble list.
-    let mut files: Vec<Vec<String>> = vec![Vec::new(); prepared.len()];
-    for (r, &(t, _)) in results.into_iter().zip(&jobs) {
-        files[t].push(r?);
-    }
-    for (t, members) in prepared.iter().zip(files) {
-        EnsembleFile::new(t.name, members)
-            .write(&a.out, t.stem)
-            .into_diagnostic()?;
-    }
-    Ok(())
+    Ok(prepared)
 }
 
 /// One target's data, ready for its members' training.
