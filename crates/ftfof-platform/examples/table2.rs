@@ -3,7 +3,7 @@
 //! a random climbable set: the exploration tool behind the calibration of issue 16.
 //!
 //! `cargo run --release -p ftfof-platform --example table2 -- [--robot mst-m3f|mst-q]
-//!  [--surface painted] [--lift 0.064] [--duration 1.0] [--set N] [key=value …]`
+//!  [--surface painted] [--lift 0.064] [--duration 1.0] [--set N] [--release snap|ligament] [--seed S] [--trace NAME] [key=value …]`
 use ftfof_core::{Baseline, BaselineKind, FootCurve, SegmentDurations};
 use ftfof_platform::{PlatformParams, calibrate, reference, simulate};
 
@@ -18,8 +18,8 @@ struct Row {
     flags: String,
 }
 
-fn measure(curve: &dyn FootCurve, p: &PlatformParams) -> Row {
-    let s = simulate(curve, p, 0).unwrap();
+fn measure(curve: &dyn FootCurve, p: &PlatformParams, seed: u64) -> Row {
+    let s = simulate(curve, p, seed).unwrap();
     let tare = s.draws.tare_n[2];
     let tsw = s.events.t_switch.unwrap_or(f64::INFINITY);
     let tpr = s.events.t_plate_ready.unwrap_or(f64::INFINITY);
@@ -72,6 +72,8 @@ fn main() {
     let mut set = 0usize;
     let mut trace: Option<String> = None;
     let mut overrides = Vec::new();
+    let mut release: Option<String> = None;
+    let mut seed = 0u64;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -81,6 +83,8 @@ fn main() {
             "--duration" => duration = args.next().unwrap().parse().unwrap(),
             "--set" => set = args.next().unwrap().parse().unwrap(),
             "--trace" => trace = args.next(),
+            "--release" => release = Some(args.next().unwrap()),
+            "--seed" => seed = args.next().unwrap().parse().unwrap(),
             kv => {
                 let (k, v) = kv.split_once('=').expect("key=value");
                 overrides.push((calibrate::canonical_key(k), v.parse::<f64>().unwrap()));
@@ -92,6 +96,12 @@ fn main() {
     let mut p = PlatformParams::from_profile(&prof, &surface).unwrap();
     for (k, v) in &overrides {
         calibrate::set_value(&mut p, k, *v).unwrap();
+    }
+    match release.as_deref() {
+        None => {}
+        Some("snap") => p.foot.release = ftfof_platform::ReleaseModel::Snap,
+        Some("ligament") => p.foot.release = ftfof_platform::ReleaseModel::Ligament,
+        Some(other) => panic!("--release snap|ligament, got {other}"),
     }
     let mm = if robot == "mst-q" {
         reference::PAPER_OPTIMUM_Q_MM
@@ -122,9 +132,9 @@ fn main() {
         "", "Fd", "Fp", "jit", "j_det", "j_land", "snap"
     );
     for (name, c) in &curves {
-        let r = measure(c.as_ref(), &p);
+        let r = measure(c.as_ref(), &p, seed);
         if trace.as_deref() == Some(*name) {
-            let s = simulate(c.as_ref(), &p, 0).unwrap();
+            let s = simulate(c.as_ref(), &p, seed).unwrap();
             for i in (0..s.t_s.len()).step_by(5) {
                 println!(
                     "  t {:.3} x {:6.1} z {:5.1} fz {:6.2} fx {:6.2} a {:5.1} th {:5.1} acc {:7.1}",
@@ -151,7 +161,7 @@ fn main() {
         let mut why = std::collections::BTreeMap::<String, usize>::new();
         for t in &cs.trajectories {
             let tr = prof.trajectory(&t.decision).unwrap();
-            let r = measure(&tr, &p);
+            let r = measure(&tr, &p, seed);
             if r.valid {
                 fd.push(r.fd);
                 jit.push(r.jit);

@@ -40,7 +40,9 @@ pub use import::{
     ImportReport, Problem, ProblemKind, SkippedTrial, body_envelope, curve_of, derive,
     import_dataset, is_baseline_trial, read_meta, read_recording,
 };
-pub use params::{BodyParams, FootParams, PlatformParams, SensorParams, SurfaceParams};
+pub use params::{
+    BodyParams, FootParams, PlatformParams, ReleaseModel, SensorParams, SurfaceParams,
+};
 pub use recording::{Manifest, Meta, Recording, RobotInfo, Source, TrajectoryMeta, TrajectoryType};
 pub use sim::{
     Diagnostics, SIMULATOR_VERSION, SensorDraws, Simulation, TrialEvents, TrialFlags, simulate,

@@ -67,13 +67,83 @@ pub struct FootParams {
     /// presets) switches it off.
     #[serde(default)]
     pub mode_mix: f64,
+    /// How the last bonded ligament fails (issue 16, a modelling choice): [`ReleaseModel::Snap`]
+    /// (physics-model.md §3: the whole remaining bond lets go once l_f − a < l_pz) or
+    /// [`ReleaseModel::Ligament`] (the process zone is cut off by the pad's end and carries
+    /// less and less; whether it then peels out progressively or fails at once is decided by
+    /// the loading system's stiffness against the ligament's softening). Recordings made
+    /// before the key existed read as `Snap`.
+    #[serde(default)]
+    pub release: ReleaseModel,
+    /// The foot's adhesive against the surface presets' estimates: the peel solve uses
+    /// G0 = adhesion_scale · surface G0 (C; 1 for the physics-model.md feet, 1.449 for the
+    /// Table 2 calibration, which keeps glass, painted and rough in their estimated ratios).
+    /// Recordings made before the key existed read as 1.
+    #[serde(default = "one")]
+    pub adhesion_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// How the last bonded ligament of the pad fails (`[platform.foot] release`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReleaseModel {
+    /// physics-model.md §3 phase C: once the remaining bonded length is shorter than the
+    /// process zone the bond fails within the sample, carrying the full peel force.
+    #[default]
+    Snap,
+    /// The cohesive-ligament release (crates/ftfof-platform/README.md, "The release of the last
+    /// ligament"): in the last l_pz of the pad the bond's resistance falls in proportion to the
+    /// bonded length left, G_c·(l_f − a)/l_pz. The front stays where the arm's tension balances
+    /// it (a progressive release, the force ramping down as the hinge moves on) while the
+    /// loading system unloads faster than the ligament softens, and runs through otherwise.
+    Ligament,
+}
+
+impl ReleaseModel {
+    /// The name used in `[platform.foot] release` and in recordings.
+    pub fn name(self) -> &'static str {
+        match self {
+            ReleaseModel::Snap => "snap",
+            ReleaseModel::Ligament => "ligament",
+        }
+    }
 }
 
 impl FootParams {
-    /// The MST-M3F foot (physics-model.md §3.9): l_f = 50 mm, b = 20 mm, κ = 0, a0 = 2 mm.
+    /// The MST-M3F foot, the default since issue 16: the physics-model.md §3.9 structure
+    /// ([`FootParams::mst_m3f_v0`]) with the ligament release and the values fitted to the
+    /// paper's Table 2 (`ftfof calibrate --targets`, `bench/calibration/`; every value inside
+    /// the plausible range written next to it in crates/ftfof-platform/README.md): k_leg =
+    /// 1439 N/m, l_pz = 5.31 mm, rate exponent n = 0.221, a0 = 5.99 mm, m_leg = 0.05 kg, servo
+    /// damping 0.15, a pad compliance k_foot = 8088 N/m in series with the contact, and the
+    /// adhesive 1.449 × the surface presets' G0. The body mode that goes with it is
+    /// [`BodyParams::for_foot_preset`].
     pub fn mst_m3f() -> Self {
         FootParams {
             preset: "mst-m3f".into(),
+            a0_m: 0.00599,
+            process_zone_m: 0.00531,
+            k_leg_npm: 1439.0,
+            m_leg_kg: 0.05,
+            servo_damping_ratio: 0.1503,
+            k_foot_npm: Some(8088.0),
+            rate_exponent: 0.2212,
+            release: ReleaseModel::Ligament,
+            adhesion_scale: 1.449,
+            ..Self::mst_m3f_v0()
+        }
+    }
+
+    /// The MST-M3F foot of physics-model.md §3.9 (uncalibrated, the default before issue 16;
+    /// `foot_preset = "mst-m3f-v0"` reproduces older runs): l_f = 50 mm, b = 20 mm, κ = 0,
+    /// a0 = 2 mm, the snap release.
+    pub fn mst_m3f_v0() -> Self {
+        FootParams {
+            preset: "mst-m3f-v0".into(),
             film: "PET".into(),
             film_thickness_m: 0.25e-3,
             pad_length_m: 0.050,
@@ -95,6 +165,8 @@ impl FootParams {
             beta_theta: 0.3,
             phi_min: 0.3,
             mode_mix: 0.0,
+            release: ReleaseModel::Snap,
+            adhesion_scale: 1.0,
         }
     }
 
@@ -123,7 +195,7 @@ impl FootParams {
             pad_length_m: 0.030,
             kappa: 0.36,
             k_foot_npm: Some(400.0),
-            ..Self::mst_m3f()
+            ..Self::mst_m3f_v0()
         }
     }
 
@@ -131,12 +203,13 @@ impl FootParams {
     pub fn preset(name: &str) -> Result<Self, PlatformError> {
         match name.to_ascii_lowercase().replace('_', "-").as_str() {
             "mst-m3f" => Ok(Self::mst_m3f()),
+            "mst-m3f-v0" => Ok(Self::mst_m3f_v0()),
             "mst-q" => Ok(Self::mst_q()),
             "mst-q-v0" => Ok(Self::mst_q_v0()),
             _ => Err(PlatformError::UnknownPreset {
                 what: "foot",
                 name: name.into(),
-                known: "mst-m3f, mst-q, mst-q-v0",
+                known: "mst-m3f, mst-m3f-v0, mst-q, mst-q-v0",
             }),
         }
     }
@@ -248,6 +321,24 @@ impl Default for BodyParams {
     }
 }
 
+impl BodyParams {
+    /// The body mode calibrated together with a foot preset: the Table 2 fit of the `mst-m3f`
+    /// foot came with m_eff = 0.01044 kg, f_n = 54 Hz, ζ_b = 0.30 (C; the mode is
+    /// phenomenological, physics-model.md §3.7); every other preset has the physics-model.md
+    /// mode ([`BodyParams::default`]: 0.03 kg, 90 Hz, 0.05).
+    pub fn for_foot_preset(preset: &str) -> Self {
+        match preset {
+            "mst-m3f" => BodyParams {
+                modal_mass_kg: 0.01044,
+                natural_frequency_hz: 54.0,
+                damping_ratio: 0.2997,
+                ..BodyParams::default()
+            },
+            _ => BodyParams::default(),
+        }
+    }
+}
+
 /// The force-sensor and IMU chain (physics-model.md §3.8): low-pass, bias, drift, white noise,
 /// quantisation, cross-talk and a constant per-recording delay.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -344,11 +435,12 @@ pub struct PlatformParams {
 impl PlatformParams {
     /// Parameters with the given foot and surface and the other defaults of physics-model.md.
     pub fn new(foot: FootParams, surface: SurfaceParams) -> Self {
+        let body = BodyParams::for_foot_preset(&foot.preset);
         PlatformParams {
             profile: "MST-M3F".into(),
             foot,
             surface,
-            body: BodyParams::default(),
+            body,
             sensor: SensorParams::default(),
             preload_n: 5.0,
             dwell_s: 0.2,
@@ -512,6 +604,7 @@ impl PlatformParams {
             ("foot.rate_v_star_mps", f.rate_v_star_mps),
             ("foot.rate_exponent", f.rate_exponent),
             ("foot.film_thickness_m", f.film_thickness_m),
+            ("foot.adhesion_scale", f.adhesion_scale),
             ("surface.g0_npm", s.g0_npm),
             ("surface.preload_saturation_n", s.preload_saturation_n),
             ("surface.contact_stiffness_npm", s.contact_stiffness_npm),
@@ -673,7 +766,7 @@ fn unknown(prefix: &str, key: &str, known: &[&str]) -> PlatformError {
 }
 
 fn apply_foot(f: &mut FootParams, t: &toml::Table) -> Result<(), PlatformError> {
-    const KNOWN: [&str; 18] = [
+    const KNOWN: [&str; 20] = [
         "pad_width_m",
         "release_sag_m",
         "a0_m",
@@ -692,9 +785,24 @@ fn apply_foot(f: &mut FootParams, t: &toml::Table) -> Result<(), PlatformError> 
         "phi_min",
         "film_thickness_m",
         "mode_mix",
+        "release",
+        "adhesion_scale",
     ];
     for (k, v) in t {
         let key = format!("platform.foot.{k}");
+        if k == "release" {
+            f.release = match v.as_str() {
+                Some("snap") => ReleaseModel::Snap,
+                Some("ligament") => ReleaseModel::Ligament,
+                _ => {
+                    return Err(PlatformError::ProfileValue {
+                        key,
+                        why: format!("must be \"snap\" or \"ligament\", got {v}"),
+                    });
+                }
+            };
+            continue;
+        }
         let x = number(v, &key)?;
         match k.as_str() {
             "pad_width_m" => f.pad_width_m = x,
@@ -715,6 +823,7 @@ fn apply_foot(f: &mut FootParams, t: &toml::Table) -> Result<(), PlatformError> 
             "phi_min" => f.phi_min = x,
             "film_thickness_m" => f.film_thickness_m = x,
             "mode_mix" => f.mode_mix = x,
+            "adhesion_scale" => f.adhesion_scale = x,
             _ => return Err(unknown("platform.foot", k, &KNOWN)),
         }
     }

@@ -22,7 +22,7 @@
 //! ingredient is a **modelling choice** and is marked so where it is implemented.
 
 use crate::error::PlatformError;
-use crate::params::PlatformParams;
+use crate::params::{PlatformParams, ReleaseModel};
 use ftfof_core::{FootCurve, KinematicState, Point3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -349,6 +349,10 @@ struct Peel<'a> {
     n: f64,
     beta: f64,
     mode_mix: f64,
+    /// The cohesive-ligament release ([`crate::params::ReleaseModel::Ligament`]) is on.
+    ligament: bool,
+    /// Process-zone length l_pz, m.
+    l_pz: f64,
     field: &'a Heterogeneity,
 }
 
@@ -409,6 +413,19 @@ impl Peel<'_> {
             * rate
             * (1.0 + 0.5 * self.beta * (1.0 - cos_t))
             * (1.0 + self.mode_mix * shear * shear)
+            * self.ligament_share(a)
+    }
+
+    /// The share of the full process zone still bonded ahead of a front at `a`: 1 until the
+    /// process zone reaches the pad's end, then (l_f − a)/l_pz (the cohesive ligament's
+    /// resistance, a **modelling choice**; always 1 with the snap release).
+    #[inline]
+    fn ligament_share(&self, a: f64) -> f64 {
+        if self.ligament {
+            ((self.l_f - a) / self.l_pz).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
     }
 
     /// Advances the peel front from `a` for a step of `dt`: the root a' ∈ (a, l_f] of
@@ -420,45 +437,89 @@ impl Peel<'_> {
             let s = self.arm(ap, xh, zh);
             s.gk + s.gb - self.resistance(ap, (ap - a) / dt, s.cos_t, s.shear())
         };
-        let (mut lo, mut hi) = (a, self.l_f);
-        let mut f_hi = f(hi);
-        if f_hi > 0.0 {
-            return self.l_f;
-        }
         let s0 = self.arm(a, xh, zh);
-        let mut f_lo = s0.gk + s0.gb - self.resistance(a, 0.0, s0.cos_t, s0.shear());
-        let mut side = 0i8;
-        for _ in 0..iters {
-            if hi - lo < 1e-10 {
-                break;
+        let f_lo = s0.gk + s0.gb - self.resistance(a, 0.0, s0.cos_t, s0.shear());
+        if !self.ligament {
+            let f_hi = f(self.l_f);
+            if f_hi > 0.0 {
+                return self.l_f;
             }
-            // Regula falsi point, kept inside the bracket; bisection if it degenerates.
-            let mut m = hi - f_hi * (hi - lo) / (f_hi - f_lo);
-            if !(m > lo && m < hi) {
-                m = 0.5 * (lo + hi);
-            }
-            let fm = f(m);
-            if fm > 0.0 {
-                lo = m;
-                f_lo = fm;
-                if side == 1 {
-                    f_hi *= 0.5;
-                }
-                side = 1;
-            } else {
-                hi = m;
-                f_hi = fm;
-                if side == -1 {
-                    f_lo *= 0.5;
-                }
-                side = -1;
-            }
-            if fm == 0.0 {
-                return m;
-            }
+            return illinois(&f, a, self.l_f, f_lo, f_hi, iters);
         }
-        0.5 * (lo + hi)
+        // The ligament release: the resistance falls to zero at l_f, so the drive may win again
+        // there after an equilibrium inside; the front stops at the *first* equilibrium ahead
+        // of it. Before the process zone reaches the pad's end the resistance is the full one
+        // (one bracket, as above); inside that last l_pz a scan finds the first sign change.
+        let zone = self.l_f - self.l_pz;
+        let (mut lo, mut f_prev) = (a, f_lo);
+        if a < zone {
+            let f_zone = f(zone);
+            if f_zone <= 0.0 {
+                return illinois(&f, a, zone, f_lo, f_zone, iters);
+            }
+            (lo, f_prev) = (zone, f_zone);
+        }
+        const SCAN: usize = 16;
+        let mut prev = lo;
+        for k in 1..=SCAN {
+            let ap = if k == SCAN {
+                self.l_f
+            } else {
+                lo + (self.l_f - lo) * k as f64 / SCAN as f64
+            };
+            let fa = f(ap);
+            if fa <= 0.0 {
+                return illinois(&f, prev, ap, f_prev, fa, iters);
+            }
+            (prev, f_prev) = (ap, fa);
+        }
+        // The drive wins over the whole remaining ligament: it fails at once.
+        self.l_f
     }
+}
+
+/// The root of `f` in (lo, hi) with f(lo) > 0 ≥ f(hi): Illinois regula falsi, which keeps the
+/// bracket like bisection but converges superlinearly, to a 0.1 nm bracket, at most `iters`
+/// iterations.
+fn illinois(
+    f: &impl Fn(f64) -> f64,
+    mut lo: f64,
+    mut hi: f64,
+    mut f_lo: f64,
+    mut f_hi: f64,
+    iters: usize,
+) -> f64 {
+    let mut side = 0i8;
+    for _ in 0..iters {
+        if hi - lo < 1e-10 {
+            break;
+        }
+        // Regula falsi point, kept inside the bracket; bisection if it degenerates.
+        let mut m = hi - f_hi * (hi - lo) / (f_hi - f_lo);
+        if !(m > lo && m < hi) {
+            m = 0.5 * (lo + hi);
+        }
+        let fm = f(m);
+        if fm > 0.0 {
+            lo = m;
+            f_lo = fm;
+            if side == 1 {
+                f_hi *= 0.5;
+            }
+            side = 1;
+        } else {
+            hi = m;
+            f_hi = fm;
+            if side == -1 {
+                f_lo *= 0.5;
+            }
+            side = -1;
+        }
+        if fm == 0.0 {
+            return m;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// The smallest bend radius of the free film between the peel front and the hinge, m.
@@ -691,14 +752,22 @@ pub fn simulate(
         d: foot.bending_stiffness_nm,
         db: foot.bending_stiffness_nm * foot.pad_width_m,
         k: foot.k_leg_npm,
-        g0: p.surface.g0_npm * phi,
+        g0: p.surface.g0_npm * foot.adhesion_scale * phi,
         v_star: foot.rate_v_star_mps,
         n: foot.rate_exponent,
         beta: foot.beta_theta,
         mode_mix: foot.mode_mix,
+        ligament: foot.release == ReleaseModel::Ligament,
+        l_pz: foot.process_zone_m,
         field: &field,
     };
-    let snap_at = foot.pad_length_m - foot.process_zone_m;
+    // The snap release lets go once the front enters the process zone; the ligament release
+    // once the ligament is all but gone (its resistance, hence the force it can carry, is then
+    // a thousandth of the full one).
+    let snap_at = match foot.release {
+        ReleaseModel::Snap => foot.pad_length_m - foot.process_zone_m,
+        ReleaseModel::Ligament => foot.pad_length_m - 1e-3 * foot.process_zone_m,
+    };
 
     let mut fz = vec![0.0; len];
     let mut fx = vec![0.0; len];
@@ -1373,6 +1442,8 @@ mod tests {
             n: 0.4,
             beta: 0.0,
             mode_mix,
+            ligament: false,
+            l_pz: 0.002,
             field: &field,
         };
         let (off, on) = (peel(0.0), peel(2.0));
@@ -1403,6 +1474,8 @@ mod tests {
             n: f.rate_exponent,
             beta: f.beta_theta,
             mode_mix: f.mode_mix,
+            ligament: false,
+            l_pz: f.process_zone_m,
             field: &field,
         };
         let (a, xh, zh, dt) = (0.010, 0.004, 0.012, 1e-3);
@@ -1420,5 +1493,99 @@ mod tests {
             residual.abs() < 1e-3 * scale,
             "residual {residual} of {scale} N/m"
         );
+    }
+
+    /// A peel solve with only Kendall's membrane term and a constant resistance: no stiff
+    /// film, an inextensible strip, no rate law, no β_θ, no heterogeneity; G0 = 50 N/m,
+    /// b = 20 mm (G·b = 1 N), k = 2000 N/m, l_pz = 2 mm, l_f = 50 mm.
+    fn kendall_peel(field: &Heterogeneity, ligament: bool) -> Peel<'_> {
+        Peel {
+            pad_dir: 1.0,
+            l_f: 0.05,
+            b: 0.02,
+            ea: 1e12,
+            d: 1e-12,
+            db: 1e-12 * 0.02,
+            k: 2000.0,
+            g0: 50.0,
+            v_star: 1e12,
+            n: 0.4,
+            beta: 0.0,
+            mode_mix: 0.0,
+            ligament,
+            l_pz: 0.002,
+            field,
+        }
+    }
+
+    fn flat_field() -> Heterogeneity {
+        let mut p = PlatformParams::new(FootParams::mst_m3f(), SurfaceParams::painted());
+        p.surface.heterogeneity = 0.0;
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        Heterogeneity::new(&mut rng, &p)
+    }
+
+    /// The hinge that pulls the front at `a` at peel angle θ with arm tension `t` (N) through
+    /// the 2000 N/m spring: at distance s + t/k from the front along the angle.
+    fn hinge_at(a: f64, theta_deg: f64, t: f64) -> (f64, f64) {
+        let dist = a + t / 2000.0;
+        let th = theta_deg.to_radians();
+        (a - dist * th.cos(), dist * th.sin())
+    }
+
+    #[test]
+    fn the_ligament_share_is_one_until_the_process_zone_meets_the_pads_end_then_linear() {
+        let field = flat_field();
+        let (on, off) = (kendall_peel(&field, true), kendall_peel(&field, false));
+        assert_eq!(on.ligament_share(0.030), 1.0);
+        assert_eq!(on.ligament_share(0.048), 1.0);
+        assert!((on.ligament_share(0.049) - 0.5).abs() < 1e-12);
+        assert!((on.ligament_share(0.0495) - 0.25).abs() < 1e-12);
+        assert_eq!(on.ligament_share(0.05), 0.0);
+        assert_eq!(off.ligament_share(0.0495), 1.0);
+        // The resistance carries the share: G0 · ½ at 1 mm from the end.
+        assert!((on.resistance(0.049, 0.0, 0.0, 0.0) - 25.0).abs() < 1e-9);
+    }
+
+    /// The stability of the last ligament (the release model of the calibrated foot): with the
+    /// hinge held, advancing the front by da relaxes the arm's tension by k(1 − cos θ)·da while
+    /// the ligament's capacity G·b·share/(1 − cos θ) falls by G·b/((1 − cos θ)·l_pz)·da. The
+    /// front stops at an equilibrium inside the ligament when k·l_pz·(1 − cos θ)² > G·b (here
+    /// 4 N·(1 − cos θ)² against 1 N: θ > 60°), and runs through otherwise — independent of the
+    /// implementation (the solve only balances G_K against the shared resistance).
+    #[test]
+    fn the_last_ligament_peels_out_when_the_leg_unloads_faster_than_it_softens() {
+        let field = flat_field();
+        let peel = kendall_peel(&field, true);
+        let a = 0.048; // the process zone has just reached the pad's end
+        for (theta, stable) in [(90.0, true), (70.0, true), (50.0, false), (30.0, false)] {
+            let c = f64::cos(f64::to_radians(theta));
+            let t_ss = 1.0 / (1.0 - c); // the tension that balances G·b = 1 N at θ
+            let (xh, zh) = hinge_at(a, theta, 1.01 * t_ss);
+            let s = peel.arm(a, xh, zh);
+            assert!(
+                s.gk > peel.resistance(a, 0.0, s.cos_t, 0.0),
+                "θ = {theta}°: drive wins"
+            );
+            let next = peel.advance(a, xh, zh, 1e-3, 60);
+            if stable {
+                // The linearised equilibrium: u = 0.01·T_ss / (k(1 − cos θ) − T_ss/l_pz).
+                let u = 0.01 * t_ss / (2000.0 * (1.0 - c) - t_ss / 0.002);
+                assert!(next < 0.05, "θ = {theta}°: ran through");
+                assert!(
+                    ((next - a) - u).abs() < 0.2 * u,
+                    "θ = {theta}°: front moved {} µm, linear theory {} µm",
+                    (next - a) * 1e6,
+                    u * 1e6
+                );
+            } else {
+                assert_eq!(next, 0.05, "θ = {theta}°: should run through");
+            }
+        }
+        // The snap release at the same state: the front is inside the process zone, so the
+        // stage lets go whatever the angle (the solve itself finds the full-resistance root).
+        let snap = kendall_peel(&field, false);
+        let (xh, zh) = hinge_at(a, 90.0, 1.01);
+        assert!(snap.advance(a, xh, zh, 1e-3, 60) > a);
     }
 }

@@ -15,6 +15,19 @@ fn m3f(t: f64) -> Profile {
     p
 }
 
+/// MST-M3F on the physics-model.md foot and body (`foot_preset = "mst-m3f-v0"`, the default
+/// before issue 16): the preset physics-model.md §3.10's reference figures were made with.
+fn m3f_v0(t: f64) -> Profile {
+    let mut p = m3f(t);
+    let mut table = toml::Table::new();
+    table.insert(
+        "foot_preset".into(),
+        toml::Value::String("mst-m3f-v0".into()),
+    );
+    p.platform = Some(table);
+    p
+}
+
 /// The vertical-lift reference row of physics-model.md §3.10 as documented: a quintic straight
 /// up to 30 mm, a half-sine swing to a 50 mm apex, a quintic straight down.
 fn vertical_lift(p: &Profile) -> VerticalLift {
@@ -57,35 +70,46 @@ fn sim(curve: &dyn FootCurve, p: &Profile, surface: &str, seed: u64) -> Simulati
 
 #[test]
 fn vertical_lift_is_much_worse_than_a_heel_to_toe_peel() {
-    let p = m3f(1.0);
-    let opt = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
-    for seed in [0, 1, 2] {
-        let a = sim(&opt, &p, "painted", seed);
-        let v = sim(&vertical_lift(&p), &p, "painted", seed);
-        assert!(!a.flags.no_complete_detachment && !v.flags.no_complete_detachment);
-        let (fa, fv) = (a.diagnostics.max_fd_true_n, v.diagnostics.max_fd_true_n);
-        let (ja, jv) = (
-            a.diagnostics.max_body_accel_mps2,
-            v.diagnostics.max_body_accel_mps2,
-        );
-        assert!(fv > 1.4 * fa, "seed {seed}: vertical {fv} N vs peel {fa} N");
-        assert!(
-            jv > 1.8 * ja,
-            "seed {seed}: vertical jitter {jv} vs peel {ja} m/s²"
-        );
-        // The vertical lift ends with tension stored in the strip: a bigger release.
-        assert!(
-            v.diagnostics.release_tension_n.unwrap()
-                > 1.5 * a.diagnostics.release_tension_n.unwrap()
-        );
+    for (p, snap) in [(m3f_v0(1.0), true), (m3f(1.0), false)] {
+        let opt = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
+        for seed in [0, 1, 2] {
+            let a = sim(&opt, &p, "painted", seed);
+            let v = sim(&vertical_lift(&p), &p, "painted", seed);
+            assert!(!a.flags.no_complete_detachment && !v.flags.no_complete_detachment);
+            let (fa, fv) = (a.diagnostics.max_fd_true_n, v.diagnostics.max_fd_true_n);
+            let (ja, jv) = (
+                a.diagnostics.max_body_accel_mps2,
+                v.diagnostics.max_body_accel_mps2,
+            );
+            assert!(fv > 1.4 * fa, "seed {seed}: vertical {fv} N vs peel {fa} N");
+            // physics-model.md's foot: ≥ 1.8×; the calibrated foot 1.6–5× over these seeds
+            // (when its last ligament peels out rather than running through, the vertical
+            // lift's snap is small too; the heterogeneity field near the pad's end decides).
+            let factor = if snap { 1.8 } else { 1.4 };
+            assert!(
+                jv > factor * ja,
+                "seed {seed}: vertical jitter {jv} vs peel {ja} m/s²"
+            );
+            // With the snap release the vertical lift ends with tension stored in the strip: a
+            // bigger release. (With the ligament release of the calibrated foot, whether its
+            // last ligament runs through or peels out depends on the seed's heterogeneity
+            // field near the pad's end; its jitter is asserted above.)
+            if snap {
+                assert!(
+                    v.diagnostics.release_tension_n.unwrap()
+                        > 1.5 * a.diagnostics.release_tension_n.unwrap()
+                );
+            }
+        }
     }
 }
 
 #[test]
 fn faster_trajectory_gives_a_higher_peak() {
+    // physics-model.md's foot: monotone over 0.6–2 s, twice as fast clearly higher.
     let mut last = f64::INFINITY;
     for t in [0.6, 0.75, 1.0, 1.5, 2.0] {
-        let p = m3f(t);
+        let p = m3f_v0(t);
         let opt = paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap();
         let f = sim(&opt, &p, "painted", 0).diagnostics.max_fd_true_n;
         assert!(
@@ -96,18 +120,44 @@ fn faster_trajectory_gives_a_higher_peak() {
     }
     // Same path, same seed: only the rate law differs. Twice as fast is clearly higher.
     let slow = sim(
-        &paper_optimum(&m3f(2.0), PAPER_OPTIMUM_M3F_MM).unwrap(),
-        &m3f(2.0),
+        &paper_optimum(&m3f_v0(2.0), PAPER_OPTIMUM_M3F_MM).unwrap(),
+        &m3f_v0(2.0),
         "painted",
         3,
     );
     let fast = sim(
-        &paper_optimum(&m3f(1.0), PAPER_OPTIMUM_M3F_MM).unwrap(),
-        &m3f(1.0),
+        &paper_optimum(&m3f_v0(1.0), PAPER_OPTIMUM_M3F_MM).unwrap(),
+        &m3f_v0(1.0),
         "painted",
         3,
     );
     assert!(fast.diagnostics.max_fd_true_n > 1.05 * slow.diagnostics.max_fd_true_n);
+    // The Table 2 calibration has a weaker rate law (n = 0.215): faster is still worse, for
+    // the optimum and the polynomial, over 0.6 → 1 → 2 s (noise-free, so only the rate law
+    // and the geometry differ).
+    for (name, curve) in [("optimum", 0usize), ("polynomial", 1usize)] {
+        let mut last = f64::INFINITY;
+        for t in [0.6, 1.0, 2.0] {
+            let p = m3f(t);
+            let c: Box<dyn FootCurve> = if curve == 0 {
+                Box::new(paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap())
+            } else {
+                Box::new(baseline(&p, BaselineKind::Polynomial))
+            };
+            let params = ftfof_platform::calibrate::noise_free(
+                &PlatformParams::from_profile(&p, "painted").unwrap(),
+            );
+            let f = simulate(c.as_ref(), &params, 0)
+                .unwrap()
+                .diagnostics
+                .max_fd_true_n;
+            assert!(
+                f < last,
+                "{name}, T = {t} s: peak {f} N, the faster run's {last} N"
+            );
+            last = f;
+        }
+    }
 }
 
 #[test]
@@ -166,7 +216,8 @@ fn static_prepressure_equals_a() {
 /// physics-model.md §3.10, painted, T = 1 s, seed 0: (max F_d, max F_p, max jitter, F at snap).
 #[test]
 fn reference_figures_within_15_percent_and_ranked() {
-    let p = m3f(1.0);
+    // physics-model.md §3.10's figures are those of its foot and body (`mst-m3f-v0`).
+    let p = m3f_v0(1.0);
     let rows: Vec<(&str, TrialSpec, [f64; 4])> = vec![
         (
             "optimum",
@@ -343,7 +394,9 @@ fn same_seed_same_trial_other_seed_other_noise() {
 
 #[test]
 fn flags_are_computed_from_the_trajectory() {
-    let p = m3f(0.6);
+    // The film figures below are those of physics-model.md's foot (`mst-m3f-v0`, adhesion as
+    // estimated); the Table 2 calibration's adhesive (1.43 × G0) bends the film on rough too.
+    let p = m3f_v0(0.6);
     // The vertical lift at T = 0.6 s exceeds V_pl,z = 0.77 m/s.
     let s = sim(&vertical_lift(&p), &p, "painted", 0);
     assert!(s.flags.velocity_limit_exceeded);
@@ -355,6 +408,13 @@ fn flags_are_computed_from_the_trajectory() {
         0,
     );
     assert!(!s.flags.velocity_limit_exceeded, "{:?}", s.flags.names());
+    let p1 = m3f_v0(1.0);
+    let s = sim(
+        &paper_optimum(&p1, PAPER_OPTIMUM_M3F_MM).unwrap(),
+        &p1,
+        "painted",
+        0,
+    );
     // The over-bend flag is the film's elastica radius (issue 23): on painted the peel tension
     // bends the 0.25 mm PET below f_c = 6 mm at the peel front, as R ≈ sqrt(D/(2 G_K)) says for
     // the G_K ≈ 150–200 N/m this surface needs at these peel speeds; on rough (G0 = 25 N/m) the
@@ -610,4 +670,86 @@ fn mode_mix_toughens_low_angle_peels_only() {
         "vertical lift: {f0} N without, {f2} N with mode mixing"
     );
     // The factor itself (exact numbers) is tested next to the peel solve (sim.rs).
+}
+
+/// max F_d, max F_p and max |a| as the importer derives them, on the noise-free platform (what
+/// `ftfof calibrate --targets` fits).
+fn noise_free_figures(spec: TrialSpec, p: &Profile) -> [f64; 3] {
+    let params =
+        ftfof_platform::calibrate::noise_free(&PlatformParams::from_profile(p, "painted").unwrap());
+    let rec = record_trial(&spec, &params, &RobotInfo::from_profile(p), 0).unwrap();
+    let d = derive(&rec, p.samples, 3.0).unwrap();
+    [
+        d.features.max_fd_n,
+        d.features.max_fp_n,
+        d.features.max_abs_accel_mps2.unwrap(),
+    ]
+}
+
+/// Issue 16 §1: the default MST-M3F platform (the Table 2 calibration) against the paper's
+/// measurements (Table 2: polynomial 7.49 N / 327.27 m/s² / 5.41 N, cycloid 7.24 / 285.22 /
+/// 5.21, optimum 5.40 / 58.41 / 5.85), at the assumed T = 1 s and 64 mm lift, with the
+/// tolerances of the issue: ±10 % in max F_d and max F_p, ±25 % in max body jitter, and the
+/// optimum below both baselines in both. Two parts are not reached and are asserted as such,
+/// so that a change that reaches them is noticed (crates/ftfof-platform/README.md says why):
+/// the optimum's max F_p (the single-foot platform lands every trajectory on the same static
+/// pre-pressure) and the cycloid below the polynomial (its vertical take-off peels at a lower
+/// angle).
+#[test]
+fn the_calibrated_default_reproduces_the_papers_table_2() {
+    let p = m3f(1.0);
+    let [opt, poly, cyc] = [
+        noise_free_figures(
+            TrialSpec::bezier(
+                "opt",
+                paper_optimum(&p, PAPER_OPTIMUM_M3F_MM).unwrap(),
+                None,
+                ftfof_platform::TrajectoryType::FtfofBezier5x3,
+            ),
+            &p,
+        ),
+        noise_free_figures(
+            TrialSpec::baseline("poly", baseline(&p, BaselineKind::Polynomial)),
+            &p,
+        ),
+        noise_free_figures(
+            TrialSpec::baseline("cyc", baseline(&p, BaselineKind::Cycloid)),
+            &p,
+        ),
+    ];
+    let within = |name: &str, what: &str, v: f64, target: f64, tol: f64| {
+        assert!(
+            (v - target).abs() <= tol * target,
+            "{name}: {what} = {v:.3}, paper {target} (±{:.0} %)",
+            tol * 100.0
+        );
+    };
+    within("optimum", "max F_d", opt[0], 5.40, 0.10);
+    within("polynomial", "max F_d", poly[0], 7.49, 0.10);
+    within("cycloid", "max F_d", cyc[0], 7.24, 0.10);
+    within("optimum", "max jitter", opt[2], 58.41, 0.25);
+    within("polynomial", "max jitter", poly[2], 327.27, 0.25);
+    within("cycloid", "max jitter", cyc[2], 285.22, 0.25);
+    within("polynomial", "max F_p", poly[1], 5.41, 0.10);
+    within("cycloid", "max F_p", cyc[1], 5.21, 0.10);
+    // The paper's headline: the optimum lowers max F_d and body jitter against both baselines.
+    assert!(
+        opt[0] < cyc[0] && opt[0] < poly[0],
+        "F_d {opt:?} {poly:?} {cyc:?}"
+    );
+    assert!(
+        opt[2] < 0.35 * cyc[2] && opt[2] < 0.35 * poly[2],
+        "jitter {opt:?} {poly:?} {cyc:?}"
+    );
+    // Not reached (see the doc comment): the optimum's F_p stays at the static pre-pressure,
+    // and the cycloid stays above the polynomial in F_d.
+    assert!(
+        opt[1] < 5.85 * 0.9,
+        "optimum max F_p {} now reaches the paper's",
+        opt[1]
+    );
+    assert!(
+        cyc[0] > poly[0],
+        "the cycloid is now below the polynomial: {cyc:?} {poly:?}"
+    );
 }

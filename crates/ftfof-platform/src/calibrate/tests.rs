@@ -7,8 +7,17 @@ use crate::acquire::{TrialSpec, record_trial};
 use crate::recording::{RobotInfo, TrajectoryType};
 use crate::sim::trial_seed;
 
+/// MST-M3F on the physics-model.md foot (`mst-m3f-v0`): these tests exercise the calibration
+/// tool on the preset they were designed with, not the Table 2 calibration (issue 16).
 fn profile() -> Profile {
-    ftfof_profile::builtin("mst-m3f").unwrap()
+    let mut p = ftfof_profile::builtin("mst-m3f").unwrap();
+    let mut t = toml::Table::new();
+    t.insert(
+        "foot_preset".into(),
+        toml::Value::String("mst-m3f-v0".into()),
+    );
+    p.platform = Some(t);
+    p
 }
 
 /// `n` noisy recordings (sensor noise, bias, drift, delay and heterogeneity on) of climbable
