@@ -3,7 +3,7 @@
 //! a random climbable set: the exploration tool behind the calibration of issue 16.
 //!
 //! `cargo run --release -p ftfof-platform --example table2 -- [--robot mst-m3f|mst-q]
-//!  [--surface painted] [--lift 0.064] [--duration 1.0] [--set N] [--release snap|ligament] [--seed S] [--trace NAME] [key=value …]`
+//!  [--surface painted] [--lift 0.064] [--duration 1.0] [--set N] [--release snap|ligament] [--seed S] [--noise-free] [--place FD_N,JITTER_MPS2] [--foot PRESET] [--trace NAME] [key=value …]`
 use ftfof_core::{Baseline, BaselineKind, FootCurve, SegmentDurations};
 use ftfof_platform::{PlatformParams, calibrate, reference, simulate};
 
@@ -74,6 +74,9 @@ fn main() {
     let mut overrides = Vec::new();
     let mut release: Option<String> = None;
     let mut seed = 0u64;
+    let mut noise_free = false;
+    let mut foot: Option<String> = None;
+    let mut place: Option<(f64, f64)> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -85,6 +88,13 @@ fn main() {
             "--trace" => trace = args.next(),
             "--release" => release = Some(args.next().unwrap()),
             "--seed" => seed = args.next().unwrap().parse().unwrap(),
+            "--noise-free" => noise_free = true,
+            "--foot" => foot = Some(args.next().unwrap()),
+            "--place" => {
+                let v = args.next().unwrap();
+                let (f, j) = v.split_once(',').expect("--place FD_N,JITTER_MPS2");
+                place = Some((f.parse::<f64>().unwrap(), j.parse::<f64>().unwrap()));
+            }
             kv => {
                 let (k, v) = kv.split_once('=').expect("key=value");
                 overrides.push((calibrate::canonical_key(k), v.parse::<f64>().unwrap()));
@@ -93,9 +103,17 @@ fn main() {
     }
     let mut prof = ftfof_profile::builtin(&robot).unwrap();
     prof.durations = SegmentDurations::equal(duration);
+    if let Some(f) = &foot {
+        let mut t = toml::Table::new();
+        t.insert("foot_preset".into(), toml::Value::String(f.clone()));
+        prof.platform = Some(t);
+    }
     let mut p = PlatformParams::from_profile(&prof, &surface).unwrap();
     for (k, v) in &overrides {
         calibrate::set_value(&mut p, k, *v).unwrap();
+    }
+    if noise_free {
+        p = calibrate::noise_free(&p);
     }
     match release.as_deref() {
         None => {}
@@ -190,8 +208,14 @@ fn main() {
         for (k, v) in &why {
             println!("  {v:4} {k}");
         }
-        for (k, v) in &why {
-            println!("  {v:4} {k}");
+        if let Some((f, j)) = place {
+            let below =
+                |v: &[f64], x: f64| v.iter().filter(|&&y| y < x).count() as f64 / v.len() as f64;
+            println!(
+                "placed: max F_d {f} N above {:.1} % of the valid set; max jitter {j} m/s² above {:.1} %",
+                100.0 * below(&fd, f),
+                100.0 * below(&jit, j)
+            );
         }
     }
 }

@@ -470,13 +470,15 @@ pub fn run_compare(
         pick_warning,
         paper,
         note: format!(
-            "ours: the virtual platform (physics-model.md), sensed force and IMU-mode acceleration of one run each \
+            "ours: the virtual platform (foot preset `{}` with the {} release, crates/ftfof-platform/README.md), sensed force and IMU-mode acceleration of one run each \
 (max jitter over the whole trial includes the landing impact; the detachment column stops 50 ms after the photo switch); {} \
 Changes are against the fixed reference polynomial (lift {} mm from {}, the profile's duration {} s), \
 in % (negative = lower); the like-for-like baselines (`*-at-apex`) run at the pick's apex ({} mm) and duration, and the \
 `*_at_apex_pct` changes are against that polynomial; random-bezier is one feasible draw of the compare seed{}. \
 The film's smallest bend radius is the platform's elastica radius at the peel front (crates/ftfof-platform/README.md) \
 against the foot's f_c.",
+            params.foot.preset,
+            params.foot.release.name(),
             if has_paper {
                 "the paper's: MST-M3F on real hardware (force on the platform, jitter from the robot's body IMU while climbing)."
                     .to_string()
