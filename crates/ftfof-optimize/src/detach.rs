@@ -1,7 +1,10 @@
 //! A learned detachability constraint: a logistic classifier of "gives a valid measurement on
 //! the platform" (detaches completely, fires the photo switch, foot not low when the plate
 //! arrives) on the foot path, trained on every trial of the data — the valid ones the force
-//! models learn from and the failed ones they never see.
+//! models learn from and the failed ones they never see. The study (issue 16) also counts as
+//! failures the valid trials whose pad let go only after the commanded apex (a foot that is
+//! still bonded while the swing comes down drags the pad, and on the platform lands as the
+//! plate arrives): the classifier is then P(valid and released before the apex).
 //!
 //! Why beside the failure guard's nearest-neighbour rule: on the MST-Q glass study (1000
 //! climbable trajectories, 221 without a valid measurement), five-fold cross-validation of the

@@ -8,6 +8,8 @@ use ftfof_core::{Baseline, BaselineKind, FootCurve, SegmentDurations};
 use ftfof_platform::{PlatformParams, calibrate, reference, simulate};
 
 struct Row {
+    /// The pad let go after the commanded apex.
+    late: bool,
     fd: f64,
     fp: f64,
     jit: f64,
@@ -37,7 +39,12 @@ fn measure(curve: &dyn FootCurve, p: &PlatformParams, seed: u64) -> Row {
             jl = jl.max(a);
         }
     }
+    let apex_t = (0..s.t_s.len())
+        .max_by(|&a, &b| s.z_cmd_m[a].total_cmp(&s.z_cmd_m[b]))
+        .map(|i| s.t_s[i])
+        .unwrap_or(0.0);
     Row {
+        late: s.events.t_detach.is_some_and(|t| t > apex_t),
         fd,
         fp,
         jit: j,
@@ -176,10 +183,12 @@ fn main() {
         let cs = ftfof_profile::sample_climbable(&prof, set, 1, 100 * set).unwrap();
         let (mut fd, mut jit, mut jd, mut jl) = (vec![], vec![], vec![], vec![]);
         let mut bad = 0;
+        let mut late = 0;
         let mut why = std::collections::BTreeMap::<String, usize>::new();
         for t in &cs.trajectories {
             let tr = prof.trajectory(&t.decision).unwrap();
             let r = measure(&tr, &p, seed);
+            late += usize::from(r.late);
             if r.valid {
                 fd.push(r.fd);
                 jit.push(r.jit);
@@ -190,6 +199,7 @@ fn main() {
                 *why.entry(r.flags.clone()).or_default() += 1;
             }
         }
+        println!("released after the apex: {late} of {set}");
         println!(
             "climbable set {set}: {bad} invalid; Fd 10/50/90 {:.2}/{:.2}/{:.2}; jit {:.0}/{:.0}/{:.0}; j_det {:.0}/{:.0}/{:.0}; j_land {:.0}/{:.0}/{:.0}",
             pct(&mut fd, 0.1),

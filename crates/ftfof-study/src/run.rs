@@ -706,7 +706,7 @@ fn pick_warning_of(dir: &Path) -> Option<String> {
         let guard = u.failure_guard;
         if let (Some(prob), Some(min)) = (u.detach_probability, u.min_detach_probability) {
             msg.push_str(&format!(
-                " The detachability classifier gave the pick P(valid) = {prob:.2} (the constraint asks ≥ {min}): raise [uncertainty] min_detach_probability for more margin."
+                " The detachability classifier gave the pick P(valid and released before its apex) = {prob:.2} (the constraint asks ≥ {min}): raise [uncertainty] min_detach_probability for more margin."
             ));
         }
         msg.push_str(&match (guard, known) {

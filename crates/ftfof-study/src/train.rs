@@ -517,25 +517,40 @@ fn prepare(ctx: &Ctx<'_>, a: &TrainSettings, set: &TrainingSet) -> Result<Vec<Pr
         );
     }
     // The learned detachability constraint: a classifier on every trial's path, valid or not.
+    // Its "failures" are the trials without a valid measurement and the valid ones whose pad
+    // let go only after the commanded apex (issue 16): a foot still bonded while the swing
+    // comes down drags its pad through the swing, and on the platform it lands as the plate
+    // arrives — the calibrated foot's slow progressive releases made the optimiser pick such
+    // trajectories, which the force models (they see the forces, not the timing) cannot tell.
     let detach_path = a.out.join(DETACH_CLASSIFIER_FILE);
-    if set.failed.is_empty() {
+    let nf = FEATURE_NAMES.len();
+    let paths: Vec<Vec<[f64; 2]>> = inputs
+        .chunks_exact(sub.n_steps * nf)
+        .map(|trial| {
+            trial
+                .chunks_exact(nf)
+                .map(|f| [f64::from(f[0]), f64::from(f[1])])
+                .collect()
+        })
+        .collect();
+    let late: Vec<bool> = sub.trials.iter().map(detached_after_apex).collect();
+    let n_late = late.iter().filter(|&&l| l).count();
+    if set.failed.is_empty() && n_late == 0 {
         match std::fs::remove_file(&detach_path) {
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
             Err(e) => return Err(miette!("cannot remove {}: {e}", detach_path.display())),
         }
     } else {
-        let nf = FEATURE_NAMES.len();
-        let valid: Vec<Vec<[f64; 2]>> = inputs
-            .chunks_exact(sub.n_steps * nf)
-            .map(|trial| {
-                trial
-                    .chunks_exact(nf)
-                    .map(|f| [f64::from(f[0]), f64::from(f[1])])
-                    .collect()
-            })
-            .collect();
-        let failed: Vec<Vec<[f64; 2]>> = set.failed.iter().map(|(_, p)| p.clone()).collect();
+        let mut valid = Vec::with_capacity(paths.len());
+        let mut failed: Vec<Vec<[f64; 2]>> = set.failed.iter().map(|(_, p)| p.clone()).collect();
+        for (path, &l) in paths.into_iter().zip(&late) {
+            if l {
+                failed.push(path);
+            } else {
+                valid.push(path);
+            }
+        }
         let c = ftfof_optimize::DetachClassifier::fit(
             &valid,
             &failed,
@@ -545,9 +560,11 @@ fn prepare(ctx: &Ctx<'_>, a: &TrainSettings, set: &TrainingSet) -> Result<Vec<Pr
         crate::output::write_json(&detach_path, &c)?;
         say!(
             ctx,
-            "detachability classifier on {} valid and {} failed trajectories: {:.1} % right on them; {}",
+            "detachability classifier on {} trajectories that detached in time and {} that did not ({} without a valid measurement, {} released only after their apex): {:.1} % right on them; {}",
             c.n_valid,
             c.n_failed,
+            set.failed.len(),
+            n_late,
             100.0 * c.training_accuracy,
             detach_path.display()
         );
@@ -825,4 +842,68 @@ pub use ftfof_model::folder::{
 /// ([`ftfof_model::folder::ensemble_members`]).
 pub fn ensemble_members(dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     ftfof_model::folder::ensemble_members(dir, stem).into_diagnostic()
+}
+
+/// Whether a valid trial's pad let go only after the commanded foot's apex: its photo switch
+/// fired (`t_switch_s`, within a millisecond of the release) later than the highest grid
+/// instant of its commanded path.
+pub(crate) fn detached_after_apex(t: &ftfof_platform::DatasetTrial) -> bool {
+    let apex = t
+        .position_m
+        .iter()
+        .zip(&t.t_s)
+        .fold((f64::NEG_INFINITY, 0.0), |best, (p, &ts)| {
+            if p[1] > best.0 { (p[1], ts) } else { best }
+        })
+        .1;
+    t.features.t_switch_s > apex
+}
+
+#[cfg(test)]
+mod tests {
+    use super::detached_after_apex;
+    use ftfof_platform::{DatasetTrial, ScalarFeatures, Source, TrajectoryType};
+
+    /// A trial whose commanded path rises to its apex at t = 0.5 s (z = sin(π t)) and whose
+    /// photo switch fired at `t_switch`.
+    fn trial(t_switch: f64) -> DatasetTrial {
+        let t_s: Vec<f64> = (0..=100).map(|i| i as f64 / 100.0).collect();
+        DatasetTrial {
+            id: "t".into(),
+            source: Source::Virtual,
+            trajectory_type: TrajectoryType::RandomBezier,
+            control_points_m: None,
+            decision_m: None,
+            position_m: t_s
+                .iter()
+                .map(|&t| [t, (std::f64::consts::PI * t).sin()])
+                .collect(),
+            velocity_mps: vec![[0.0, 0.0]; t_s.len()],
+            fd_n: vec![0.0; t_s.len()],
+            fp_n: vec![0.0; t_s.len()],
+            fb_mps2: None,
+            t_s,
+            features: ScalarFeatures {
+                max_fd_n: 0.0,
+                mean_fd_n: 0.0,
+                max_fp_n: 0.0,
+                fd_jitter_fs7: 0.0,
+                max_abs_accel_mps2: None,
+                max_abs_accel_detachment_mps2: None,
+                max_abs_accel_landing_mps2: None,
+                t_switch_s: t_switch,
+                t_plate_ready_s: t_switch + 0.15,
+                min_film_bend_radius_m: None,
+            },
+            flags: Default::default(),
+        }
+    }
+
+    #[test]
+    fn a_pad_that_lets_go_after_the_apex_is_late() {
+        assert!(!detached_after_apex(&trial(0.30)));
+        assert!(!detached_after_apex(&trial(0.50)));
+        assert!(detached_after_apex(&trial(0.51)));
+        assert!(detached_after_apex(&trial(0.80)));
+    }
 }
