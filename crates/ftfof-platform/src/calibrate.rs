@@ -846,7 +846,8 @@ pub struct Options {
     pub seed: u64,
     /// Number of starts (the first is the preset).
     pub starts: usize,
-    /// Loss evaluations per start.
+    /// Loss evaluations per start (a Jacobian of the Levenberg–Marquardt search counts as
+    /// 2p + 1: it simulates every trial that often).
     pub max_evals_per_start: usize,
     /// Fraction of trials held out of the fit (0 = none).
     pub holdout: f64,
@@ -1098,9 +1099,38 @@ fn delayed(x: &[f64], d: f64, i: usize) -> f64 {
     }
 }
 
+/// The least-squares shift (in samples) of `sim` against `rec` over the samples `range`:
+/// integer shifts `lo..=hi`, then a parabola through the best and its neighbours.
+fn best_shift(sim: &[f64], rec: &[f64], range: std::ops::Range<usize>, lo: i64, hi: i64) -> f64 {
+    let sse = |lag: f64| -> f64 {
+        range
+            .clone()
+            .map(|i| {
+                let r = delayed(sim, lag, i) - rec[i];
+                r * r
+            })
+            .sum()
+    };
+    let costs: Vec<f64> = (lo..=hi).map(|l| sse(l as f64)).collect();
+    let (best, _) =
+        costs.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |acc, (i, &c)| if c < acc.1 { (i, c) } else { acc },
+        );
+    let mut lag = (lo + best as i64) as f64;
+    if best > 0 && best + 1 < costs.len() {
+        let (a, b, c) = (costs[best - 1], costs[best], costs[best + 1]);
+        let den = a - 2.0 * b + c;
+        if den > 0.0 {
+            lag += (0.5 * (a - c) / den).clamp(-0.5, 0.5);
+        }
+    }
+    lag
+}
+
 /// Estimates the delay (s) of the recorded force against the simulated one: least squares over
-/// integer shifts on the F_d window from 150 ms before the recorded peak, then a parabola
-/// through the best and its neighbours.
+/// integer shifts 0 … [`MAX_DELAY_S`] on the F_d window from 150 ms before the recorded peak,
+/// then a parabola through the best and its neighbours.
 fn estimate_delay(t: &CalTrial, sim: &Simmed) -> f64 {
     let n = t.fz_n.len().min(sim.fz.len());
     let end = ((t.t_switch_s + FD_WINDOW_AFTER_SWITCH_S) / t.dt_s).ceil() as usize;
@@ -1111,30 +1141,8 @@ fn estimate_delay(t: &CalTrial, sim: &Simmed) -> f64 {
         .max_by(|&a, &b| t.fz_n[a].total_cmp(&t.fz_n[b]))
         .unwrap_or(0);
     let start = peak.saturating_sub((0.150 / t.dt_s) as usize);
-    let max_lag = (MAX_DELAY_S / t.dt_s).round() as usize;
-    let sse = |lag: f64| -> f64 {
-        (start..end)
-            .map(|i| {
-                let r = delayed(&sim.fz, lag, i) - t.fz_n[i];
-                r * r
-            })
-            .sum()
-    };
-    let costs: Vec<f64> = (0..=max_lag).map(|l| sse(l as f64)).collect();
-    let (best, _) =
-        costs.iter().enumerate().fold(
-            (0, f64::INFINITY),
-            |acc, (i, &c)| if c < acc.1 { (i, c) } else { acc },
-        );
-    let mut lag = best as f64;
-    if best > 0 && best < max_lag {
-        let (a, b, c) = (costs[best - 1], costs[best], costs[best + 1]);
-        let den = a - 2.0 * b + c;
-        if den > 0.0 {
-            lag += (0.5 * (a - c) / den).clamp(-0.5, 0.5);
-        }
-    }
-    lag * t.dt_s
+    let max_lag = (MAX_DELAY_S / t.dt_s).round() as i64;
+    best_shift(&sim.fz, &t.fz_n, start..end, 0, max_lag) * t.dt_s
 }
 
 /// Which samples of a trial each series compares.
@@ -1142,6 +1150,18 @@ fn windows(t: &CalTrial, n: usize) -> (usize, usize) {
     let fd_end = (((t.t_switch_s + FD_WINDOW_AFTER_SWITCH_S) / t.dt_s).floor() as usize + 1).min(n);
     let fp_start = ((t.t_plate_ready_s / t.dt_s).ceil() as usize).min(n);
     (fd_end, fp_start)
+}
+
+/// First sample of a trial's IMU window: the plate ready at the landing point (t_plate_ready),
+/// to the end. Before it, the body acceleration is the snap's ring-down and the peel's
+/// stick-slip on the surface's heterogeneity field, whose instants and shapes a mean-field
+/// model cannot reproduce: a trial's IMU residual there jumps by an order of magnitude when
+/// the model's snap crosses the recorded one (one trial's went 0.115 → 0.070 → 0.0085 for G0 =
+/// 64.0, 64.4, 66.8 N/m), which made the loss in G0, n and a0 a staircase of false minima. The
+/// landing's ring-down is on the commanded clock and identifies the body mode (f_n, ζ_b)
+/// smoothly. The jitter *peak* of the whole trial is still reported among the summary figures.
+fn imu_start(t: &CalTrial, n: usize) -> usize {
+    ((t.t_plate_ready_s / t.dt_s).ceil() as usize).min(n)
 }
 
 /// Series scales: RMS of the recorded series over `idx` (floored so that an all-zero series
@@ -1161,7 +1181,7 @@ fn scales(trials: &[CalTrial], idx: &[usize]) -> [f64; 3] {
             acc[1].1 += 1;
         }
         if let Some(az) = &t.az_mps2 {
-            for v in az {
+            for v in &az[imu_start(t, az.len())..] {
                 acc[2].0 += v * v;
                 acc[2].1 += 1;
             }
@@ -1277,7 +1297,7 @@ impl Problem<'_> {
             counts[0] += fd_end;
             counts[1] += t.fz_n.len() - fp_start;
             if let Some(az) = &t.az_mps2 {
-                counts[2] += az.len();
+                counts[2] += az.len() - imu_start(t, az.len());
             }
         }
         let w = [self.weights.fd, self.weights.fp, self.weights.imu];
@@ -1364,10 +1384,120 @@ impl Problem<'_> {
             _ => f64::INFINITY,
         }
     }
+
+    /// The points of a finite-difference column of key `j` at `u`: central (u ± h) where the
+    /// box allows, one-sided at a bound. Returns (lower point, upper point, their distance).
+    fn fd_points(u: &[f64], j: usize, h: f64) -> (Vec<f64>, Vec<f64>, f64) {
+        let (lo, hi) = ((u[j] - h).max(0.0), (u[j] + h).min(1.0));
+        let (mut a, mut b) = (u.to_vec(), u.to_vec());
+        a[j] = lo;
+        b[j] = hi;
+        (a, b, hi - lo)
+    }
+
+    /// The Gauss–Newton linearisation of the fit at `u` ([`Linearisation`]): Σr², JᵀJ and Jᵀr
+    /// with J = ∂r/∂u by central differences of step `h` (one-sided at a bound). Each trial's
+    /// delay is estimated at `u` and held fixed for its columns: the loss minimised over the
+    /// delay has, at the minimising delay, the gradient of the loss at fixed delay (envelope
+    /// theorem), so the columns need not re-align. Every trial is simulated 2p + 1 times in a
+    /// worker and its contributions are added in trial order (independent of the thread count).
+    /// None if a simulation failed or is not finite.
+    fn linearise(&self, u: &[f64], idx: &[usize], sc: &[f64; 3], h: f64) -> Option<Linearisation> {
+        let p = u.len();
+        let f = self.factors(idx, sc);
+        let points: Vec<(Vec<f64>, Vec<f64>, f64)> =
+            (0..p).map(|j| Self::fd_points(u, j, h)).collect();
+        let zero = || Linearisation {
+            loss: 0.0,
+            jtj: vec![vec![0.0; p]; p],
+            jtr: vec![0.0; p],
+        };
+        let add = |acc: &mut Linearisation, r0: &[f64], cols: &[Vec<f64>]| {
+            acc.loss += r0.iter().map(|v| v * v).sum::<f64>();
+            for a in 0..p {
+                acc.jtr[a] += cols[a].iter().zip(r0).map(|(x, y)| x * y).sum::<f64>();
+                for b in a..p {
+                    let s: f64 = cols[a].iter().zip(&cols[b]).map(|(x, y)| x * y).sum();
+                    acc.jtj[a][b] += s;
+                    if b != a {
+                        acc.jtj[b][a] += s;
+                    }
+                }
+            }
+        };
+        let one = |k: usize| -> Option<Linearisation> {
+            let t = &self.trials[k];
+            let sim = run_trial(&self.params(k, u), t)?;
+            let d = estimate_delay(t, &sim);
+            let mut r0 = Vec::new();
+            trial_residuals(t, &sim, d, &f, &mut |v| r0.push(v));
+            let mut cols = Vec::with_capacity(p);
+            for (a, b, w) in &points {
+                let side = |x: &[f64]| -> Option<Vec<f64>> {
+                    let s = run_trial(&self.params(k, x), t)?;
+                    let mut r = Vec::with_capacity(r0.len());
+                    trial_residuals(t, &s, d, &f, &mut |v| r.push(v));
+                    Some(r)
+                };
+                let (ra, rb) = (side(a)?, side(b)?);
+                cols.push(
+                    ra.iter()
+                        .zip(&rb)
+                        .map(|(x, y)| (y - x) / w)
+                        .collect::<Vec<f64>>(),
+                );
+            }
+            let mut acc = zero();
+            add(&mut acc, &r0, &cols);
+            (acc.loss.is_finite()).then_some(acc)
+        };
+        let mut parts: Vec<Option<Linearisation>> = vec![None; idx.len()];
+        if !idx.is_empty() {
+            let threads = self.threads.max(1).min(idx.len());
+            let chunk = idx.len().div_ceil(threads);
+            std::thread::scope(|s| {
+                for (c, slots) in parts.chunks_mut(chunk).enumerate() {
+                    let one = &one;
+                    s.spawn(move || {
+                        for (j, slot) in slots.iter_mut().enumerate() {
+                            *slot = one(idx[c * chunk + j]);
+                        }
+                    });
+                }
+            });
+        }
+        let mut total = zero();
+        for part in parts {
+            let part = part?;
+            total.loss += part.loss;
+            for a in 0..p {
+                total.jtr[a] += part.jtr[a];
+                for b in 0..p {
+                    total.jtj[a][b] += part.jtj[a][b];
+                }
+            }
+        }
+        // The summary targets: few figures, on this thread.
+        let r0 = self.target_residuals(u)?;
+        if !r0.is_empty() {
+            let mut cols = Vec::with_capacity(p);
+            for (a, b, w) in &points {
+                let (ra, rb) = (self.target_residuals(a)?, self.target_residuals(b)?);
+                cols.push(
+                    ra.iter()
+                        .zip(&rb)
+                        .map(|(x, y)| (y - x) / w)
+                        .collect::<Vec<f64>>(),
+                );
+            }
+            add(&mut total, &r0, &cols);
+        }
+        total.loss.is_finite().then_some(total)
+    }
 }
 
 /// The weighted residuals of one trial against its simulation delayed by `delay_s`, in series
-/// order (F_d window, F_p window, IMU), passed to `out`.
+/// order (F_d window, F_p window, IMU window), passed to `out`.
 fn trial_residuals(
     t: &CalTrial,
     sim: &Simmed,
@@ -1385,7 +1515,7 @@ fn trial_residuals(
         out(f[1] * (delayed(&sim.fz, d, i) - t.fz_n[i]));
     }
     if let Some(az) = &t.az_mps2 {
-        for (i, a) in az.iter().enumerate() {
+        for (i, a) in az.iter().enumerate().skip(imu_start(t, az.len())) {
             let s = sim.az.get(i).copied().unwrap_or(0.0);
             out(f[2] * (s - a));
         }
@@ -1483,6 +1613,190 @@ fn nelder_mead(
     simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
     let (x, v) = simplex.swap_remove(0);
     (x, v, evals)
+}
+
+/// The Gauss–Newton linearisation of the fit at a unit-cube point: what a
+/// Levenberg–Marquardt step needs (the checkpoint stores it, so a resumed fit retraces the
+/// interrupted one without the residual vectors).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct Linearisation {
+    /// Σr² at the point (the loss).
+    pub loss: f64,
+    /// JᵀJ (p × p, unit cube).
+    pub jtj: Vec<Vec<f64>>,
+    /// Jᵀr (p).
+    pub jtr: Vec<f64>,
+}
+
+/// Solves the small dense system m·x = b by Gaussian elimination with partial pivoting (None
+/// when singular).
+// Index loops are the textbook form of the elimination.
+#[allow(clippy::needless_range_loop)]
+fn solve(mut m: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let n = b.len();
+    for c in 0..n {
+        let piv = (c..n).max_by(|&i, &j| m[i][c].abs().total_cmp(&m[j][c].abs()))?;
+        if m[piv][c].abs() <= 1e-300 || m[piv][c].is_nan() {
+            return None;
+        }
+        m.swap(c, piv);
+        b.swap(c, piv);
+        for r in c + 1..n {
+            let f = m[r][c] / m[c][c];
+            if f != 0.0 {
+                for k in c..n {
+                    m[r][k] -= f * m[c][k];
+                }
+                b[r] -= f * b[c];
+            }
+        }
+    }
+    let mut x = vec![0.0; n];
+    for r in (0..n).rev() {
+        let s: f64 = (r + 1..n).map(|k| m[r][k] * x[k]).sum();
+        x[r] = (b[r] - s) / m[r][r];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// One damped Gauss–Newton (Levenberg–Marquardt) step in the unit cube: solves
+/// (JᵀJ + λ·D)δ = −Jᵀr with D the diagonal of JᵀJ (floored at 10⁻⁹ of its largest entry, so a
+/// key the data barely see cannot take an unbounded step), holding keys that sit on a bound
+/// and would step out of the box at that bound (an active set).
+// Index loops over the (a, b) entries of the small system.
+#[allow(clippy::needless_range_loop)]
+fn lm_step(lin: &Linearisation, x: &[f64], lambda: f64) -> Vec<f64> {
+    let p = x.len();
+    let dmax = (0..p).map(|j| lin.jtj[j][j]).fold(0.0, f64::max);
+    let floor = (1e-9 * dmax).max(1e-300);
+    let mut free = vec![true; p];
+    loop {
+        let ix: Vec<usize> = (0..p).filter(|&j| free[j]).collect();
+        let mut delta = vec![0.0; p];
+        if ix.is_empty() {
+            return delta;
+        }
+        let m: Vec<Vec<f64>> = ix
+            .iter()
+            .map(|&a| {
+                ix.iter()
+                    .map(|&b| {
+                        let d = if a == b {
+                            lambda * lin.jtj[a][a].max(floor)
+                        } else {
+                            0.0
+                        };
+                        lin.jtj[a][b] + d
+                    })
+                    .collect()
+            })
+            .collect();
+        let rhs: Vec<f64> = ix.iter().map(|&a| -lin.jtr[a]).collect();
+        let Some(sol) = solve(m, rhs) else {
+            return delta;
+        };
+        for (k, &j) in ix.iter().enumerate() {
+            delta[j] = sol[k];
+        }
+        let mut changed = false;
+        for j in 0..p {
+            if free[j] && ((x[j] <= 0.0 && delta[j] < 0.0) || (x[j] >= 1.0 && delta[j] > 0.0)) {
+                free[j] = false;
+                changed = true;
+            }
+        }
+        if !changed {
+            return delta;
+        }
+    }
+}
+
+/// Initial damping of [`levenberg_marquardt`] (relative to the diagonal of JᵀJ).
+pub const LM_LAMBDA0: f64 = 1e-2;
+/// Finite-difference step of the search's Jacobian in the unit cube (central differences).
+/// The same as [`JACOBIAN_STEP`] and for the same reason: the residuals jump where an event
+/// crosses a sample, and a step of 10⁻² averages the jumps over a larger smooth change.
+pub const LM_STEP: f64 = 0.05;
+
+/// What a [`levenberg_marquardt`] run asks of the problem.
+enum Ask<'a> {
+    /// The linearisation at the point.
+    Linearise(&'a [f64]),
+    /// The loss at the point.
+    Loss(&'a [f64]),
+}
+
+/// Levenberg–Marquardt on the residual vector in the unit cube, with Nielsen's damping update
+/// (λ scaled by max(1/3, 1 − (2ρ − 1)³) after an accepted step, doubled growth after each
+/// rejected one; ρ = actual / predicted decrease) and the box as an active set ([`lm_step`]).
+/// `ask` answers [`Ask`] (a linearisation returns None when the point cannot be simulated; a
+/// loss of such a point is ∞). Stops when the step or the relative decrease is negligible, the
+/// damping runs away, or `stop()` says so (budget or Ctrl-C). Returns the best point and loss.
+fn levenberg_marquardt(
+    ask: &mut dyn FnMut(Ask<'_>) -> (f64, Option<Linearisation>),
+    x0: &[f64],
+    stop: &mut dyn FnMut() -> bool,
+) -> (Vec<f64>, f64) {
+    let mut x: Vec<f64> = x0.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+    let (mut fx, mut lin) = ask(Ask::Linearise(&x));
+    let Some(mut l) = lin.take() else {
+        return (x, f64::INFINITY);
+    };
+    let mut lambda = LM_LAMBDA0;
+    let mut nu = 2.0;
+    let mut small = 0usize;
+    while !stop() {
+        let delta = lm_step(&l, &x, lambda);
+        let xn: Vec<f64> = x
+            .iter()
+            .zip(&delta)
+            .map(|(a, d)| (a + d).clamp(0.0, 1.0))
+            .collect();
+        let step: Vec<f64> = xn.iter().zip(&x).map(|(a, b)| a - b).collect();
+        let size = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if size < 1e-7 {
+            break;
+        }
+        // Predicted decrease of Σr² for the (projected) step: −(2 gᵀδ + δᵀAδ).
+        let quad: f64 = (0..x.len())
+            .map(|a| {
+                step[a]
+                    * (2.0 * l.jtr[a] + (0..x.len()).map(|b| l.jtj[a][b] * step[b]).sum::<f64>())
+            })
+            .sum();
+        let pred = -quad;
+        let (fn_, _) = ask(Ask::Loss(&xn));
+        let rho = if pred > 0.0 { (fx - fn_) / pred } else { -1.0 };
+        if fn_ < fx && rho > 0.0 {
+            let rel = (fx - fn_) / fx.max(1e-300);
+            if stop() {
+                return (xn, fn_);
+            }
+            let (f2, l2) = ask(Ask::Linearise(&xn));
+            let Some(l2) = l2 else {
+                return (xn, fn_);
+            };
+            (x, fx, l) = (xn, f2, l2);
+            lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
+            lambda = lambda.max(1e-12);
+            nu = 2.0;
+            small = if rel < 1e-6 || size < 1e-5 {
+                small + 1
+            } else {
+                0
+            };
+            if small >= 2 {
+                break;
+            }
+        } else {
+            lambda *= nu;
+            nu *= 2.0;
+            if lambda > 1e8 {
+                break;
+            }
+        }
+    }
+    (x, fx)
 }
 
 /// The profile check of eigen-direction `e` (see [`ProfileCheck`]): `residuals` at fixed
@@ -1779,8 +2093,14 @@ pub struct EvalCache {
     pub fingerprint: String,
     /// (unit-cube point, loss) in evaluation order; None = the platform could not simulate.
     pub evals: Vec<(Vec<f64>, Option<f64>)>,
+    /// (unit-cube point, linearisation) of the Levenberg–Marquardt iterations, in order; None =
+    /// the platform could not simulate.
+    #[serde(default)]
+    pub linearisations: Vec<(Vec<f64>, Option<Linearisation>)>,
     #[serde(skip)]
     index: std::collections::HashMap<Vec<u64>, f64>,
+    #[serde(skip)]
+    lin_index: std::collections::HashMap<Vec<u64>, Option<Linearisation>>,
 }
 
 impl EvalCache {
@@ -1795,6 +2115,21 @@ impl EvalCache {
             .iter()
             .map(|(u, l)| (Self::key(u), l.unwrap_or(f64::INFINITY)))
             .collect();
+        self.lin_index = self
+            .linearisations
+            .iter()
+            .map(|(u, l)| (Self::key(u), l.clone()))
+            .collect();
+    }
+
+    fn get_lin(&self, u: &[f64]) -> Option<Option<Linearisation>> {
+        self.lin_index.get(&Self::key(u)).cloned()
+    }
+
+    fn insert_lin(&mut self, u: &[f64], lin: Option<Linearisation>) {
+        if self.lin_index.insert(Self::key(u), lin.clone()).is_none() {
+            self.linearisations.push((u.to_vec(), lin));
+        }
     }
 
     fn get(&self, u: &[f64]) -> Option<f64> {
@@ -1808,14 +2143,14 @@ impl EvalCache {
         }
     }
 
-    /// Evaluations held.
+    /// Entries held (losses and linearisations).
     pub fn len(&self) -> usize {
-        self.evals.len()
+        self.evals.len() + self.linearisations.len()
     }
 
     /// Whether it holds none.
     pub fn is_empty(&self) -> bool {
-        self.evals.is_empty()
+        self.len() == 0
     }
 }
 
@@ -1882,13 +2217,9 @@ pub fn folds(n: usize, k: usize, seed: u64) -> Result<Vec<Vec<usize>>, Calibrati
 }
 
 /// Points of the global phase per free key (a Latin hypercube of `LHS_POINTS_PER_KEY · p`
-/// points, evaluated before the Nelder–Mead starts, which then begin at the best of them).
+/// points, evaluated before the Levenberg–Marquardt starts, which then begin at the best of
+/// them).
 pub const LHS_POINTS_PER_KEY: usize = 8;
-
-/// Grid points per key of the coordinate scans after the starts.
-pub const SCAN_POINTS: usize = 12;
-/// Rounds of coordinate scans (each followed by a Nelder–Mead restart when it found better).
-pub const SCAN_ROUNDS: usize = 2;
 
 /// A seeded Latin hypercube of `n` points in [0, 1]^p: every key's range cut into `n` strata,
 /// one point per stratum, strata paired at random.
@@ -2009,30 +2340,50 @@ pub fn calibrate_with(
     } else {
         0
     };
-    let n_scan = if starts > 1 {
-        SCAN_ROUNDS * (SCAN_POINTS * p + opts.max_evals_per_start)
-    } else {
-        0
-    };
-    let max_evals = n_lhs + n_scan + opts.max_evals_per_start * (starts + 1);
+    // A linearisation simulates every trial 2p + 1 times: it counts as that many evaluations.
+    let lin_cost = 2 * p + 1;
+    let max_evals = 1 + n_lhs + opts.max_evals_per_start * starts;
     let mut evals_total = 0usize;
     let mut best_loss = f64::INFINITY;
-    // Shared between the loss closure (which sets it) and the optimiser's stop test.
+    // Shared between the evaluation closure (which sets it) and the optimiser's stop test.
     let interrupted = std::cell::Cell::new(false);
     let current_start = std::cell::Cell::new(0usize);
+    let used = std::cell::Cell::new(0usize);
     let cache = std::cell::RefCell::new(cache);
     // Every search evaluation: from the checkpoint when it holds the point, else simulated.
-    let mut search = |u: &[f64]| -> f64 {
-        let cached = cache.borrow().get(u);
-        let v = match cached {
-            Some(v) => v,
-            None => {
-                let v = problem.loss(u, &fit_idx, None, &sc);
-                cache.borrow_mut().insert(u, v);
-                v
+    let mut ask = |q: Ask<'_>| -> (f64, Option<Linearisation>) {
+        let (v, lin, cost) = match q {
+            Ask::Loss(u) => {
+                let cached = cache.borrow().get(u);
+                let v = match cached {
+                    Some(v) => v,
+                    None => {
+                        let v = problem.loss(u, &fit_idx, None, &sc);
+                        cache.borrow_mut().insert(u, v);
+                        v
+                    }
+                };
+                (v, None, 1)
+            }
+            Ask::Linearise(u) => {
+                let cached = cache.borrow().get_lin(u);
+                let lin = match cached {
+                    Some(l) => l,
+                    None => {
+                        let l = problem.linearise(u, &fit_idx, &sc, LM_STEP);
+                        cache.borrow_mut().insert_lin(u, l.clone());
+                        l
+                    }
+                };
+                (
+                    lin.as_ref().map_or(f64::INFINITY, |l| l.loss),
+                    lin,
+                    lin_cost,
+                )
             }
         };
-        evals_total += 1;
+        evals_total += cost;
+        used.set(used.get() + cost);
         best_loss = best_loss.min(v);
         if !progress(Progress {
             evals: evals_total,
@@ -2042,21 +2393,20 @@ pub fn calibrate_with(
         }) {
             interrupted.set(true);
         }
-        v
+        (v, lin)
     };
-    let start_loss = search(&u0);
+    let start_loss = ask(Ask::Loss(&u0)).0;
 
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let mut best: (Vec<f64>, f64) = (u0.clone(), start_loss);
     // Global phase: a Latin hypercube over the box; the starts after the preset begin at its
-    // best points (a start in the wrong basin of a rugged loss is Nelder–Mead's weak spot:
-    // a uniform random start once left a 5-key fit in a local minimum of a0).
+    // best points.
     let mut lhs: Vec<(Vec<f64>, f64)> = Vec::with_capacity(n_lhs);
     for u in latin_hypercube(n_lhs, p, &mut rng) {
         if interrupted.get() {
             break;
         }
-        let v = search(&u);
+        let v = ask(Ask::Loss(&u)).0;
         lhs.push((u, v));
     }
     lhs.sort_by(|a, b| a.1.total_cmp(&b.1));
@@ -2072,81 +2422,15 @@ pub fn calibrate_with(
         } else {
             (0..p).map(|_| rng.random::<f64>()).collect()
         };
-        // Restart from the result with a fresh, smaller simplex while the budget lasts: a
-        // collapsed simplex is Nelder–Mead's usual failure, and a restart costs p + 1 points.
-        let (mut x, mut v, mut used) = (x0, f64::INFINITY, 0usize);
-        let mut step = 0.15;
-        while used + 2 * (p + 1) < opts.max_evals_per_start && !interrupted.get() {
-            let (xn, vn, e) = nelder_mead(
-                &mut search,
-                &x,
-                step,
-                opts.max_evals_per_start - used,
-                &mut || interrupted.get(),
-            );
-            used += e;
-            let gain = v - vn;
-            (x, v) = (xn, vn);
-            if gain.is_finite() && gain <= 1e-9 * vn.abs() {
-                break;
-            }
-            step = 0.05;
-        }
+        used.set(0);
+        let budget = opts.max_evals_per_start;
+        let (x, v) = levenberg_marquardt(&mut ask, &x0, &mut || {
+            interrupted.get() || used.get() + lin_cost > budget
+        });
         if v < best.1 {
             best = (x, v);
         }
     }
-    // Coordinate scans: from the best point, each key alone over a grid across its bounds; a
-    // better point restarts Nelder–Mead there. Nelder–Mead's other failure is a local minimum
-    // in one key with the others right (a 5-key fit stopped at a0 ≈ 1.6 mm, truth 2.6 mm), which
-    // a one-key scan finds at 12 evaluations per key.
-    for _ in 0..SCAN_ROUNDS {
-        if interrupted.get() || starts < 2 {
-            break;
-        }
-        current_start.set(starts);
-        let mut improved = best.clone();
-        for j in 0..p {
-            for g in 0..SCAN_POINTS {
-                if interrupted.get() {
-                    break;
-                }
-                let mut u = improved.0.clone();
-                u[j] = (g as f64 + 0.5) / SCAN_POINTS as f64;
-                let v = search(&u);
-                if v < improved.1 {
-                    improved = (u, v);
-                }
-            }
-        }
-        if improved.1 >= best.1 * (1.0 - 1e-6) {
-            break;
-        }
-        let (x, v, _) = nelder_mead(
-            &mut search,
-            &improved.0,
-            0.05,
-            opts.max_evals_per_start,
-            &mut || interrupted.get(),
-        );
-        best = if v < improved.1 { (x, v) } else { improved };
-    }
-    // Polish from the best point with a small simplex.
-    if !interrupted.get() {
-        current_start.set(starts);
-        let x0 = best.0.clone();
-        let (x, v, _) = nelder_mead(
-            &mut search,
-            &x0,
-            0.03,
-            opts.max_evals_per_start,
-            &mut || interrupted.get(),
-        );
-        if v <= best.1 {
-            best = (x, v);
-        }
-    }
-
     let u_best = best.0.clone();
     // The delays at the optimum, fixed from here on (Jacobian, holdout, figures).
     let sims = problem.simulate_all(&u_best, &all);
@@ -2359,6 +2643,7 @@ pub fn calibrate_with(
                 &mut az
                     .iter()
                     .enumerate()
+                    .skip(imu_start(t, az.len()))
                     .map(|(i, a)| sim.az.get(i).copied().unwrap_or(0.0) - a),
             ));
         }
@@ -2436,7 +2721,7 @@ pub fn calibrate_with(
     Ok(Calibration {
         targets: target_fits,
         optimiser: format!(
-            "seeded multi-start Nelder-Mead in the unit cube (log scale for wide bounds): {} start(s), the first at the preset, the others at the best points of a {}-point Latin hypercube, then a polish; {} evaluations per start at most",
+            "seeded multi-start Levenberg-Marquardt on the residual vector in the unit cube (log scale for wide bounds; central-difference Jacobian, step {LM_STEP}; box as an active set): {} start(s), the first at the preset, the others at the best points of a {}-point Latin hypercube; {} evaluations per start at most (a Jacobian counts 2p + 1)",
             opts.starts.max(1),
             if opts.starts > 1 {
                 LHS_POINTS_PER_KEY * p
@@ -2467,6 +2752,41 @@ pub fn calibrate_with(
             .collect(),
         weights: opts.weights,
     })
+}
+
+/// The loss of `params` on the fit trials of `opts` (the seeded split of `opts.holdout`) and
+/// the summary `targets`, with each trial aligned by its estimated delay and the series scales
+/// of those trials: the figure [`calibrate`] minimises, at one point. A fit whose
+/// [`Calibration::fit_loss`] is above the loss at known true parameters has failed to
+/// optimise (the diagnostic of the recovery tests). The free keys' values are read from
+/// `params`; their bounds must contain them.
+pub fn loss_at(
+    params: &PlatformParams,
+    trials: &[CalTrial],
+    targets: &[SummaryTarget],
+    opts: &Options,
+) -> Result<f64, CalibrationError> {
+    let values = check_free(params, &opts.free)?;
+    let (fit_idx, _) = split(trials.len(), opts.holdout, opts.seed);
+    let problem = Problem {
+        trials,
+        targets,
+        target_base: noise_free(params),
+        base: trials
+            .iter()
+            .map(|t| noise_free(&trial_params(params, t)))
+            .collect(),
+        free: &opts.free,
+        weights: opts.weights,
+        threads: opts.threads,
+    };
+    let u: Vec<f64> = opts
+        .free
+        .iter()
+        .zip(&values)
+        .map(|(f, &v)| f.unit(v))
+        .collect();
+    Ok(problem.loss(&u, &fit_idx, None, &scales(trials, &fit_idx)))
 }
 
 /// `base` with the fitted values of `cal` set.

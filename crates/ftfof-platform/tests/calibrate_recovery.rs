@@ -1,14 +1,16 @@
-//! The full recovery check of the calibration (issue 15), run in release for the README's
+//! The full recovery checks of the calibration (issue 15), run in release for the README's
 //! figures: `cargo test --release -p ftfof-platform --test calibrate_recovery -- --ignored
-//! --nocapture`.
+//! --nocapture --test-threads 1`.
 //!
-//! 50 recordings of climbable MST-M3F trajectories on painted, made with four parameters away
-//! from the presets and every sensor imperfection on (noise, bias, drift, delay 5–25 ms,
-//! cross-talk, quantisation, the surface heterogeneity field); 30 are fitted from the presets,
-//! the other 20 are predicted (the built-in holdout).
+//! 50 recordings of climbable MST-M3F trajectories on painted, made with parameters away from
+//! the presets and every sensor imperfection on (noise, bias, drift, delay 5–25 ms, cross-talk,
+//! quantisation, the surface heterogeneity field); 30 are fitted from the presets, the other 20
+//! are predicted (the built-in holdout). The truths are the numbers the recordings were made
+//! with, never the tool's output.
 
 use ftfof_platform::calibrate::{
-    CalTrial, FreeKey, Options, Weights, calibrate, fitted_params, predict,
+    CalTrial, Calibration, FreeKey, Options, Weights, calibrate, fitted_params, loss_at, predict,
+    set_value,
 };
 use ftfof_platform::{
     PlatformParams, RobotInfo, TrajectoryType, TrialSpec, record_trial, trial_seed,
@@ -16,18 +18,33 @@ use ftfof_platform::{
 use std::path::PathBuf;
 use std::time::Instant;
 
-#[test]
-#[ignore = "about 20 s in release; run with --release -- --ignored"]
-fn thirty_trials_four_keys_recover_and_predict_twenty_more() {
-    let p = ftfof_profile::builtin("mst-m3f").unwrap();
-    let mut truth = PlatformParams::from_profile(&p, "painted").unwrap();
-    truth.surface.g0_npm = 68.0;
-    truth.foot.rate_exponent = 0.5;
-    truth.body.natural_frequency_hz = 110.0;
-    truth.body.damping_ratio = 0.08;
+/// The keys the recordings were made with away from the presets, and their true values.
+const TRUTH: [(&str, f64); 5] = [
+    ("surface.g0_npm", 68.0),
+    ("foot.rate_exponent", 0.5),
+    ("body.natural_frequency_hz", 110.0),
+    ("body.damping_ratio", 0.08),
+    ("foot.a0_m", 0.0026),
+];
+
+fn profile() -> ftfof_profile::Profile {
+    ftfof_profile::builtin("mst-m3f").unwrap()
+}
+
+/// The presets with the first `keys` of [`TRUTH`] set.
+fn truth(keys: usize) -> PlatformParams {
+    let mut t = PlatformParams::from_profile(&profile(), "painted").unwrap();
+    for (k, v) in &TRUTH[..keys] {
+        set_value(&mut t, k, *v).unwrap();
+    }
+    t
+}
+
+/// 50 noisy recordings made with `truth`.
+fn recordings(truth: &PlatformParams) -> Vec<CalTrial> {
+    let p = profile();
     let set = ftfof_profile::sample_climbable(&p, 50, 77, 400_000).unwrap();
-    let trials: Vec<CalTrial> = set
-        .trajectories
+    set.trajectories
         .iter()
         .enumerate()
         .map(|(i, t)| {
@@ -39,120 +56,94 @@ fn thirty_trials_four_keys_recover_and_predict_twenty_more() {
             );
             let rec = record_trial(
                 &spec,
-                &truth,
+                truth,
                 &RobotInfo::from_profile(&p),
                 trial_seed(77, i as u64),
             )
             .unwrap();
             CalTrial::from_recording(&rec, PathBuf::from(&spec.id), "MST-M3F", "painted").unwrap()
         })
-        .collect();
-    // With foot.a0_m as a fifth key (truth 2.6 mm) the fit stopped in a local minimum at
-    // a0 ≈ 1.6 mm (loss 0.032 against 0.025 at the truth; see the README), so it is left out.
-    let keys = [
-        "surface.g0_npm",
-        "foot.rate_exponent",
-        "body.natural_frequency_hz",
-        "body.damping_ratio",
-    ];
-    let want = [68.0, 0.5, 110.0, 0.08];
-    let base = PlatformParams::from_profile(&p, "painted").unwrap();
-    let opts = Options {
-        free: keys.iter().map(|k| FreeKey::parse(k).unwrap()).collect(),
+        .collect()
+}
+
+fn options(keys: usize) -> Options {
+    Options {
+        free: TRUTH[..keys]
+            .iter()
+            .map(|(k, _)| FreeKey::parse(k).unwrap())
+            .collect(),
         weights: Weights::default(),
         seed: 1,
         starts: 2,
-        max_evals_per_start: 600,
+        max_evals_per_start: 300,
         holdout: 0.4,
         threads: 2,
-    };
-    {
-        let mut o = opts.clone();
-        o.starts = 1;
-        o.max_evals_per_start = 10;
-        let at_truth = calibrate(&truth, &trials, &[], &o, &mut |_| true).unwrap();
-        eprintln!(
-            "loss at the truth: {:.5}; fit errors there {:?}",
-            at_truth.start_loss, at_truth.fit_errors
-        );
-        for w in [
-            Weights {
-                imu: 0.0,
-                ..Weights::default()
-            },
-            Weights {
-                imu: 0.0,
-                fp: 0.0,
-                ..Weights::default()
-            },
-        ] {
-            let mut o2 = o.clone();
-            o2.weights = w;
-            let a = calibrate(&truth, &trials, &[], &o2, &mut |_| true).unwrap();
-            let b = calibrate(&base, &trials, &[], &o2, &mut |_| true).unwrap();
-            eprintln!(
-                "weights {w:?}: loss at truth {:.5}, at preset {:.5}",
-                a.start_loss, b.start_loss
-            );
-        }
     }
+}
+
+/// Fits the first `keys` keys of [`TRUTH`] from the presets, prints the recovery table and the
+/// held-out prediction errors, asserts the stated tolerances and returns the fit time.
+fn recover(keys: usize, tol: &[f64]) -> f64 {
+    let truth = truth(keys);
+    let trials = recordings(&truth);
+    let base = PlatformParams::from_profile(&profile(), "painted").unwrap();
+    let opts = options(keys);
+    let at_truth = loss_at(&truth, &trials, &[], &opts).unwrap();
     let t0 = Instant::now();
-    let mut last = (0usize, f64::INFINITY);
-    let cal = calibrate(&base, &trials, &[], &opts, &mut |p| {
-        if p.start != last.0 {
-            eprintln!(
-                "start {} done: best loss so far {:.5} after {} evaluations",
-                last.0, last.1, p.evals
-            );
-        }
-        last = (p.start, p.best_loss);
-        true
-    })
-    .unwrap();
+    let cal: Calibration = calibrate(&base, &trials, &[], &opts, &mut |_| true).unwrap();
     let secs = t0.elapsed().as_secs_f64();
-    eprintln!("fit: {} evaluations in {secs:.1} s", cal.evals);
-    for (k, w) in cal.keys.iter().zip(want) {
+    eprintln!(
+        "{keys} keys: {} evaluations in {secs:.1} s; loss: start {:.5}, fit {:.5}, at the truth {at_truth:.5}",
+        cal.evals, cal.start_loss, cal.fit_loss
+    );
+    eprintln!("| key | truth | start | fitted | error |");
+    for (k, (_, w)) in cal.keys.iter().zip(TRUTH) {
         eprintln!(
-            "{:<28} start {:<10} fitted {:<12.6} truth {:<8} error {:+.2} % se {:?} identifiable {}",
+            "| {} | {w} | {} | {:.6} | {:+.2} % | (se {:?}, identifiable {})",
             k.key,
             k.start,
             k.fitted,
-            w,
             100.0 * (k.fitted - w) / w,
             k.std_error,
             k.identifiable
         );
     }
-    eprintln!("fit errors {:?}", cal.fit_errors);
-    eprintln!("held-out errors {:?}", cal.holdout_errors);
     assert_eq!(cal.fit_errors.trials, 30);
-    // Stated tolerances: the noise-free, mean-field model against noisy recordings with a
-    // per-trial heterogeneity field biases the fit by a few per cent (its loss is below the
-    // loss at the truth, so this is the model, not the optimiser).
-    let tol = [0.06, 0.06, 0.02, 0.12];
-    for ((k, w), t) in cal.keys.iter().zip(want).zip(tol) {
+    // The optimiser's own check: a fit above the truth's loss has not found the minimum.
+    assert!(
+        cal.fit_loss <= at_truth,
+        "fit loss {} above the loss at the truth {at_truth}: an optimiser failure",
+        cal.fit_loss
+    );
+    for ((k, (_, w)), t) in cal.keys.iter().zip(TRUTH).zip(tol) {
         assert!(
-            ((k.fitted - w) / w).abs() < t,
+            ((k.fitted - w) / w).abs() < *t,
             "{}: fitted {} against {w} (tolerance {} %)",
             k.key,
             k.fitted,
             100.0 * t
         );
     }
-    let h = cal.holdout_errors.unwrap();
-    assert_eq!(h.trials, 20);
     // The 20 held-out trajectories: the fitted platform against the true one (both
     // noise-free: the model error), and the true noise-free platform against the recordings
-    // (the floor no deterministic model can go below: noise and the per-trial heterogeneity
-    // field).
+    // (the floor no deterministic model can go below).
+    let h = cal.holdout_errors.unwrap();
+    assert_eq!(h.trials, 20);
     let fitted = fitted_params(&base, &cal).unwrap();
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
     let (mut fd_worst, mut jit_worst, mut floor_fd, mut floor_jit) = (0f64, 0f64, 0f64, 0f64);
+    let (mut fd_mean, mut jit_mean) = (0f64, 0f64);
     for t in cal.trials.iter().filter(|t| t.split == "holdout") {
         let tr = trials.iter().find(|c| c.id == t.id).unwrap();
         let (a, b) = (predict(&fitted, tr).unwrap(), predict(&truth, tr).unwrap());
-        fd_worst = fd_worst.max(rel(a.max_fd_n, b.max_fd_n));
-        jit_worst = jit_worst.max(rel(a.max_jitter_mps2.unwrap(), b.max_jitter_mps2.unwrap()));
+        let (e_fd, e_jit) = (
+            rel(a.max_fd_n, b.max_fd_n),
+            rel(a.max_jitter_mps2.unwrap(), b.max_jitter_mps2.unwrap()),
+        );
+        fd_worst = fd_worst.max(e_fd);
+        jit_worst = jit_worst.max(e_jit);
+        fd_mean += e_fd / 20.0;
+        jit_mean += e_jit / 20.0;
         floor_fd = floor_fd.max(rel(b.max_fd_n, tr.recorded.max_fd_n));
         floor_jit = floor_jit.max(rel(
             b.max_jitter_mps2.unwrap(),
@@ -160,8 +151,10 @@ fn thirty_trials_four_keys_recover_and_predict_twenty_more() {
         ));
     }
     eprintln!(
-        "held out, fitted vs true platform: max F_d worst {:.2} %, jitter worst {:.2} %",
+        "held out, fitted vs true platform: max F_d mean {:.2} % worst {:.2} %, jitter mean {:.2} % worst {:.2} %",
+        100.0 * fd_mean,
         100.0 * fd_worst,
+        100.0 * jit_mean,
         100.0 * jit_worst
     );
     eprintln!(
@@ -171,14 +164,55 @@ fn thirty_trials_four_keys_recover_and_predict_twenty_more() {
     );
     assert!(fd_worst < 0.05, "held-out max F_d worst {fd_worst}");
     assert!(jit_worst < 0.15, "held-out jitter worst {jit_worst}");
-    // The warning is the rule (held-out loss > 2x the fit loss), whatever it says here: the
-    // held-out trials hold the largest heterogeneity excursions of the set (see the floor), so
-    // it may fire on a calibration that predicts the true platform well.
     let (hl, fl) = (cal.holdout_loss.unwrap(), cal.fit_loss);
     eprintln!(
         "held-out loss {hl:.5}, fit loss {fl:.5}, warning: {:?}",
         cal.holdout_warning
     );
     assert_eq!(cal.holdout_warning.is_some(), hl > 2.0 * fl);
+    secs
+}
+
+#[test]
+#[ignore = "a 30-trial fit; run with --release -- --ignored"]
+fn thirty_trials_four_keys_recover_and_predict_twenty_more() {
+    let secs = recover(4, &[0.06, 0.06, 0.02, 0.12]);
     assert!(secs < 60.0, "{secs} s");
+}
+
+#[test]
+#[ignore = "a 30-trial fit; run with --release -- --ignored"]
+fn thirty_trials_five_keys_recover_and_predict_twenty_more() {
+    let secs = recover(5, &[0.06, 0.06, 0.02, 0.12, 0.05]);
+    assert!(secs < 60.0, "{secs} s");
+}
+
+/// The loss landscape between the false minimum the former Nelder–Mead search stopped in (4
+/// keys: G0 = 90.0, n = 0.337, f_n = 107.1 Hz, ζ_b = 0.112) and the truth, on the straight line
+/// in the optimiser's coordinates (log scale for G0, n and ζ_b): printed for the README.
+#[test]
+#[ignore = "a diagnostic; run with --release -- --ignored --nocapture"]
+fn loss_between_the_former_stall_and_the_truth() {
+    let truth = truth(4);
+    let trials = recordings(&truth);
+    let opts = options(4);
+    let stall: Vec<f64> = match std::env::var("STALL") {
+        Ok(v) => v.split(',').map(|x| x.parse().unwrap()).collect(),
+        Err(_) => vec![90.0, 0.337, 107.1, 0.112],
+    };
+    let mut prev = f64::NAN;
+    for i in 0..=20 {
+        let s = i as f64 / 20.0;
+        let mut p = truth.clone();
+        for (f, (a, (_, b))) in opts.free.iter().zip(stall.iter().zip(TRUTH)) {
+            let u = (1.0 - s) * f.unit(*a) + s * f.unit(b);
+            set_value(&mut p, &f.key, f.value(u)).unwrap();
+        }
+        let l = loss_at(&p, &trials, &[], &opts).unwrap();
+        eprintln!(
+            "s = {s:.1}: loss {l:.5} {}",
+            if l < prev { "" } else { "(not lower)" }
+        );
+        prev = l;
+    }
 }

@@ -126,6 +126,72 @@ fn nelder_mead_finds_the_minimum_of_a_box_constrained_quadratic() {
     );
 }
 
+/// The linearisation of residuals `r` at `u` by central differences (as the fit makes it).
+fn linearisation_of(r: &dyn Fn(&[f64]) -> Vec<f64>, u: &[f64]) -> Linearisation {
+    let r0 = r(u);
+    let p = u.len();
+    let cols: Vec<Vec<f64>> = (0..p)
+        .map(|j| {
+            let (a, b, w) = Problem::fd_points(u, j, 1e-6);
+            r(&a).iter().zip(r(&b)).map(|(x, y)| (y - x) / w).collect()
+        })
+        .collect();
+    Linearisation {
+        loss: r0.iter().map(|v| v * v).sum(),
+        jtj: (0..p)
+            .map(|a| {
+                (0..p)
+                    .map(|b| cols[a].iter().zip(&cols[b]).map(|(x, y)| x * y).sum())
+                    .collect()
+            })
+            .collect(),
+        jtr: (0..p)
+            .map(|a| cols[a].iter().zip(&r0).map(|(x, y)| x * y).sum())
+            .collect(),
+    }
+}
+
+#[test]
+fn levenberg_marquardt_follows_a_curved_valley_and_respects_the_box() {
+    // Rosenbrock's valley as residuals in the unit cube: minimum 0 at (0.6, 0.36), reached
+    // along the curved floor y = x² from a start far off it (where Nelder–Mead crawls).
+    let r = |u: &[f64]| vec![10.0 * (u[1] - u[0] * u[0]), 0.6 - u[0]];
+    let mut calls = 0usize;
+    let mut ask = |q: Ask<'_>| -> (f64, Option<Linearisation>) {
+        calls += 1;
+        match q {
+            Ask::Loss(u) => (r(u).iter().map(|v| v * v).sum(), None),
+            Ask::Linearise(u) => {
+                let l = linearisation_of(&r, u);
+                (l.loss, Some(l))
+            }
+        }
+    };
+    let (x, v) = levenberg_marquardt(&mut ask, &[0.05, 0.95], &mut || false);
+    assert!(v < 1e-12, "loss {v} at {x:?}");
+    assert!(
+        (x[0] - 0.6).abs() < 1e-5 && (x[1] - 0.36).abs() < 1e-5,
+        "{x:?}"
+    );
+    assert!(calls < 100, "{calls} calls");
+    // A minimum outside the box ends on the bound with the other key optimal.
+    let r = |u: &[f64]| vec![u[0] - 1.5, 3.0 * (u[1] - 0.25 * u[0])];
+    let mut ask = |q: Ask<'_>| -> (f64, Option<Linearisation>) {
+        match q {
+            Ask::Loss(u) => (r(u).iter().map(|v| v * v).sum(), None),
+            Ask::Linearise(u) => {
+                let l = linearisation_of(&r, u);
+                (l.loss, Some(l))
+            }
+        }
+    };
+    let (x, _) = levenberg_marquardt(&mut ask, &[0.2, 0.9], &mut || false);
+    assert!(
+        (x[0] - 1.0).abs() < 1e-9 && (x[1] - 0.25).abs() < 1e-6,
+        "{x:?}"
+    );
+}
+
 #[test]
 fn jacobi_eigen_decomposes_a_known_matrix() {
     let a = vec![
@@ -274,15 +340,20 @@ fn two_keys_the_data_cannot_separate_are_named() {
         let why = k.why_not.as_deref().unwrap();
         assert!(why.contains("correlation") || why.contains("flat"), "{why}");
     }
-    // The profile check is what decides here: the loss along the weak direction stays within
-    // the noise on a step of a tenth of the bounds (an independent look at the loss, not at
-    // the finite-difference Jacobian).
-    let weak = &cal.profile_checks[0];
-    assert!(weak.flat, "{weak:?}");
-    assert!(
-        weak.rise.iter().flatten().any(|r| *r < weak.threshold),
-        "{weak:?}"
-    );
+    // Either the Jacobian already shows the flat direction (eigenvalue ratio below
+    // FLAT_EIGEN_RATIO: no profile check is needed), or the profile check decides: the loss
+    // along the weak direction stays within the noise on a step of a tenth of the bounds.
+    let ratio = cal.eigenvalues[0] / cal.eigenvalues[1];
+    match cal.profile_checks.first() {
+        None => assert!(ratio <= FLAT_EIGEN_RATIO, "{:?}", cal.eigenvalues),
+        Some(weak) => {
+            assert!(weak.flat, "{weak:?}");
+            assert!(
+                weak.rise.iter().flatten().any(|r| *r < weak.threshold),
+                "{weak:?}"
+            );
+        }
+    }
 }
 
 #[test]
@@ -354,7 +425,7 @@ fn folds_cover_the_trials_once_and_the_cache_replays_a_fit() {
     )
     .unwrap();
     assert!(stopped.interrupted);
-    assert_eq!(cache.len(), 25);
+    assert!(!cache.is_empty() && !cache.linearisations.is_empty());
     // Through JSON, as the CLI stores it.
     let mut cache: EvalCache =
         serde_json::from_str(&serde_json::to_string(&cache).unwrap()).unwrap();
@@ -368,8 +439,8 @@ fn folds_cover_the_trials_once_and_the_cache_replays_a_fit() {
             holdout: None,
             cache: Some(&mut cache),
         },
-        &mut |_| {
-            simulated += 1;
+        &mut |p| {
+            simulated = p.evals;
             true
         },
     )
