@@ -37,10 +37,11 @@ pub struct CalibrateArgs {
     /// Seed of the random starts and of the holdout split.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Optimiser starts (the first at the preset, the others uniform in the bounds).
+    /// Optimiser (Levenberg–Marquardt) starts: the first at the preset, the others at the best
+    /// points of a seeded Latin hypercube over the bounds.
     #[arg(long, default_value_t = 3)]
     pub starts: usize,
-    /// Loss evaluations per start.
+    /// Loss evaluations per start (a Jacobian of the search counts as p + 1, p the free keys).
     #[arg(long, default_value_t = 300)]
     pub max_evals: usize,
     /// Fraction of the trials held out of the fit and used to check it (0 = none).

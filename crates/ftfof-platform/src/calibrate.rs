@@ -1395,6 +1395,18 @@ impl Problem<'_> {
         (a, b, hi - lo)
     }
 
+    /// The points of a forward-difference column of key `j` at `u`: (u, u + h), or (u − h, u)
+    /// where u + h leaves the box.
+    fn forward_points(u: &[f64], j: usize, h: f64) -> (Vec<f64>, Vec<f64>, f64) {
+        let (mut a, mut b) = (u.to_vec(), u.to_vec());
+        if u[j] + h <= 1.0 {
+            b[j] = u[j] + h;
+        } else {
+            a[j] = u[j] - h;
+        }
+        (a, b, h)
+    }
+
     /// The Gauss–Newton linearisation of the fit at `u` ([`Linearisation`]): Σr², JᵀJ and Jᵀr
     /// with J = ∂r/∂u by central differences of step `h` (one-sided at a bound). Each trial's
     /// delay is estimated at `u` and held fixed for its columns: the loss minimised over the
@@ -1405,8 +1417,15 @@ impl Problem<'_> {
     fn linearise(&self, u: &[f64], idx: &[usize], sc: &[f64; 3], h: f64) -> Option<Linearisation> {
         let p = u.len();
         let f = self.factors(idx, sc);
-        let points: Vec<(Vec<f64>, Vec<f64>, f64)> =
-            (0..p).map(|j| Self::fd_points(u, j, h)).collect();
+        let points: Vec<(Vec<f64>, Vec<f64>, f64)> = (0..p)
+            .map(|j| {
+                if LM_CENTRAL {
+                    Self::fd_points(u, j, h)
+                } else {
+                    Self::forward_points(u, j, h)
+                }
+            })
+            .collect();
         let zero = || Linearisation {
             loss: 0.0,
             jtj: vec![vec![0.0; p]; p],
@@ -1434,6 +1453,9 @@ impl Problem<'_> {
             let mut cols = Vec::with_capacity(p);
             for (a, b, w) in &points {
                 let side = |x: &[f64]| -> Option<Vec<f64>> {
+                    if x == u {
+                        return Some(r0.clone());
+                    }
                     let s = run_trial(&self.params(k, x), t)?;
                     let mut r = Vec::with_capacity(r0.len());
                     trial_residuals(t, &s, d, &f, &mut |v| r.push(v));
@@ -1482,7 +1504,14 @@ impl Problem<'_> {
         if !r0.is_empty() {
             let mut cols = Vec::with_capacity(p);
             for (a, b, w) in &points {
-                let (ra, rb) = (self.target_residuals(a)?, self.target_residuals(b)?);
+                let at = |x: &[f64]| {
+                    if x == u {
+                        Some(r0.clone())
+                    } else {
+                        self.target_residuals(x)
+                    }
+                };
+                let (ra, rb) = (at(a)?, at(b)?);
                 cols.push(
                     ra.iter()
                         .zip(&rb)
@@ -1718,6 +1747,16 @@ pub const LM_LAMBDA0: f64 = 1e-2;
 /// crosses a sample, and a step of 10⁻² averages the jumps over a larger smooth change.
 pub const LM_STEP: f64 = 0.05;
 
+/// [`levenberg_marquardt`] stops after two accepted steps in a row that lowered the loss by
+/// less than this fraction (or moved less than 10⁻⁵ of the bounds): on the recovery problems
+/// the last per mille of the loss moved the keys by well under their standard errors and cost
+/// a third of the evaluations.
+pub const LM_REL_DECREASE: f64 = 1e-3;
+
+/// Whether the search's Jacobian takes central differences (2p + 1 simulations per trial)
+/// rather than forward ones (p + 1).
+pub const LM_CENTRAL: bool = false;
+
 /// What a [`levenberg_marquardt`] run asks of the problem.
 enum Ask<'a> {
     /// The linearisation at the point.
@@ -1780,7 +1819,7 @@ fn levenberg_marquardt(
             lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
             lambda = lambda.max(1e-12);
             nu = 2.0;
-            small = if rel < 1e-6 || size < 1e-5 {
+            small = if rel < LM_REL_DECREASE || size < 1e-5 {
                 small + 1
             } else {
                 0
@@ -2341,7 +2380,7 @@ pub fn calibrate_with(
         0
     };
     // A linearisation simulates every trial 2p + 1 times: it counts as that many evaluations.
-    let lin_cost = 2 * p + 1;
+    let lin_cost = if LM_CENTRAL { 2 * p + 1 } else { p + 1 };
     let max_evals = 1 + n_lhs + opts.max_evals_per_start * starts;
     let mut evals_total = 0usize;
     let mut best_loss = f64::INFINITY;
