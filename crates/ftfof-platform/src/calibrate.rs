@@ -15,18 +15,25 @@
 //! * **Alignment.** The delay of each trial is estimated, never read from the recording's
 //!   `simulator` block (a real rig has none): the simulated force is shifted by 0 … 60 ms and
 //!   the shift with the least squared error on the F_d window wins, refined by a parabola
-//!   through its neighbours. Delays are estimated at the start parameters and re-estimated at
-//!   the first optimum before a polishing pass.
+//!   through its neighbours. Delays are re-estimated in every loss evaluation of the search,
+//!   held fixed within one Jacobian (at the minimising delay the loss's gradient is the
+//!   fixed-delay one), and fixed at the optimum for the uncertainty and the figures.
 //! * **Loss.** Σ_s w_s · mean((sim − rec)²)/scale_s² over the series s the models use: F_d on
 //!   [0, t_switch + 50 ms] and F_p on [t_plate_ready, t_end] (both from the recording's photo
-//!   switch and plate events), and the body acceleration where the recording has an IMU.
+//!   switch and plate events), and the body acceleration where the recording has an IMU, on
+//!   [t_plate_ready, t_end] (the landing's ring-down; before it the IMU is the snap's ring-down
+//!   and stick-slip on the heterogeneity field, which a mean-field model cannot follow and which
+//!   made the loss a staircase of false minima, see `imu_start`).
 //!   scale_s is the RMS of the recorded series over the fit trials, so the weights are
 //!   dimensionless.
-//! * **Optimiser.** Seeded multi-start Nelder–Mead in the unit cube (projection onto the box):
-//!   the first start at the preset, the others at the best points of a Latin hypercube of
-//!   [`LHS_POINTS_PER_KEY`]·p points evaluated first, then a polish from the best point. Every
-//!   evaluation can be served from an [`EvalCache`] (the checkpoint of an interrupted fit), so a
-//!   resumed fit retraces the interrupted one exactly.
+//! * **Optimiser.** Seeded multi-start Levenberg–Marquardt on the residual vector in the unit
+//!   cube (`levenberg_marquardt`): forward-difference Jacobian of step [`LM_STEP`], Nielsen's
+//!   damping update, the box as an active set. The first start at the preset, the others at
+//!   the best points of a Latin hypercube of [`LHS_POINTS_PER_KEY`]·p points evaluated first;
+//!   the best end point wins. The loss is a sum of squares, so Gauss–Newton steps use its
+//!   structure, where the former Nelder–Mead search crawled along the G0–n valley. Every
+//!   evaluation and linearisation can be served from an [`EvalCache`] (the checkpoint of an
+//!   interrupted fit), so a resumed fit retraces the interrupted one exactly.
 //! * **Uncertainty.** Central-difference Jacobian of the weighted residuals at the optimum (step
 //!   [`JACOBIAN_STEP`]), cov = σ²(JᵀJ)⁻¹ with σ² = SSR/(N − p) (by eigen-decomposition, so a
 //!   singular JᵀJ gives a flat direction rather than a failure); σ² is inflated by
@@ -1740,14 +1747,16 @@ fn lm_step(lin: &Linearisation, x: &[f64], lambda: f64) -> Vec<f64> {
     }
 }
 
-/// Initial damping of [`levenberg_marquardt`] (relative to the diagonal of JᵀJ).
+/// Initial damping of `levenberg_marquardt` (relative to the diagonal of JᵀJ).
 pub const LM_LAMBDA0: f64 = 1e-2;
-/// Finite-difference step of the search's Jacobian in the unit cube (central differences).
-/// The same as [`JACOBIAN_STEP`] and for the same reason: the residuals jump where an event
-/// crosses a sample, and a step of 10⁻² averages the jumps over a larger smooth change.
+/// Finite-difference step of the search's Jacobian in the unit cube (forward differences,
+/// see [`LM_CENTRAL`]). Five times [`JACOBIAN_STEP`]: the residuals jump where an event crosses
+/// a sample, and the search needs the slope over the scale it travels, not the local one:
+/// on the 30-trial, 5-key recovery problem a step of 10⁻² stopped at loss 0.00233 (n −10 %),
+/// 0.05 at 0.00176 (n −4.4 %; the loss at the truth is 0.00278).
 pub const LM_STEP: f64 = 0.05;
 
-/// [`levenberg_marquardt`] stops after two accepted steps in a row that lowered the loss by
+/// `levenberg_marquardt` stops after two accepted steps in a row that lowered the loss by
 /// less than this fraction (or moved less than 10⁻⁵ of the bounds): on the recovery problems
 /// the last per mille of the loss moved the keys by well under their standard errors and cost
 /// a third of the evaluations.
@@ -1757,7 +1766,7 @@ pub const LM_REL_DECREASE: f64 = 1e-3;
 /// rather than forward ones (p + 1).
 pub const LM_CENTRAL: bool = false;
 
-/// What a [`levenberg_marquardt`] run asks of the problem.
+/// What a `levenberg_marquardt` run asks of the problem.
 enum Ask<'a> {
     /// The linearisation at the point.
     Linearise(&'a [f64]),
@@ -1767,8 +1776,8 @@ enum Ask<'a> {
 
 /// Levenberg–Marquardt on the residual vector in the unit cube, with Nielsen's damping update
 /// (λ scaled by max(1/3, 1 − (2ρ − 1)³) after an accepted step, doubled growth after each
-/// rejected one; ρ = actual / predicted decrease) and the box as an active set ([`lm_step`]).
-/// `ask` answers [`Ask`] (a linearisation returns None when the point cannot be simulated; a
+/// rejected one; ρ = actual / predicted decrease) and the box as an active set (`lm_step`).
+/// `ask` answers `Ask` (a linearisation returns None when the point cannot be simulated; a
 /// loss of such a point is ∞). Stops when the step or the relative decrease is negligible, the
 /// damping runs away, or `stop()` says so (budget or Ctrl-C). Returns the best point and loss.
 fn levenberg_marquardt(

@@ -31,13 +31,27 @@ fn profile() -> ftfof_profile::Profile {
     ftfof_profile::builtin("mst-m3f").unwrap()
 }
 
-/// The presets with the first `keys` of [`TRUTH`] set.
-fn truth(keys: usize) -> PlatformParams {
+/// A second truth, on the other side of the presets (G0, f_n and a0 below them).
+const TRUTH_LOW: [(&str, f64); 5] = [
+    ("surface.g0_npm", 44.0),
+    ("foot.rate_exponent", 0.3),
+    ("body.natural_frequency_hz", 75.0),
+    ("body.damping_ratio", 0.12),
+    ("foot.a0_m", 0.0014),
+];
+
+/// The presets with the keys of `table` set.
+fn truth_of(table: &[(&str, f64)]) -> PlatformParams {
     let mut t = PlatformParams::from_profile(&profile(), "painted").unwrap();
-    for (k, v) in &TRUTH[..keys] {
+    for (k, v) in table {
         set_value(&mut t, k, *v).unwrap();
     }
     t
+}
+
+/// The presets with the first `keys` of [`TRUTH`] set.
+fn truth(keys: usize) -> PlatformParams {
+    truth_of(&TRUTH[..keys])
 }
 
 /// 50 noisy recordings made with `truth`.
@@ -67,8 +81,12 @@ fn recordings(truth: &PlatformParams) -> Vec<CalTrial> {
 }
 
 fn options(keys: usize) -> Options {
+    options_of(&TRUTH[..keys])
+}
+
+fn options_of(table: &[(&str, f64)]) -> Options {
     Options {
-        free: TRUTH[..keys]
+        free: table
             .iter()
             .map(|(k, _)| FreeKey::parse(k).unwrap())
             .collect(),
@@ -81,13 +99,15 @@ fn options(keys: usize) -> Options {
     }
 }
 
-/// Fits the first `keys` keys of [`TRUTH`] from the presets, prints the recovery table and the
-/// held-out prediction errors, asserts the stated tolerances and returns the fit time.
-fn recover(keys: usize, tol: &[f64]) -> f64 {
-    let truth = truth(keys);
+/// Fits the keys of `table` (made with its values) from the presets, prints the recovery
+/// table and the held-out prediction errors, asserts the stated tolerances and returns the fit
+/// time.
+fn recover(table: &[(&str, f64)], tol: &[f64]) -> f64 {
+    let keys = table.len();
+    let truth = truth_of(table);
     let trials = recordings(&truth);
     let base = PlatformParams::from_profile(&profile(), "painted").unwrap();
-    let opts = options(keys);
+    let opts = options_of(table);
     let at_truth = loss_at(&truth, &trials, &[], &opts).unwrap();
     let t0 = Instant::now();
     let cal: Calibration = calibrate(&base, &trials, &[], &opts, &mut |_| true).unwrap();
@@ -97,7 +117,7 @@ fn recover(keys: usize, tol: &[f64]) -> f64 {
         cal.evals, cal.start_loss, cal.fit_loss
     );
     eprintln!("| key | truth | start | fitted | error |");
-    for (k, (_, w)) in cal.keys.iter().zip(TRUTH) {
+    for (k, (_, w)) in cal.keys.iter().zip(table) {
         eprintln!(
             "| {} | {w} | {} | {:.6} | {:+.2} % | (se {:?}, identifiable {})",
             k.key,
@@ -115,7 +135,7 @@ fn recover(keys: usize, tol: &[f64]) -> f64 {
         "fit loss {} above the loss at the truth {at_truth}: an optimiser failure",
         cal.fit_loss
     );
-    for ((k, (_, w)), t) in cal.keys.iter().zip(TRUTH).zip(tol) {
+    for ((k, (_, w)), t) in cal.keys.iter().zip(table).zip(tol) {
         assert!(
             ((k.fitted - w) / w).abs() < *t,
             "{}: fitted {} against {w} (tolerance {} %)",
@@ -176,14 +196,21 @@ fn recover(keys: usize, tol: &[f64]) -> f64 {
 #[test]
 #[ignore = "a 30-trial fit; run with --release -- --ignored"]
 fn thirty_trials_four_keys_recover_and_predict_twenty_more() {
-    let secs = recover(4, &[0.06, 0.06, 0.02, 0.12]);
+    let secs = recover(&TRUTH[..4], &[0.06, 0.06, 0.02, 0.12]);
     assert!(secs < 60.0, "{secs} s");
 }
 
 #[test]
 #[ignore = "a 30-trial fit; run with --release -- --ignored"]
 fn thirty_trials_five_keys_recover_and_predict_twenty_more() {
-    let secs = recover(5, &[0.06, 0.06, 0.02, 0.12, 0.05]);
+    let secs = recover(&TRUTH, &[0.06, 0.06, 0.02, 0.12, 0.05]);
+    assert!(secs < 60.0, "{secs} s");
+}
+
+#[test]
+#[ignore = "a 30-trial fit; run with --release -- --ignored"]
+fn thirty_trials_five_keys_below_the_presets_recover_and_predict_twenty_more() {
+    let secs = recover(&TRUTH_LOW, &[0.06, 0.06, 0.02, 0.12, 0.05]);
     assert!(secs < 60.0, "{secs} s");
 }
 

@@ -258,21 +258,25 @@ fn recovers_four_keys_from_noisy_recordings() {
     let want = [68.0, 0.0026, 0.5, 110.0];
     // The optimiser reached the truth's basin: the fitted loss is not above the loss at the
     // true parameters (it is below: the noise-free model fits each trial's heterogeneity
-    // field a little by moving G0 and n along their joint direction).
-    let mut o = opts(free(&keys));
-    o.starts = 1;
-    o.max_evals_per_start = 5;
-    let at_truth = calibrate(&truth, &trials, &[], &o, &mut |_| true)
-        .unwrap()
-        .start_loss;
+    // field a little by moving G0 and n along their joint direction). A fit above it is an
+    // optimiser failure (the former Nelder–Mead search's, on 30 trials).
+    let at_truth = loss_at(&truth, &trials, &[], &opts(free(&keys))).unwrap();
+    for (k, w) in cal.keys.iter().zip(want) {
+        eprintln!("{}: fitted {} truth {w} start {}", k.key, k.fitted, k.start);
+    }
+    eprintln!(
+        "loss {} at the truth {at_truth}, {} evaluations",
+        cal.fit_loss, cal.evals
+    );
     assert!(cal.fit_loss <= at_truth, "{} vs {at_truth}", cal.fit_loss);
     for (k, w) in cal.keys.iter().zip(want) {
-        // n is determined mostly jointly with G0 (G0·(1 + (v/v*)^n) at similar peel speeds):
-        // on 8 trials it moves by ~10 % along that direction at a loss below the truth's.
-        let tol = if k.key == "foot.rate_exponent" {
-            0.12
-        } else {
-            0.08
+        // G0 and n move a few per cent along their joint direction (G0·(1 + (v/v*)^n) at
+        // similar peel speeds) at a loss below the truth's (measured +3.1 % and −3.8 %); a0
+        // and f_n come back within 0.2 % and 0.01 %.
+        let tol = match k.key.as_str() {
+            "surface.g0_npm" | "foot.rate_exponent" => 0.06,
+            "foot.a0_m" => 0.03,
+            _ => 0.01,
         };
         assert!(
             rel(k.fitted, w) < tol,
