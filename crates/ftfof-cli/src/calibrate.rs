@@ -61,8 +61,9 @@ pub struct CalibrateArgs {
     /// Weight of the F_p window.
     #[arg(long, default_value_t = 1.0)]
     pub weight_fp: f64,
-    /// Weight of the IMU series (where recorded). Low by default: the body mode's oscillation
-    /// makes the IMU term rugged in the parameters and noisy (0.5 m/s²).
+    /// Weight of the IMU series (where recorded; compared from the plate ready at the landing
+    /// point to the end, the landing's ring-down). Low by default: the IMU is noisy (0.5 m/s²)
+    /// and the default is the one the recovery tests measured.
     #[arg(long, default_value_t = 0.1)]
     pub weight_imu: f64,
     /// Weight of all summary targets together.

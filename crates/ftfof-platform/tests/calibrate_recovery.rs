@@ -215,8 +215,11 @@ fn thirty_trials_five_keys_below_the_presets_recover_and_predict_twenty_more() {
 }
 
 /// The loss landscape between the false minimum the former Nelder–Mead search stopped in (4
-/// keys: G0 = 90.0, n = 0.337, f_n = 107.1 Hz, ζ_b = 0.112) and the truth, on the straight line
-/// in the optimiser's coordinates (log scale for G0, n and ζ_b): printed for the README.
+/// keys: G0 = 90.0, n = 0.337, f_n = 107.1 Hz, ζ_b = 0.112; `STALL=g0,n,fn,zeta` for another
+/// point) and the truth, on the straight line in the optimiser's coordinates (log scale for
+/// G0, n and ζ_b): printed for the README. With the IMU compared over the whole trial (before
+/// this session) the loss rose from 0.075 to 0.124 on the way; with the IMU window after
+/// t_plate_ready it falls nearly monotonically.
 #[test]
 #[ignore = "a diagnostic; run with --release -- --ignored --nocapture"]
 fn loss_between_the_former_stall_and_the_truth() {
@@ -237,7 +240,7 @@ fn loss_between_the_former_stall_and_the_truth() {
         }
         let l = loss_at(&p, &trials, &[], &opts).unwrap();
         eprintln!(
-            "s = {s:.1}: loss {l:.5} {}",
+            "s = {s:.2}: loss {l:.5} {}",
             if l < prev { "" } else { "(not lower)" }
         );
         prev = l;

@@ -56,8 +56,9 @@ pub struct CalibrateSettings {
     pub weight_fd: f64,
     /// Weight of the F_p window.
     pub weight_fp: f64,
-    /// Weight of the IMU series (where recorded). Low by default: the body mode's oscillation
-    /// makes the IMU term rugged in the parameters and noisy (0.5 m/s²).
+    /// Weight of the IMU series (where recorded; compared from the plate ready at the landing
+    /// point to the end, the landing's ring-down). Low by default: the IMU is noisy (0.5 m/s²)
+    /// and the default is the one the recovery tests measured.
     pub weight_imu: f64,
     /// Weight of all summary targets together.
     pub weight_targets: f64,

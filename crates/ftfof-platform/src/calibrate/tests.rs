@@ -452,6 +452,13 @@ fn folds_cover_the_trials_once_and_the_cache_replays_a_fit() {
     assert_eq!(resumed.values, full.values);
     assert_eq!(resumed.fit_loss.to_bits(), full.fit_loss.to_bits());
     assert_eq!(simulated, full.evals);
+    // The same inputs and seed give the same fit bit for bit, on any thread count.
+    let mut o1 = o.clone();
+    o1.threads = 1;
+    let single = calibrate(&base, &trials, &[], &o1, &mut |_| true).unwrap();
+    assert_eq!(single.values, full.values);
+    assert_eq!(single.fit_loss.to_bits(), full.fit_loss.to_bits());
+    assert_eq!(single.evals, full.evals);
     // A cache of another problem (another seed) is not used.
     let mut o2 = o.clone();
     o2.seed = 2;
