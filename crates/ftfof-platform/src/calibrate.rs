@@ -854,7 +854,7 @@ pub struct Options {
     /// Number of starts (the first is the preset).
     pub starts: usize,
     /// Loss evaluations per start (a Jacobian of the Levenberg–Marquardt search counts as
-    /// 2p + 1: it simulates every trial that often).
+    /// p + 1, p the free keys: it simulates every trial that often).
     pub max_evals_per_start: usize,
     /// Fraction of trials held out of the fit (0 = none).
     pub holdout: f64,
@@ -1415,11 +1415,12 @@ impl Problem<'_> {
     }
 
     /// The Gauss–Newton linearisation of the fit at `u` ([`Linearisation`]): Σr², JᵀJ and Jᵀr
-    /// with J = ∂r/∂u by central differences of step `h` (one-sided at a bound). Each trial's
+    /// with J = ∂r/∂u by forward differences of step `h` (backward at the upper bound; central,
+    /// one-sided at a bound, with [`LM_CENTRAL`]). Each trial's
     /// delay is estimated at `u` and held fixed for its columns: the loss minimised over the
     /// delay has, at the minimising delay, the gradient of the loss at fixed delay (envelope
-    /// theorem), so the columns need not re-align. Every trial is simulated 2p + 1 times in a
-    /// worker and its contributions are added in trial order (independent of the thread count).
+    /// theorem), so the columns need not re-align. Every trial is simulated p + 1 (2p + 1) times
+    /// in a worker and its contributions are added in trial order (independent of the thread count).
     /// None if a simulation failed or is not finite.
     fn linearise(&self, u: &[f64], idx: &[usize], sc: &[f64; 3], h: f64) -> Option<Linearisation> {
         let p = u.len();
@@ -2388,7 +2389,8 @@ pub fn calibrate_with(
     } else {
         0
     };
-    // A linearisation simulates every trial 2p + 1 times: it counts as that many evaluations.
+    // A linearisation simulates every trial p + 1 (central: 2p + 1) times: it counts as that
+    // many evaluations.
     let lin_cost = if LM_CENTRAL { 2 * p + 1 } else { p + 1 };
     let max_evals = 1 + n_lhs + opts.max_evals_per_start * starts;
     let mut evals_total = 0usize;
@@ -2769,7 +2771,7 @@ pub fn calibrate_with(
     Ok(Calibration {
         targets: target_fits,
         optimiser: format!(
-            "seeded multi-start Levenberg-Marquardt on the residual vector in the unit cube (log scale for wide bounds; central-difference Jacobian, step {LM_STEP}; box as an active set): {} start(s), the first at the preset, the others at the best points of a {}-point Latin hypercube; {} evaluations per start at most (a Jacobian counts 2p + 1)",
+            "seeded multi-start Levenberg-Marquardt on the residual vector in the unit cube (log scale for wide bounds; forward-difference Jacobian, step {LM_STEP}; box as an active set): {} start(s), the first at the preset, the others at the best points of a {}-point Latin hypercube; {} evaluations per start at most (a Jacobian counts p + 1)",
             opts.starts.max(1),
             if opts.starts > 1 {
                 LHS_POINTS_PER_KEY * p
