@@ -54,10 +54,14 @@ fn truth(keys: usize) -> PlatformParams {
     truth_of(&TRUTH[..keys])
 }
 
-/// 50 noisy recordings made with `truth`.
+/// 50 noisy recordings made with `truth` (seed 77, or `CAL_RECOVERY_SEED`).
 fn recordings(truth: &PlatformParams) -> Vec<CalTrial> {
     let p = profile();
-    let set = ftfof_profile::sample_climbable(&p, 50, 77, 400_000).unwrap();
+    // CAL_RECOVERY_SEED: the trajectories' and recordings' seed (77 for the README's tables).
+    let seed: u64 = std::env::var("CAL_RECOVERY_SEED")
+        .map(|v| v.parse().expect("CAL_RECOVERY_SEED is an integer"))
+        .unwrap_or(77);
+    let set = ftfof_profile::sample_climbable(&p, 50, seed, 400_000).unwrap();
     set.trajectories
         .iter()
         .enumerate()
@@ -72,7 +76,7 @@ fn recordings(truth: &PlatformParams) -> Vec<CalTrial> {
                 &spec,
                 truth,
                 &RobotInfo::from_profile(&p),
-                trial_seed(77, i as u64),
+                trial_seed(seed, i as u64),
             )
             .unwrap();
             CalTrial::from_recording(&rec, PathBuf::from(&spec.id), "MST-M3F", "painted").unwrap()
