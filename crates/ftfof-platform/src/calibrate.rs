@@ -871,7 +871,7 @@ pub struct Progress {
     pub max_evals: usize,
     /// Best loss so far.
     pub best_loss: f64,
-    /// Current start (0-based; `starts` = the polish).
+    /// Current start (0-based; 0 is the start at the preset).
     pub start: usize,
 }
 
