@@ -37,10 +37,11 @@ pub struct CalibrateArgs {
     /// Seed of the random starts and of the holdout split.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Optimiser starts (the first at the preset, the others uniform in the bounds).
+    /// Optimiser (Levenberg–Marquardt) starts: the first at the preset, the others at the best
+    /// points of a seeded Latin hypercube over the bounds.
     #[arg(long, default_value_t = 3)]
     pub starts: usize,
-    /// Loss evaluations per start.
+    /// Loss evaluations per start (a Jacobian of the search counts as p + 1, p the free keys).
     #[arg(long, default_value_t = 300)]
     pub max_evals: usize,
     /// Fraction of the trials held out of the fit and used to check it (0 = none).
@@ -60,8 +61,9 @@ pub struct CalibrateArgs {
     /// Weight of the F_p window.
     #[arg(long, default_value_t = 1.0)]
     pub weight_fp: f64,
-    /// Weight of the IMU series (where recorded). Low by default: the body mode's oscillation
-    /// makes the IMU term rugged in the parameters and noisy (0.5 m/s²).
+    /// Weight of the IMU series (where recorded; compared from the plate ready at the landing
+    /// point to the end, the landing's ring-down). Low by default: the IMU is noisy (0.5 m/s²)
+    /// and the default is the one the recovery tests measured.
     #[arg(long, default_value_t = 0.1)]
     pub weight_imu: f64,
     /// Weight of all summary targets together.

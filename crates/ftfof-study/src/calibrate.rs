@@ -39,9 +39,10 @@ pub struct CalibrateSettings {
     pub surface: Option<String>,
     /// Seed of the random starts and of the holdout split.
     pub seed: u64,
-    /// Optimiser starts (the first at the preset, the others uniform in the bounds).
+    /// Optimiser (Levenberg–Marquardt) starts: the first at the preset, the others at the best
+    /// points of a seeded Latin hypercube over the bounds.
     pub starts: usize,
-    /// Loss evaluations per start.
+    /// Loss evaluations per start (a Jacobian of the search counts as p + 1, p the free keys).
     pub max_evals: usize,
     /// Fraction of the trials held out of the fit and used to check it (0 = none).
     pub holdout: f64,
@@ -55,8 +56,9 @@ pub struct CalibrateSettings {
     pub weight_fd: f64,
     /// Weight of the F_p window.
     pub weight_fp: f64,
-    /// Weight of the IMU series (where recorded). Low by default: the body mode's oscillation
-    /// makes the IMU term rugged in the parameters and noisy (0.5 m/s²).
+    /// Weight of the IMU series (where recorded; compared from the plate ready at the landing
+    /// point to the end, the landing's ring-down). Low by default: the IMU is noisy (0.5 m/s²)
+    /// and the default is the one the recovery tests measured.
     pub weight_imu: f64,
     /// Weight of all summary targets together.
     pub weight_targets: f64,
