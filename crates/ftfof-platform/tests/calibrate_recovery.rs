@@ -27,8 +27,15 @@ const TRUTH: [(&str, f64); 5] = [
     ("foot.a0_m", 0.0026),
 ];
 
+/// MST-M3F on physics-model.md's foot (`mst-m3f-v0`), the preset these recoveries were
+/// designed with (the truths lie on either side of its values); the Table 2 calibration of
+/// issue 16 is a different starting point, not a different tool.
 fn profile() -> ftfof_profile::Profile {
-    ftfof_profile::builtin("mst-m3f").unwrap()
+    let mut p = ftfof_profile::builtin("mst-m3f").unwrap();
+    let mut t = toml::Table::new();
+    t.insert("foot_preset".into(), toml::Value::String("mst-m3f-v0".into()));
+    p.platform = Some(t);
+    p
 }
 
 /// A second truth, on the other side of the presets (G0, f_n and a0 below them).
