@@ -7,15 +7,39 @@ use std::path::Path;
 mod common;
 use common::{ftfof, text};
 
+/// These tests exercise the calibration tool on MST-M3F with physics-model.md's foot
+/// (`mst-m3f-v0`, the preset their truths and figures were chosen around; the default foot is
+/// the Table 2 calibration of issue 16): every `sample`, `acquire`, `calibrate` and `compare`
+/// without a `--profile` of its own runs on `v0.toml`, the built-in profile with
+/// `[platform] foot_preset = "mst-m3f-v0"`, written into the test folder.
+fn on_v0<'a>(args: &[&'a str], cwd: &Path) -> Vec<&'a str> {
+    let mut v = args.to_vec();
+    let sub = ["sample", "acquire", "calibrate", "compare"];
+    if args.first().is_some_and(|a| sub.contains(a)) && !args.contains(&"--profile") {
+        let file = cwd.join("v0.toml");
+        if !file.is_file() {
+            let o = ftfof(&["profile", "show", "mst-m3f"], cwd);
+            assert!(o.status.success());
+            let mut t = String::from_utf8(o.stdout).unwrap();
+            t.push_str("\n[platform]\nfoot_preset = \"mst-m3f-v0\"\n");
+            std::fs::write(&file, t).unwrap();
+        }
+        v.extend(["--profile", "v0.toml"]);
+    }
+    v
+}
+
 fn ok(args: &[&str], cwd: &Path) -> String {
-    let o = ftfof(args, cwd);
+    let args = on_v0(args, cwd);
+    let o = ftfof(&args, cwd);
     let (so, se) = text(&o);
     assert!(o.status.success(), "ftfof {args:?} failed:\n{so}\n{se}");
     so
 }
 
 fn fails(args: &[&str], cwd: &Path) -> String {
-    let o = ftfof(args, cwd);
+    let args = on_v0(args, cwd);
+    let o = ftfof(&args, cwd);
     let (so, se) = text(&o);
     assert!(
         !o.status.success(),
@@ -29,7 +53,12 @@ fn fails(args: &[&str], cwd: &Path) -> String {
 /// keys as not identifiable: a0 alone is what they determine.)
 fn setup(p: &Path) {
     ok(&["sample", "--n", "8", "--seed", "4", "--out", "set"], p);
-    std::fs::write(p.join("truth.toml"), "[platform.foot]\na0_m = 0.0026\n").unwrap();
+    // A platform file replaces the profile's [platform] table, so it names the preset too.
+    std::fs::write(
+        p.join("truth.toml"),
+        "[platform]\nfoot_preset = \"mst-m3f-v0\"\n[platform.foot]\na0_m = 0.0026\n",
+    )
+    .unwrap();
     for (surface, out) in [("painted", "data"), ("glass", "data-glass")] {
         ok(
             &[
@@ -461,7 +490,11 @@ fn compare_runs_on_the_platform_file() {
     let file = ftfof_profile::TrajectoryFile::new(&tr, Some("MST-M3F"), None);
     std::fs::write(p.join("opt.trajectory.json"), file.to_json()).unwrap();
     // A longer initial crack than the preset's 2 mm: an easier peel.
-    std::fs::write(p.join("fitted.toml"), "[platform.foot]\na0_m = 0.008\n").unwrap();
+    std::fs::write(
+        p.join("fitted.toml"),
+        "[platform]\nfoot_preset = \"mst-m3f-v0\"\n[platform.foot]\na0_m = 0.008\n",
+    )
+    .unwrap();
     let max_fd = |out: &str, extra: &[&str]| -> f64 {
         let mut args = vec![
             "compare",

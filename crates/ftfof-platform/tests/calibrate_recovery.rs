@@ -33,7 +33,10 @@ const TRUTH: [(&str, f64); 5] = [
 fn profile() -> ftfof_profile::Profile {
     let mut p = ftfof_profile::builtin("mst-m3f").unwrap();
     let mut t = toml::Table::new();
-    t.insert("foot_preset".into(), toml::Value::String("mst-m3f-v0".into()));
+    t.insert(
+        "foot_preset".into(),
+        toml::Value::String("mst-m3f-v0".into()),
+    );
     p.platform = Some(t);
     p
 }
