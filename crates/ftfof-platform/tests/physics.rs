@@ -692,8 +692,9 @@ fn noise_free_figures(spec: TrialSpec, p: &Profile) -> [f64; 3] {
 /// tolerances of the issue: ±10 % in max F_d and max F_p, ±25 % in max body jitter, and the
 /// optimum below both baselines in both. Two parts are not reached and are asserted as such,
 /// so that a change that reaches them is noticed (crates/ftfof-platform/README.md says why):
-/// the optimum's max F_p (the single-foot platform lands every trajectory on the same static
-/// pre-pressure) and the cycloid below the polynomial (its vertical take-off peels at a lower
+/// the optimum's max F_p (the platform lands every trajectory on the same static pre-pressure
+/// plus a small overshoot; its contact has no shear coupling for the paper's arc landing) and
+/// the cycloid below the polynomial (its vertical take-off peels at a lower
 /// angle).
 #[test]
 fn the_calibrated_default_reproduces_the_papers_table_2() {
