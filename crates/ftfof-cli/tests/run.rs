@@ -30,7 +30,10 @@ fn check_run_folder(run: &Path, profile: &str, with_export: bool) {
     assert_eq!(m["profile_sha256"].as_str().unwrap().len(), 64);
     // What byte-identical outputs depend on besides inputs, seed and configuration.
     let kernel = m["determinism"]["gemm_kernel"].as_str().unwrap();
-    assert!(["avx512", "matrixmultiply"].contains(&kernel), "{kernel}");
+    assert!(
+        ["avx512", "avx2", "matrixmultiply"].contains(&kernel),
+        "{kernel}"
+    );
     // CI runs these tests a second time with the portable path forced (`.ci/run`).
     if std::env::var("FTFOF_GEMM").is_ok_and(|v| v == "portable") {
         assert_eq!(kernel, "matrixmultiply");

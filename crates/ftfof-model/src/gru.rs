@@ -21,14 +21,17 @@
 //! loops. All buffers live in a reusable [`GruWorkspace`] (for inference) or [`GruTape`] (for
 //! training): once they are sized this crate allocates nothing per call.
 //!
-//! On CPUs with AVX-512F the per-step GEMMs are this module's own kernel (`rows_gemm`), which
-//! reads the weights transposed once per call into the workspace and processes the batch in
-//! blocks of 12 rows whose projections and gates run back to back; it allocates nothing. Without
-//! AVX-512F they go through `matrixmultiply`, which takes a packing buffer (≈ 100 KB at B = 200,
-//! H = 64, served from the heap, not mmap) for every GEMM call, i.e. two per time step regardless
-//! of the batch size; the `no_alloc` test bounds both. The two paths sum in different orders
-//! (and `matrixmultiply` chooses its own kernels by CPU), so outputs agree to float rounding, not
-//! bit for bit, across CPUs; on one CPU they are deterministic and independent of the threads.
+//! On CPUs with AVX-512F, or with AVX2 + FMA, the per-step GEMMs are this module's own
+//! register-tiled kernels (`rows_gemm`: 6 × 64 `zmm` tiles, or 6 × 16 `ymm` tiles), which read
+//! the weights transposed once per call into the workspace and process the batch in blocks of 12
+//! rows whose projections and gates run back to back; they allocate nothing. Both compute every
+//! output element as one FMA chain in the same order, so they give the same bits. Otherwise (or
+//! with `FTFOF_GEMM=portable`, see [`GEMM_ENV`]) the GEMMs go through `matrixmultiply`, which
+//! takes a packing buffer (≈ 100 KB at B = 200, H = 64, served from the heap, not mmap) for every
+//! GEMM call, i.e. two per time step regardless of the batch size; the `no_alloc` test bounds
+//! both. The two kinds of path sum in different orders (and `matrixmultiply` chooses its own
+//! kernels by CPU), so outputs agree to float rounding, not bit for bit, between them; on one
+//! path they are deterministic and independent of the threads.
 //!
 //! The gate kernels are compiled three times (baseline, AVX2 + FMA, AVX-512F) and chosen at run
 //! time; all three give bit-identical results. Multi-threading is the caller's choice:
@@ -706,17 +709,23 @@ impl Gru {
             &mut grads.w_hh,
             (h, 1),
         );
-        for row in dgi[..rows * g].chunks_exact(g) {
-            for (acc, v) in grads.b_ih.iter_mut().zip(row) {
-                *acc += v;
-            }
-        }
-        for row in dgh[..rows * g].chunks_exact(g) {
-            for (acc, v) in grads.b_hh.iter_mut().zip(row) {
-                *acc += v;
-            }
-        }
+        bias_grads(&dgi[..rows * g], &dgh[..rows * g], grads);
         Ok(())
+    }
+}
+
+/// `b_ih += Σ_rows dGi`, `b_hh += Σ_rows dGh` (rows in order, the same on every path).
+fn bias_grads(dgi: &[f32], dgh: &[f32], grads: &mut Gru) {
+    let g = grads.b_ih.len();
+    for row in dgi.chunks_exact(g) {
+        for (acc, v) in grads.b_ih.iter_mut().zip(row) {
+            *acc += v;
+        }
+    }
+    for row in dgh.chunks_exact(g) {
+        for (acc, v) in grads.b_hh.iter_mut().zip(row) {
+            *acc += v;
+        }
     }
 }
 
@@ -935,14 +944,15 @@ fn step_block(batch: usize) -> usize {
     }
 }
 
-/// Which GEMM path the GRU uses on this CPU: `"avx512"` (the register-tiled kernel) or
-/// `"matrixmultiply"`. The two round differently, so outputs are bit-identical only between
-/// machines on the same path (and with the same thread count); run manifests record it.
+/// Which GEMM path the GRU uses on this CPU: `"avx512"` or `"avx2"` (the register-tiled
+/// kernels) or `"matrixmultiply"` (the portable path). The two register-tiled kernels compute
+/// the same FMA chains, but `matrixmultiply` rounds differently, so outputs are bit-identical
+/// only between machines on the same path; run manifests record it.
 pub fn gemm_kernel() -> &'static str {
-    if fast_gemm_available() {
-        "avx512"
-    } else {
-        "matrixmultiply"
+    match fast_gemm() {
+        FastGemm::Avx512 => "avx512",
+        FastGemm::Avx2 => "avx2",
+        FastGemm::Portable => "matrixmultiply",
     }
 }
 
@@ -980,22 +990,52 @@ pub fn gemm_request() -> crate::Result<GemmRequest> {
     }
 }
 
-/// True if [`rows_gemm`] runs: the CPU has AVX-512F and [`GEMM_ENV`] does not ask for the
-/// portable path (an invalid value counts as `auto` here; [`gemm_request`] reports it).
-fn fast_gemm_available() -> bool {
-    static FAST: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+/// The register-tiled GEMM kernel this process runs, chosen once from the CPU and [`GEMM_ENV`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum FastGemm {
+    /// 6 × 64 tiles of 16-lane `zmm` FMAs.
+    Avx512,
+    /// 6 × 16 tiles of 8-lane `ymm` FMAs, for CPUs with AVX2 + FMA but no AVX-512F.
+    Avx2,
+    /// None: the `matrixmultiply` path (forced, or a CPU without AVX2 + FMA).
+    Portable,
+}
+
+/// Which kernel [`rows_gemm`] runs: AVX-512F if the CPU has it, else AVX2 + FMA, else none;
+/// always none when [`GEMM_ENV`] asks for the portable path (an invalid value counts as `auto`
+/// here; [`gemm_request`] reports it).
+fn fast_gemm() -> FastGemm {
+    #[cfg(test)]
+    if tests::FORCE_PORTABLE.get() {
+        return FastGemm::Portable;
+    }
+    static FAST: std::sync::OnceLock<FastGemm> = std::sync::OnceLock::new();
     *FAST.get_or_init(|| {
-        let portable = matches!(gemm_request(), Ok(GemmRequest::Portable));
+        if matches!(gemm_request(), Ok(GemmRequest::Portable)) {
+            return FastGemm::Portable;
+        }
         #[cfg(target_arch = "x86_64")]
         {
-            !portable && std::arch::is_x86_feature_detected!("avx512f")
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return FastGemm::Avx512;
+            }
+            if avx2_fma_detected() {
+                return FastGemm::Avx2;
+            }
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = portable;
-            false
-        }
+        FastGemm::Portable
     })
+}
+
+/// True if the CPU has AVX2 and FMA (every AVX-512F CPU this crate targets has both).
+#[cfg(target_arch = "x86_64")]
+fn avx2_fma_detected() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// True if [`rows_gemm`] runs (either register-tiled kernel) instead of `sgemm`.
+fn fast_gemm_available() -> bool {
+    fast_gemm() != FastGemm::Portable
 }
 
 /// How [`rows_gemm`] starts each output element before adding the products.
@@ -1012,14 +1052,18 @@ enum Init<'a> {
 /// `C[r, :] ← init + Σ_k A[r, k]·B[k, :]` for `rows` rows, where `B` is `k × cols` row-major and
 /// contiguous (a weight packed once per call), `A` rows start `lda` apart and `C` rows `ldc`.
 ///
-/// This replaces `matrixmultiply::sgemm` for the per-step GEMMs on CPUs with AVX-512F:
+/// This replaces `matrixmultiply::sgemm` for the per-step GEMMs on CPUs with AVX-512F or
+/// AVX2 + FMA:
 /// `sgemm` packs both operands on every call, so the constant weight was repacked at each of
 /// the T steps, and the packing was ≈ 28 % of the GEMM time in the profile of a full run. Here
 /// the weight is read in place and `A` straight from its rows. Every element is one fused
 /// multiply-add chain over `k` in increasing order, started from `init`, so the result does not
 /// depend on the register tiling or on how the rows are split over threads.
 ///
-/// Returns `false` (doing nothing) if the CPU lacks AVX-512F; the caller then uses `sgemm`.
+/// The AVX-512 and AVX2 kernels compute the same chains, so they give the same bits.
+///
+/// Returns `false` (doing nothing) on the portable path (forced by [`GEMM_ENV`], or a CPU
+/// without AVX-512F and without AVX2 + FMA); the caller then uses `sgemm`.
 #[allow(clippy::too_many_arguments)]
 fn rows_gemm(
     rows: usize,
@@ -1048,16 +1092,208 @@ fn rows_gemm(
         assert!(v.len() >= cols, "rows_gemm init row too short");
     }
     #[cfg(target_arch = "x86_64")]
-    {
-        if fast_gemm_available() {
+    match fast_gemm() {
+        FastGemm::Avx512 => {
             // SAFETY: AVX-512F was detected; every address the kernel touches is inside the
             // slices (checked above: rows of A up to `k`, B `k × cols`, rows of C up to `cols`),
             // and `c` is uniquely borrowed, so it does not alias `a`, `b` or the init row.
             unsafe { avx512::rows_gemm(rows, k, cols, a, lda, b, init, c, ldc) };
             return true;
         }
+        FastGemm::Avx2 => {
+            // SAFETY: AVX2 and FMA were detected; the bounds are the ones checked above (A row
+            // `r`, element `kk` at `r·lda + kk`; B row `kk` at `kk·cols`), `c` is unique.
+            unsafe {
+                avx2::gemm(
+                    rows,
+                    k,
+                    cols,
+                    a.as_ptr(),
+                    (lda, 1),
+                    b.as_ptr(),
+                    init,
+                    c.as_mut_ptr(),
+                    ldc,
+                )
+            };
+            return true;
+        }
+        FastGemm::Portable => {}
     }
     false
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::Init;
+    use std::arch::x86_64::*;
+
+    /// Output rows per register tile.
+    const MR: usize = 6;
+    /// 8-lane vectors per register tile (16 columns): 6 × 2 accumulators, 2 weight vectors and
+    /// a broadcast fit the 16 ymm registers, and 12 independent FMA chains cover the FMA
+    /// latency × throughput of current cores.
+    const NV: usize = 2;
+
+    /// `C[r, :] ← init + Σ_kk A(r, kk)·B[kk, :]` where `A(r, kk)` is at `a + r·sa.0 + kk·sa.1`
+    /// (so the same kernel reads a row-major operand, `(lda, 1)`, or a transposed one, `(1, m)`),
+    /// `B` is `k × cols` row-major and contiguous, and `C` rows are `ldc` apart. Each element is
+    /// one FMA chain over `kk` in increasing order from `init`, exactly like the AVX-512 kernel,
+    /// so the two give the same bits.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 and FMA, and every address described above must be valid
+    /// (`c` writable and not aliasing `a`, `b` or the init row, which must hold `cols` values).
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn gemm(
+        rows: usize,
+        k: usize,
+        cols: usize,
+        a: *const f32,
+        sa: (usize, usize),
+        b: *const f32,
+        init: Init<'_>,
+        c: *mut f32,
+        ldc: usize,
+    ) {
+        // Column tiles outermost: a 16-column slice of B (4 KB at k = 64) stays in L1 while
+        // all row tiles stream past it.
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let mut c0 = 0;
+        while c0 < cols {
+            let w = (cols - c0).min(8 * NV);
+            let nv = w.div_ceil(8);
+            let tail = w - 8 * (nv - 1);
+            // Lanes below `tail` of the last vector are live (sign bit set for maskload).
+            let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(tail as i32), lanes);
+            let p = Tile {
+                k,
+                a,
+                sa,
+                b,
+                ldb: cols,
+                init,
+                c,
+                ldc,
+                c0,
+                mask,
+            };
+            let mut r0 = 0;
+            // SAFETY (all calls below): the tiles stay inside rows × cols (c0 + w ≤ cols,
+            // r0 + MR ≤ rows or a single remaining row), as the caller guarantees.
+            unsafe {
+                while r0 + MR <= rows {
+                    match (nv, tail == 8) {
+                        (2, true) => tile::<MR, 2, false>(&p, r0),
+                        (2, false) => tile::<MR, 2, true>(&p, r0),
+                        (_, true) => tile::<MR, 1, false>(&p, r0),
+                        (_, false) => tile::<MR, 1, true>(&p, r0),
+                    }
+                    r0 += MR;
+                }
+                while r0 < rows {
+                    match (nv, tail == 8) {
+                        (2, true) => tile::<1, 2, false>(&p, r0),
+                        (2, false) => tile::<1, 2, true>(&p, r0),
+                        (_, true) => tile::<1, 1, false>(&p, r0),
+                        (_, false) => tile::<1, 1, true>(&p, r0),
+                    }
+                    r0 += 1;
+                }
+            }
+            c0 += w;
+        }
+    }
+
+    /// The operands of one column tile (see [`gemm`]).
+    struct Tile<'a> {
+        k: usize,
+        a: *const f32,
+        sa: (usize, usize),
+        b: *const f32,
+        ldb: usize,
+        init: Init<'a>,
+        c: *mut f32,
+        ldc: usize,
+        c0: usize,
+        mask: __m256i,
+    }
+
+    /// One `R × 8V` tile at row `r0`; with `M` the last vector of each row is masked.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn tile<const R: usize, const V: usize, const M: bool>(p: &Tile<'_>, r0: usize) {
+        let Tile {
+            k,
+            a,
+            sa,
+            b,
+            ldb,
+            init,
+            c,
+            ldc,
+            c0,
+            mask,
+        } = *p;
+        // SAFETY: addresses inside the tile, see `gemm`. Masked lanes are neither read nor
+        // written (maskload/maskstore do not touch them, so they may lie past the slices).
+        unsafe {
+            let load = |q: *const f32, v: usize| {
+                if M && v + 1 == V {
+                    _mm256_maskload_ps(q.add(8 * v), mask)
+                } else {
+                    _mm256_loadu_ps(q.add(8 * v))
+                }
+            };
+            let mut acc = [[_mm256_setzero_ps(); V]; R];
+            match init {
+                Init::Zero => {}
+                Init::Row(row) => {
+                    let q = row.as_ptr().add(c0);
+                    for v in 0..V {
+                        let x = load(q, v);
+                        for ar in acc.iter_mut() {
+                            ar[v] = x;
+                        }
+                    }
+                }
+                Init::Accumulate => {
+                    for (r, ar) in acc.iter_mut().enumerate() {
+                        let q = c.add((r0 + r) * ldc + c0);
+                        for (v, x) in ar.iter_mut().enumerate() {
+                            *x = load(q, v);
+                        }
+                    }
+                }
+            }
+            let arow = a.add(r0 * sa.0);
+            for kk in 0..k {
+                let bp = b.add(kk * ldb + c0);
+                let mut bv = [_mm256_setzero_ps(); V];
+                for (v, x) in bv.iter_mut().enumerate() {
+                    *x = load(bp, v);
+                }
+                let ak = arow.add(kk * sa.1);
+                for (r, ar) in acc.iter_mut().enumerate() {
+                    let av = _mm256_broadcast_ss(&*ak.add(r * sa.0));
+                    for v in 0..V {
+                        ar[v] = _mm256_fmadd_ps(av, bv[v], ar[v]);
+                    }
+                }
+            }
+            for (r, ar) in acc.iter().enumerate() {
+                let q = c.add((r0 + r) * ldc + c0);
+                for (v, x) in ar.iter().enumerate() {
+                    if M && v + 1 == V {
+                        _mm256_maskstore_ps(q.add(8 * v), mask, *x);
+                    } else {
+                        _mm256_storeu_ps(q.add(8 * v), *x);
+                    }
+                }
+            }
+        }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -1292,7 +1528,164 @@ impl GruTape {
 
 #[cfg(test)]
 mod tests {
-    use super::{Init, rows_gemm};
+    use super::{Gru, GruTape, GruWorkspace, Init, fast_gemm_available, rows_gemm};
+
+    thread_local! {
+        /// Forces the portable path on this thread, so that one test process can compare both.
+        pub(super) static FORCE_PORTABLE: std::cell::Cell<bool> =
+            const { std::cell::Cell::new(false) };
+    }
+
+    /// Runs `f` on the portable path (this thread only).
+    fn portable<T>(f: impl FnOnce() -> T) -> T {
+        FORCE_PORTABLE.set(true);
+        let out = f();
+        FORCE_PORTABLE.set(false);
+        out
+    }
+
+    fn val(s: usize) -> f32 {
+        ((s as f32) * 0.618_034).sin()
+    }
+
+    /// The AVX2 kernel computes each element as one `f32::mul_add` chain over k in increasing
+    /// order from its initial value — bit for bit, for row-major and transposed A, ragged
+    /// shapes (masked columns, remainder rows) and all three ways of starting the sum — and
+    /// gives the same bits on a second call. The AVX-512 kernel computes the same chains.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_kernel_is_one_fma_chain_per_element() {
+        if !super::avx2_fma_detected() {
+            return;
+        }
+        let mut checked = 0;
+        for rows in [1, 5, 6, 7, 12, 13] {
+            for cols in [1, 5, 7, 8, 9, 16, 17, 64, 65, 192] {
+                for k in [0, 1, 5, 16, 67] {
+                    for transposed in [false, true] {
+                        // A(r, kk) at r·sa.0 + kk·sa.1.
+                        let sa = if transposed {
+                            (1, rows + 2)
+                        } else {
+                            (k + 3, 1)
+                        };
+                        let a: Vec<f32> = (0..(rows + 3) * (k + 3)).map(val).collect();
+                        let b: Vec<f32> = (0..k * cols).map(|s| val(s + 7)).collect();
+                        let row: Vec<f32> = (0..cols).map(|s| val(s + 11)).collect();
+                        let ldc = cols + 2;
+                        let c0: Vec<f32> = (0..rows * ldc).map(|s| val(s + 13)).collect();
+                        for mode in 0..3 {
+                            let init = match mode {
+                                0 => Init::Zero,
+                                1 => Init::Row(&row),
+                                _ => Init::Accumulate,
+                            };
+                            let run = || {
+                                let mut c = c0.clone();
+                                // SAFETY: AVX2 + FMA detected; A, B, C and the row are sized
+                                // for these strides above.
+                                unsafe {
+                                    super::avx2::gemm(
+                                        rows,
+                                        k,
+                                        cols,
+                                        a.as_ptr(),
+                                        sa,
+                                        b.as_ptr(),
+                                        init,
+                                        c.as_mut_ptr(),
+                                        ldc,
+                                    )
+                                };
+                                c
+                            };
+                            let (c, again) = (run(), run());
+                            for r in 0..rows {
+                                for j in 0..ldc {
+                                    let got = c[r * ldc + j];
+                                    assert_eq!(got.to_bits(), again[r * ldc + j].to_bits());
+                                    if j >= cols {
+                                        assert_eq!(got, c0[r * ldc + j], "wrote outside the row");
+                                        continue;
+                                    }
+                                    let mut want = match mode {
+                                        0 => 0.0f32,
+                                        1 => row[j],
+                                        _ => c0[r * ldc + j],
+                                    };
+                                    for kk in 0..k {
+                                        want =
+                                            a[r * sa.0 + kk * sa.1].mul_add(b[kk * cols + j], want);
+                                    }
+                                    assert_eq!(
+                                        got.to_bits(),
+                                        want.to_bits(),
+                                        "rows {rows} cols {cols} k {k} T {transposed} mode {mode}"
+                                    );
+                                    checked += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 0);
+    }
+
+    /// The register-tiled path (AVX-512 or AVX2 here) against the portable path on whole GRU
+    /// passes: forward outputs, hidden states and every parameter gradient agree to float
+    /// rounding (FMA rounds once where `matrixmultiply` may round twice, and the sums run in
+    /// other orders), and the fast path is deterministic (two runs, same bits).
+    #[test]
+    fn fast_path_matches_portable_path() {
+        if !fast_gemm_available() {
+            return;
+        }
+        for (f, h, b, t) in [(5, 64, 37, 50), (3, 16, 5, 9), (5, 24, 13, 20)] {
+            let model = Gru::init(f, h, 7).unwrap();
+            let x: Vec<f32> = (0..b * t * f).map(|s| val(s) * 1.5).collect();
+            let dy: Vec<f32> = (0..b * t).map(|s| val(s + 3) * 0.01).collect();
+            let pass = || {
+                let mut y = vec![0.0; b * t];
+                let mut hid = vec![0.0; b * t * h];
+                model
+                    .forward_with_hidden(&x, b, t, &mut y, &mut hid, &mut GruWorkspace::new())
+                    .unwrap();
+                let mut yt = vec![0.0; b * t];
+                let mut tape = GruTape::new();
+                model.forward_train(&x, b, t, &mut yt, &mut tape).unwrap();
+                assert_eq!(y, yt, "training forward differs from inference forward");
+                let mut grads = Gru::zeros(f, h).unwrap();
+                model.backward(&x, &dy, &mut tape, &mut grads).unwrap();
+                (y, hid, grads)
+            };
+            let (y, hid, grads) = pass();
+            let (y2, hid2, grads2) = pass();
+            assert!(
+                y == y2 && hid == hid2 && grads == grads2,
+                "fast path not deterministic"
+            );
+            let (py, phid, pgrads) = portable(pass);
+            let close = |what: &str, got: &[f32], want: &[f32], tol: f32| {
+                let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-3);
+                for (i, (g, w)) in got.iter().zip(want).enumerate() {
+                    assert!(
+                        (g - w).abs() <= tol * scale,
+                        "{what}[{i}] (H {h}): fast {g} vs portable {w}"
+                    );
+                }
+            };
+            close("y", &y, &py, 1e-5);
+            close("hidden", &hid, &phid, 1e-5);
+            for (name, (g, w)) in super::TENSOR_NAMES
+                .iter()
+                .zip(grads.tensors().into_iter().zip(pgrads.tensors()))
+            {
+                close(name, g, w, 1e-4);
+            }
+        }
+    }
 
     /// `rows_gemm` against an f64 reference on shapes that exercise every tile path: row counts
     /// around the 6-row tile, column counts that are not multiples of 16 or 64 (masked vectors),

@@ -78,7 +78,8 @@ pub struct RunManifest {
     /// Stages, in pipeline order.
     pub stages: Vec<StageRecord>,
     /// What byte-identical outputs depend on besides the inputs, the seed and the configuration:
-    /// the GRU's GEMM path on this CPU ("avx512" or "matrixmultiply"; they round differently)
+    /// the GRU's GEMM path on this CPU ("avx512", "avx2" or "matrixmultiply"; the first two
+    /// give the same bits, `matrixmultiply` rounds differently)
     /// and the thread count of training and NSGA-II (2).
     #[serde(default)]
     pub determinism: BTreeMap<String, String>,
