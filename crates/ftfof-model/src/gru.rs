@@ -496,7 +496,7 @@ impl Gru {
                 for r in 0..nb {
                     let b = b0 + r;
                     let hrow = &mut hblk[r * h..][..h];
-                    gate(&gib[r * g..][..g], &ghb[r * g..][..g], b_hn, hrow);
+                    gate(&mut gib[r * g..][..g], &ghb[r * g..][..g], b_hn, hrow);
                     out[b * steps + t] = dot(hrow, &self.head_w) + hb;
                     if let Some(hid) = hidden.as_deref_mut() {
                         hid[(b * steps + t) * h..][..h].copy_from_slice(hrow);
@@ -775,7 +775,7 @@ macro_rules! multiversion {
 multiversion!(
     gate_fn,
     infer_row,
-    fn(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32])
+    fn(gi: &mut [f32], gh: &[f32], b_hn: &[f32], h: &mut [f32])
 );
 multiversion!(
     train_fn,
@@ -811,24 +811,36 @@ multiversion!(
 );
 
 /// One GRU step of one batch row for inference: updates `h` in place from the input projection
-/// `gi` (with folded biases) and the hidden projection `gh` (without biases).
+/// `gi` (with folded biases) and the hidden projection `gh` (without biases). `gi`'s r and z
+/// thirds are overwritten with the gate values (scratch: the next step recomputes `gi`).
+///
+/// Two passes over the row instead of one: each element's r → n → h' is a chain of two
+/// exponentials and two divisions (≈ 150 cycles), and one pass's ≈ 90 instructions per vector
+/// let the reorder buffer hold only two or three elements' chains, so the loop waited on
+/// latency. The r and z gates are independent of each other and n only needs r, so computing
+/// r and z for the whole row first, then n and h', gives the same operations per element
+/// (the same bits) with shorter chains per pass.
 #[inline(always)]
-fn infer_row(gi: &[f32], gh: &[f32], b_hn: &[f32], h: &mut [f32]) {
+fn infer_row(gi: &mut [f32], gh: &[f32], b_hn: &[f32], h: &mut [f32]) {
     let hn = h.len();
-    let (gi_r, gi_z, gi_n) = (&gi[..hn], &gi[hn..2 * hn], &gi[2 * hn..3 * hn]);
+    let (gi_r, rest) = gi[..3 * hn].split_at_mut(hn);
+    let (gi_z, gi_n) = rest.split_at_mut(hn);
     let (gh_r, gh_z, gh_n) = (&gh[..hn], &gh[hn..2 * hn], &gh[2 * hn..3 * hn]);
     let b_hn = &b_hn[..hn];
     for j in 0..hn {
-        let r = math::sigmoid(gi_r[j] + gh_r[j]);
-        let z = math::sigmoid(gi_z[j] + gh_z[j]);
+        gi_r[j] = math::sigmoid(gi_r[j] + gh_r[j]);
+        gi_z[j] = math::sigmoid(gi_z[j] + gh_z[j]);
+    }
+    for j in 0..hn {
+        let (r, z) = (gi_r[j], gi_z[j]);
         let n = math::tanh(gi_n[j] + r * (gh_n[j] + b_hn[j]));
         h[j] = n + z * (h[j] - n);
     }
 }
 
-/// Training version of [`infer_row`] (same arithmetic) for one batch row: `hn` ← the new hidden
-/// state from `gi`, `gh` (as in `infer_row`) and the previous state `hp`, recording r, z, n and
-/// `W_hn h + b_hn` (`ghn`).
+/// Training version of [`infer_row`] (same arithmetic, same two passes) for one batch row:
+/// `hn` ← the new hidden state from `gi`, `gh` (as in `infer_row`) and the previous state `hp`,
+/// recording r, z, n and `W_hn h + b_hn` (`ghn`).
 ///
 /// The slices are separate arguments, not fields of a struct, because only function arguments
 /// carry Rust's no-alias guarantee to LLVM: with nine slices behind one `&mut` struct the loop
@@ -852,12 +864,13 @@ fn train_row(
     let (hp, b_hn) = (&hp[..h], &b_hn[..h]);
     let (r, z, n, ghn) = (&mut r[..h], &mut z[..h], &mut n[..h], &mut ghn[..h]);
     for j in 0..h {
-        let rv = math::sigmoid(gi[j] + gh[j]);
-        let zv = math::sigmoid(gi[h + j] + gh[h + j]);
+        r[j] = math::sigmoid(gi[j] + gh[j]);
+        z[j] = math::sigmoid(gi[h + j] + gh[h + j]);
+    }
+    for j in 0..h {
+        let (rv, zv) = (r[j], z[j]);
         let hnv = gh[2 * h + j] + b_hn[j];
         let nv = math::tanh(gi[2 * h + j] + rv * hnv);
-        r[j] = rv;
-        z[j] = zv;
         n[j] = nv;
         ghn[j] = hnv;
         hn[j] = nv + zv * (hp[j] - nv);
