@@ -1192,30 +1192,46 @@ mod avx2 {
                 c0,
                 mask,
             };
-            let mut r0 = 0;
             // SAFETY (all calls below): the tiles stay inside rows × cols (c0 + w ≤ cols,
-            // r0 + MR ≤ rows or a single remaining row), as the caller guarantees.
+            // r0 + R ≤ rows), as the caller guarantees.
             unsafe {
+                let mut r0 = 0;
                 while r0 + MR <= rows {
-                    match (nv, tail == 8) {
-                        (2, true) => tile::<MR, 2, false>(&p, r0),
-                        (2, false) => tile::<MR, 2, true>(&p, r0),
-                        (_, true) => tile::<MR, 1, false>(&p, r0),
-                        (_, false) => tile::<MR, 1, true>(&p, r0),
-                    }
+                    row_tile::<MR>(&p, r0, nv, tail);
                     r0 += MR;
                 }
-                while r0 < rows {
-                    match (nv, tail == 8) {
-                        (2, true) => tile::<1, 2, false>(&p, r0),
-                        (2, false) => tile::<1, 2, true>(&p, r0),
-                        (_, true) => tile::<1, 1, false>(&p, r0),
-                        (_, false) => tile::<1, 1, true>(&p, r0),
-                    }
-                    r0 += 1;
+                // The remaining 1–5 rows as one tile, not row by row: a one-row tile has only
+                // one or two FMA chains, which wait on the FMA latency (the 32-row training
+                // batch leaves two rows per 12-row block and in the BPTT GEMM).
+                match rows - r0 {
+                    0 => {}
+                    1 => row_tile::<1>(&p, r0, nv, tail),
+                    2 => row_tile::<2>(&p, r0, nv, tail),
+                    3 => row_tile::<3>(&p, r0, nv, tail),
+                    4 => row_tile::<4>(&p, r0, nv, tail),
+                    _ => row_tile::<5>(&p, r0, nv, tail),
                 }
             }
             c0 += w;
+        }
+    }
+
+    /// One `R`-row tile at `r0` of the column tile `p` (`nv` vectors, `tail` live lanes in
+    /// the last).
+    ///
+    /// # Safety
+    /// As [`tile`].
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn row_tile<const R: usize>(p: &Tile<'_>, r0: usize, nv: usize, tail: usize) {
+        // SAFETY: forwarded from the caller.
+        unsafe {
+            match (nv, tail == 8) {
+                (2, true) => tile::<R, 2, false>(p, r0),
+                (2, false) => tile::<R, 2, true>(p, r0),
+                (_, true) => tile::<R, 1, false>(p, r0),
+                (_, false) => tile::<R, 1, true>(p, r0),
+            }
         }
     }
 
@@ -1572,7 +1588,7 @@ mod tests {
             return;
         }
         let mut checked = 0;
-        for rows in [1, 5, 6, 7, 12, 13] {
+        for rows in [1, 2, 3, 4, 5, 6, 7, 8, 10, 11, 12, 13] {
             for cols in [1, 5, 7, 8, 9, 16, 17, 64, 65, 192] {
                 for k in [0, 1, 5, 16, 67] {
                     for transposed in [false, true] {
