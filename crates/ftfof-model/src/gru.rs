@@ -814,12 +814,12 @@ multiversion!(
 /// `gi` (with folded biases) and the hidden projection `gh` (without biases). `gi`'s r and z
 /// thirds are overwritten with the gate values (scratch: the next step recomputes `gi`).
 ///
-/// Two passes over the row instead of one: each element's r → n → h' is a chain of two
-/// exponentials and two divisions (≈ 150 cycles), and one pass's ≈ 90 instructions per vector
-/// let the reorder buffer hold only two or three elements' chains, so the loop waited on
-/// latency. The r and z gates are independent of each other and n only needs r, so computing
-/// r and z for the whole row first, then n and h', gives the same operations per element
-/// (the same bits) with shorter chains per pass.
+/// Two passes over the row instead of one: each element's r → n → h' is a long dependent
+/// chain (two exponentials, two divisions) and one pass has ≈ 90 instructions per vector, so
+/// the reorder buffer held only a few elements' chains and the loop waited on latency. The r
+/// and z gates are independent of each other and n only needs r, so computing r and z for the
+/// whole row first, then n and h', gives the same operations per element (the same bits) with
+/// shorter chains per pass (measured on AMD EPYC: −8 to −10 % forward CPU time).
 #[inline(always)]
 fn infer_row(gi: &mut [f32], gh: &[f32], b_hn: &[f32], h: &mut [f32]) {
     let hn = h.len();
@@ -970,9 +970,9 @@ pub fn gemm_kernel() -> &'static str {
 }
 
 /// The environment variable that chooses the GEMM path: unset or `auto` takes the fastest
-/// path the CPU has, `portable` forces the `matrixmultiply` path that every CPU runs. It lets
-/// an AVX-512 machine reproduce, bit for bit, what a machine without AVX-512 computes (CI runs
-/// the study tests both ways), and is read once per process.
+/// path the CPU has, `portable` forces the `matrixmultiply` path that every CPU can run. It
+/// lets a machine with AVX-512F or AVX2 + FMA reproduce, bit for bit, what a CPU with neither
+/// computes (CI runs the study tests both ways), and is read once per process.
 pub const GEMM_ENV: &str = "FTFOF_GEMM";
 
 /// The GEMM path asked for through [`GEMM_ENV`].
