@@ -111,9 +111,7 @@ fn main() {
     let mut prof = ftfof_profile::builtin(&robot).unwrap();
     prof.durations = SegmentDurations::equal(duration);
     if let Some(f) = &foot {
-        let mut t = toml::Table::new();
-        t.insert("foot_preset".into(), toml::Value::String(f.clone()));
-        prof.platform = Some(t);
+        ftfof_platform::params::set_foot_preset(&mut prof, f);
     }
     let mut p = PlatformParams::from_profile(&prof, &surface).unwrap();
     for (k, v) in &overrides {

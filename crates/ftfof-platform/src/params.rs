@@ -296,6 +296,16 @@ impl SurfaceParams {
     }
 }
 
+/// Sets a profile's `[platform] foot_preset` (keeping the rest of its `[platform]` table): how a
+/// study, a test or an example runs a built-in robot on another foot preset, e.g.
+/// `mst-m3f-v0` (physics-model.md's foot) instead of the Table 2 calibration.
+pub fn set_foot_preset(profile: &mut Profile, preset: &str) {
+    profile
+        .platform
+        .get_or_insert_with(toml::Table::new)
+        .insert("foot_preset".into(), toml::Value::String(preset.into()));
+}
+
 /// The body / IMU mode (physics-model.md §3.7). Phenomenological and calibrated: it does not
 /// describe the real MST-M3F structure (a modelling choice).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

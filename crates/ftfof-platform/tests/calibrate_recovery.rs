@@ -32,12 +32,7 @@ const TRUTH: [(&str, f64); 5] = [
 /// issue 16 is a different starting point, not a different tool.
 fn profile() -> ftfof_profile::Profile {
     let mut p = ftfof_profile::builtin("mst-m3f").unwrap();
-    let mut t = toml::Table::new();
-    t.insert(
-        "foot_preset".into(),
-        toml::Value::String("mst-m3f-v0".into()),
-    );
-    p.platform = Some(t);
+    ftfof_platform::params::set_foot_preset(&mut p, "mst-m3f-v0");
     p
 }
 

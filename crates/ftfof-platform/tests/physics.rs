@@ -19,12 +19,7 @@ fn m3f(t: f64) -> Profile {
 /// before issue 16): the preset physics-model.md §3.10's reference figures were made with.
 fn m3f_v0(t: f64) -> Profile {
     let mut p = m3f(t);
-    let mut table = toml::Table::new();
-    table.insert(
-        "foot_preset".into(),
-        toml::Value::String("mst-m3f-v0".into()),
-    );
-    p.platform = Some(table);
+    ftfof_platform::params::set_foot_preset(&mut p, "mst-m3f-v0");
     p
 }
 

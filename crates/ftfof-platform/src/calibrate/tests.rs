@@ -11,12 +11,7 @@ use crate::sim::trial_seed;
 /// tool on the preset they were designed with, not the Table 2 calibration (issue 16).
 fn profile() -> Profile {
     let mut p = ftfof_profile::builtin("mst-m3f").unwrap();
-    let mut t = toml::Table::new();
-    t.insert(
-        "foot_preset".into(),
-        toml::Value::String("mst-m3f-v0".into()),
-    );
-    p.platform = Some(t);
+    crate::params::set_foot_preset(&mut p, "mst-m3f-v0");
     p
 }
 
