@@ -47,7 +47,7 @@ fn reference_run(dir: &Path, out: &str) -> String {
         .output()
         .expect("ftfof runs");
     assert!(
-        o.status.success(),
+        completed(&o.status),
         "the reference run failed:\n{}",
         String::from_utf8_lossy(&o.stderr)
     );
@@ -65,6 +65,13 @@ fn spawn(dir: &Path, out: &str) -> Child {
         .expect("ftfof starts")
 }
 
+/// A run that finished every stage: exit status 0, or 3 when its pick gave no valid measurement
+/// on the platform (a warning, not a failed stage; which of the two a tiny study's pick gets
+/// depends on the platform and the GEMM path, and this test compares outputs, not picks).
+fn completed(status: &std::process::ExitStatus) -> bool {
+    status.success() || status.code() == Some(3)
+}
+
 fn run_to_end(dir: &Path, out: &str) -> Output {
     let o = Command::new(env!("CARGO_BIN_EXE_ftfof"))
         .args(args(out))
@@ -73,7 +80,7 @@ fn run_to_end(dir: &Path, out: &str) -> Output {
         .output()
         .expect("ftfof runs");
     assert!(
-        o.status.success(),
+        completed(&o.status),
         "ftfof run --out {out} failed:\n{}",
         String::from_utf8_lossy(&o.stderr)
     );
