@@ -10,8 +10,17 @@ import pytest
 import ftfof
 
 
+def on_v0(profile):
+    """The profile on physics-model.md's foot (`mst-m3f-v0`), the preset the Rust tests' reference
+    figures are for (the default MST-M3F foot is the Table 2 calibration of issue 16)."""
+    return ftfof.Profile.from_toml(
+        profile.source_text + '\n[platform]\nfoot_preset = "mst-m3f-v0"\n', "v0.toml"
+    )
+
+
 def test_reference_figures_of_the_paper_optimum(m3f):
     # reference_figures_within_15_percent_and_ranked, row "optimum": painted, T = 1 s, seed 0
+    m3f = on_v0(m3f)
     s = ftfof.simulate(m3f.paper_optimum(), m3f, surface="painted", seed=0)
     f = s["summary"]
     for got, ref in ((f["max_fd_n"], 6.90), (f["max_fp_n"], 5.02),
@@ -35,7 +44,8 @@ def test_static_prepressure_equals_a(m3f):
 
 
 def test_flags_come_from_the_trajectory(m3f):
-    # flags_are_computed_from_the_trajectory
+    # flags_are_computed_from_the_trajectory (its film figures are physics-model.md's foot's)
+    m3f = on_v0(m3f)
     fast = ftfof.Profile.from_toml(
         m3f.source_text.replace("duration_s = 1.0", "duration_s = 0.6"), "fast.toml"
     )
