@@ -437,25 +437,23 @@ impl Peel<'_> {
             let s = self.arm(ap, xh, zh);
             s.gk + s.gb - self.resistance(ap, (ap - a) / dt, s.cos_t, s.shear())
         };
-        let s0 = self.arm(a, xh, zh);
-        let f_lo = s0.gk + s0.gb - self.resistance(a, 0.0, s0.cos_t, s0.shear());
         if !self.ligament {
             let f_hi = f(self.l_f);
             if f_hi > 0.0 {
                 return self.l_f;
             }
-            return illinois(&f, a, self.l_f, f_lo, f_hi, iters);
+            return illinois(&f, a, self.l_f, f(a), f_hi, iters);
         }
         // The ligament release: the resistance falls to zero at l_f, so the drive may win again
         // there after an equilibrium inside; the front stops at the *first* equilibrium ahead
         // of it. Before the process zone reaches the pad's end the resistance is the full one
         // (one bracket, as above); inside that last l_pz a scan finds the first sign change.
         let zone = self.l_f - self.l_pz;
-        let (mut lo, mut f_prev) = (a, f_lo);
+        let (mut lo, mut f_prev) = (a, f(a));
         if a < zone {
             let f_zone = f(zone);
             if f_zone <= 0.0 {
-                return illinois(&f, a, zone, f_lo, f_zone, iters);
+                return illinois(&f, a, zone, f_prev, f_zone, iters);
             }
             (lo, f_prev) = (zone, f_zone);
         }
